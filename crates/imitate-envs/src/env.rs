@@ -1,0 +1,61 @@
+//! The environment interface.
+
+use crate::{Action, Space};
+
+/// Errors raised by environments.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The action is not an element of the action space.
+    #[error("invalid action: {0}")]
+    InvalidAction(String),
+    /// `step` was called before the first `reset`.
+    #[error("step() called before reset()")]
+    NotReset,
+    /// No environment is registered under this id.
+    #[error("unknown environment id `{id}`; known ids: {known}")]
+    UnknownId {
+        /// The id asked for.
+        id: String,
+        /// The registered ids, comma separated.
+        known: String,
+    },
+    /// A saved environment state could not be restored.
+    #[error("cannot restore environment state: {0}")]
+    BadState(String),
+}
+
+/// The result of one `step`, as Gymnasium's `(obs, reward, terminated, truncated, info)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step.
+    pub obs: Vec<f32>,
+    /// Reward for the transition.
+    pub reward: f64,
+    /// The episode reached a terminal state of the MDP (no bootstrapping past it).
+    pub terminated: bool,
+    /// The episode was cut short, e.g. by a time limit (the next state still has value).
+    pub truncated: bool,
+}
+
+/// An environment with Gymnasium's semantics.
+pub trait Env: Send {
+    /// The Gymnasium id this environment implements, such as `"CartPole-v1"`.
+    fn id(&self) -> &str;
+    /// The observation space.
+    fn observation_space(&self) -> &Space;
+    /// The action space.
+    fn action_space(&self) -> &Space;
+    /// Starts an episode. `Some(seed)` reseeds the environment's generator first, as
+    /// `env.reset(seed=seed)`; `None` continues from its current generator state.
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
+    /// Advances one step. Actions outside the action space are errors, never clamped.
+    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError>;
+    /// Time limit after which episodes are truncated, if any.
+    fn max_episode_steps(&self) -> Option<usize> {
+        None
+    }
+    /// The complete dynamic state (physics and generator), for checkpoints that resume exactly.
+    fn save_state(&self) -> serde_json::Value;
+    /// Restores a state produced by [`Env::save_state`].
+    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), EnvError>;
+}

@@ -1,1 +1,435 @@
-fn main() {}
+//! `imitate`: the command line. Every command is a thin layer over `imitate::pipeline`.
+
+mod bench;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use imitate::imitation::bc::BcConfig;
+use imitate::imitation::gail::GailConfig;
+use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, Tick, TrainConfig};
+use imitate::rl::PpoConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "imitate",
+    version,
+    about = "GAIL with residual state normalization, BC and PPO experts, native in Rust"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a PPO expert on the environment's reward.
+    Expert(ExpertArgs),
+    /// Record expert demonstrations into a .npz file.
+    Demos(DemosArgs),
+    /// Train an imitation learner (BC or GAIL) on demonstrations.
+    Train(TrainArgs),
+    /// Evaluate a saved policy and print its normalized score.
+    Eval(EvalArgs),
+    /// The whole pipeline: expert, 50 demonstrations, BC, GAIL, evaluation and a plot.
+    Pipeline(PipelineArgs),
+    /// Measure throughput: raw env steps/s, PPO and GAIL training, time to 0.95 normalized.
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Preset {
+    /// Tuned for fast CartPole learning (8 envs x 32 steps, 20 epochs, 64x64 tanh).
+    Default,
+    /// The paper's Table 1 (128 ReLU units, actor lr 1e-3, critic lr 1e-2, ...).
+    Paper,
+}
+
+impl Preset {
+    fn ppo(self) -> PpoConfig {
+        match self {
+            Preset::Default => PpoConfig::default(),
+            Preset::Paper => PpoConfig::paper(),
+        }
+    }
+}
+
+#[derive(clap::Args)]
+struct OutputArgs {
+    /// Overwrite a run already in the output directory.
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
+    /// Continue the run in the output directory from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// Iterations between checkpoints.
+    #[arg(long, default_value_t = 50)]
+    checkpoint_every: u64,
+}
+
+#[derive(clap::Args)]
+struct ExpertArgs {
+    /// Gymnasium environment id.
+    #[arg(long, default_value = "CartPole-v1")]
+    env: String,
+    /// Output directory (policy, config, metrics, checkpoint).
+    #[arg(long)]
+    out: PathBuf,
+    /// Environment-step budget.
+    #[arg(long, default_value_t = 150_000)]
+    steps: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// PPO hyperparameters.
+    #[arg(long, value_enum, default_value = "default")]
+    preset: Preset,
+    /// Episodes of the final evaluation.
+    #[arg(long, default_value_t = 50)]
+    eval_episodes: usize,
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+#[derive(clap::Args)]
+struct DemosArgs {
+    /// Directory of the expert policy.
+    #[arg(long)]
+    expert: PathBuf,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 50)]
+    episodes: usize,
+    /// Seed of the first episode (episode k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output .npz file.
+    #[arg(long)]
+    out: PathBuf,
+    /// Sample the expert's actions instead of taking the most probable.
+    #[arg(long)]
+    stochastic: bool,
+    /// Overwrite an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AlgoArg {
+    /// Behaviour cloning.
+    Bc,
+    /// GAIL with a PPO learner.
+    Gail,
+}
+
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Algorithm.
+    #[arg(long, value_enum)]
+    algo: AlgoArg,
+    /// Gymnasium environment id.
+    #[arg(long, default_value = "CartPole-v1")]
+    env: String,
+    /// Demonstrations (.npz from `imitate demos`).
+    #[arg(long)]
+    demos: PathBuf,
+    /// Environment-step budget (GAIL; BC takes no environment steps).
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// PPO hyperparameters of GAIL's learner.
+    #[arg(long, value_enum, default_value = "default")]
+    preset: Preset,
+    /// Episodes of the final evaluation.
+    #[arg(long, default_value_t = 100)]
+    eval_episodes: usize,
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// Policy directory (an expert, BC or GAIL run).
+    #[arg(long)]
+    policy: PathBuf,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Sample actions instead of taking the most probable.
+    #[arg(long)]
+    stochastic: bool,
+    /// The expert's return (default: from the policy's metadata, i.e. the demonstrations).
+    #[arg(long)]
+    expert_return: Option<f64>,
+    /// Episodes of the random baseline (at least 100; cached).
+    #[arg(long, default_value_t = 100)]
+    random_episodes: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct PipelineArgs {
+    /// Output directory.
+    #[arg(long, default_value = "runs/cartpole")]
+    out: PathBuf,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Replace results already in the output directory.
+    #[arg(long)]
+    force: bool,
+}
+
+fn bar(label: &str) -> ProgressBar {
+    let pb = if std::env::var_os("IMITATE_NO_PROGRESS").is_some() {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(0)
+    };
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>18} [{bar:30}] {pos}/{len} {per_sec} ETA {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    pb.set_prefix(label.to_string());
+    pb
+}
+
+fn ticker<'a>(pb: &'a ProgressBar, what: &'static str) -> impl FnMut(Tick) + 'a {
+    move |t: Tick| {
+        pb.set_length(t.total);
+        pb.set_position(t.done.min(t.total));
+        if let Some(v) = t.latest {
+            pb.set_message(format!("{what} {v:.2}"));
+        }
+    }
+}
+
+fn output_mode(o: &OutputArgs) -> OutputMode {
+    OutputMode {
+        force: o.force,
+        resume: o.resume,
+    }
+}
+
+fn main() {
+    // Single-threaded tensor kernels unless the user says otherwise (see .cargo/config.toml).
+    // Set before any thread starts.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("IMITATE_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Expert(a) => {
+            let config = ExpertConfig {
+                env_id: a.env.clone(),
+                seed: a.seed,
+                total_steps: a.steps,
+                eval_episodes: a.eval_episodes,
+                checkpoint_every: a.output.checkpoint_every,
+                ppo: a.preset.ppo(),
+                imitate_version: imitate::VERSION.into(),
+            };
+            let pb = bar("expert (PPO)");
+            let out = pipeline::train_expert(
+                config,
+                &a.out,
+                output_mode(&a.output),
+                &mut ticker(&pb, "return"),
+            )
+            .with_context(|| format!("training an expert in {}", a.out.display()))?;
+            pb.finish_and_clear();
+            println!(
+                "expert saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
+                out.dir.display(),
+                out.env_steps,
+                out.wall_seconds,
+                out.eval.episodes,
+                out.eval.mean_return,
+                out.eval.std_return
+            );
+        }
+        Command::Demos(a) => {
+            let d = pipeline::record_demos(
+                &a.expert,
+                a.episodes,
+                a.seed,
+                a.stochastic,
+                &a.out,
+                a.force,
+            )
+            .with_context(|| format!("recording demonstrations from {}", a.expert.display()))?;
+            println!(
+                "{} episodes ({} transitions) of {} written to {}: mean return {:.1} +- {:.1}",
+                d.meta.episodes,
+                d.len(),
+                d.meta.env_id,
+                a.out.display(),
+                d.meta.expert_return,
+                d.meta.expert_return_std
+            );
+        }
+        Command::Train(a) => {
+            let mut ppo = a.preset.ppo();
+            if let Preset::Paper = a.preset {
+                ppo.preset = "paper".into();
+            }
+            let (algo, bc, gail) = match a.algo {
+                AlgoArg::Bc => (Algo::Bc, Some(BcConfig::default()), None),
+                AlgoArg::Gail => (
+                    Algo::Gail,
+                    None,
+                    Some(GailConfig {
+                        ppo,
+                        ..GailConfig::default()
+                    }),
+                ),
+            };
+            let config = TrainConfig {
+                algo,
+                env_id: a.env.clone(),
+                demos: a.demos.clone(),
+                seed: a.seed,
+                total_steps: a.steps,
+                eval_episodes: a.eval_episodes,
+                checkpoint_every: a.output.checkpoint_every,
+                bc,
+                gail,
+                imitate_version: imitate::VERSION.into(),
+            };
+            let (label, what) = match a.algo {
+                AlgoArg::Bc => ("BC (epochs)", "val loss"),
+                AlgoArg::Gail => ("GAIL", "return"),
+            };
+            let pb = bar(label);
+            let out = pipeline::train_imitation(
+                config,
+                &a.out,
+                output_mode(&a.output),
+                &mut ticker(&pb, what),
+            )
+            .with_context(|| format!("training in {}", a.out.display()))?;
+            pb.finish_and_clear();
+            println!(
+                "policy saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
+                out.dir.display(),
+                out.env_steps,
+                out.wall_seconds,
+                out.eval.episodes,
+                out.eval.mean_return,
+                out.eval.std_return
+            );
+        }
+        Command::Eval(a) => {
+            if a.episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let r = pipeline::evaluate_policy(
+                &a.policy,
+                a.episodes,
+                a.seed,
+                !a.stochastic,
+                a.expert_return,
+                a.random_episodes,
+            )
+            .with_context(|| format!("evaluating {}", a.policy.display()))?;
+            if a.json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                println!(
+                    "{} ({}) on {}: {:.1} +- {:.1} over {} episodes; expert {:.1}, random {:.1}; normalized score {:.3}",
+                    r.policy.display(),
+                    r.algo,
+                    r.env,
+                    r.mean_return,
+                    r.std_return,
+                    r.episodes,
+                    r.expert_return,
+                    r.random_return,
+                    r.normalized_score
+                );
+            }
+        }
+        Command::Pipeline(a) => {
+            let config = pipeline::PipelineConfig {
+                seed: a.seed,
+                ..Default::default()
+            };
+            let pb = std::cell::RefCell::new(bar("starting"));
+            let mut on_stage = |name: &str| {
+                let mut b = pb.borrow_mut();
+                b.finish_and_clear();
+                *b = bar(name);
+                eprintln!("== {name}");
+            };
+            let mut on_tick = |t: Tick| {
+                let b = pb.borrow();
+                b.set_length(t.total);
+                b.set_position(t.done.min(t.total));
+                if let Some(v) = t.latest {
+                    b.set_message(format!("latest {v:.2}"));
+                }
+            };
+            let s = pipeline::run_pipeline(&config, &a.out, a.force, &mut on_stage, &mut on_tick)
+                .with_context(|| format!("running the pipeline in {}", a.out.display()))?;
+            pb.borrow().finish_and_clear();
+            println!(
+                "{:<8} {:>10} {:>8} {:>10}",
+                "policy", "return", "std", "normalized"
+            );
+            for r in &s.results {
+                println!(
+                    "{:<8} {:>10.1} {:>8.1} {:>10.3}",
+                    r.algo, r.mean_return, r.std_return, r.normalized_score
+                );
+            }
+            println!(
+                "expert return {:.1}, random return {:.1} ({} episodes)",
+                s.results[0].expert_return,
+                s.results[0].random_return,
+                s.results[0].random_episodes
+            );
+            let total: f64 = s.stage_seconds.iter().map(|(_, t)| t).sum();
+            println!(
+                "stages: {}",
+                s.stage_seconds
+                    .iter()
+                    .map(|(n, t)| format!("{n} {t:.1}s"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            println!(
+                "total {total:.1} s; summary in {}",
+                a.out.join("summary.json").display()
+            );
+            println!("learning curves: {}", s.plot.display());
+        }
+        Command::Bench(a) => bench::run(a)?,
+    }
+    Ok(())
+}

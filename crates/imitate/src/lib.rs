@@ -1,1 +1,24 @@
+//! `imitate`: generative adversarial imitation learning with residual state normalization.
+//!
+//! * [`nn`]: seeded parameters, MLPs and Adam on candle.
+//! * [`policy`]: categorical policies and value functions, saved as safetensors + JSON.
+//! * [`rl`]: rollouts, GAE and PPO.
+//! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
+//! * [`eval`]: evaluation and normalised scores.
+//! * [`run`]: run directories, metrics and checkpoints.
 
+mod error;
+pub mod eval;
+pub mod imitation;
+pub mod io;
+pub mod nn;
+pub mod pipeline;
+pub mod plot;
+pub mod policy;
+pub mod rl;
+pub mod run;
+
+pub use error::{Error, Result};
+
+/// The version written into every file this crate produces.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

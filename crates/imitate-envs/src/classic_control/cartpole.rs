@@ -130,6 +130,8 @@ impl Env for CartPole {
         self.state = Some(state);
 
         let th = Self::theta_threshold_radians();
+        // Written as in Gymnasium, comparison for comparison.
+        #[allow(clippy::manual_range_contains)]
         let terminated = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -th || theta > th;
         let reward = if !terminated {
             1.0

@@ -1,0 +1,59 @@
+//! The library's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A tensor operation failed.
+    #[error("tensor operation failed: {0}")]
+    Candle(#[from] candle_core::Error),
+    /// The environment refused something.
+    #[error(transparent)]
+    Env(#[from] imitate_envs::EnvError),
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file exists but its content is wrong; the message names the field.
+    #[error("{}: {msg}", path.display())]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the field.
+        msg: String,
+    },
+    /// A configuration value or combination is invalid; the message names it.
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    /// Training produced a NaN or infinity; training stops instead of continuing on it.
+    #[error("non-finite value during training: {0}")]
+    NonFinite(String),
+    /// The output directory already holds a run.
+    #[error("{} already holds a run; pass --force to overwrite it or --resume to continue it", .0.display())]
+    RunExists(PathBuf),
+}
+
+/// The library's result type.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+    /// Bad content in `path`.
+    pub fn bad_file(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
+        Error::BadFile {
+            path: path.into(),
+            msg: msg.into(),
+        }
+    }
+}

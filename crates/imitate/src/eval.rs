@@ -1,0 +1,249 @@
+//! Running policies for whole episodes: evaluation, demonstrations, the random baseline and the
+//! normalised score of the paper (expert = 1, random = 0).
+
+use crate::policy::Actor;
+use crate::{Error, Result};
+use imitate_envs::{Action, Env, Space};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Most environments stepped side by side by [`run_episodes`].
+const MAX_PARALLEL: usize = 16;
+
+/// Episodes run by [`run_episodes`], in episode order.
+#[derive(Debug, Clone, Default)]
+pub struct Episodes {
+    /// Undiscounted return of each episode.
+    pub returns: Vec<f64>,
+    /// Length of each episode.
+    pub lengths: Vec<usize>,
+    /// Every transition, grouped by episode, when recording was asked for.
+    pub transitions: Vec<Vec<Transition>>,
+}
+
+/// One recorded step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    /// Observation before the step.
+    pub obs: Vec<f32>,
+    /// Action taken.
+    pub action: usize,
+    /// Reward received.
+    pub reward: f64,
+    /// Observation after the step.
+    pub next_obs: Vec<f32>,
+    /// Episode terminated here.
+    pub terminated: bool,
+    /// Episode was truncated here.
+    pub truncated: bool,
+}
+
+/// Runs `episodes` episodes of `env_id`, episode `k` reset with seed `seed + k`, choosing
+/// actions with `policy` for a batch of observations (`n * obs_dim` floats -> `n` actions).
+/// Up to 16 episodes run side by side so that the policy sees batches; the result does not
+/// depend on that, since every episode has its own seed.
+pub fn run_episodes(
+    env_id: &str,
+    episodes: usize,
+    seed: u64,
+    record: bool,
+    policy: &mut dyn FnMut(&[f32]) -> Result<Vec<usize>>,
+) -> Result<Episodes> {
+    if episodes == 0 {
+        return Err(Error::Config(
+            "the number of episodes must be at least 1".into(),
+        ));
+    }
+    let width = episodes.min(MAX_PARALLEL);
+    let mut envs: Vec<Box<dyn Env>> = (0..width)
+        .map(|_| imitate_envs::make(env_id))
+        .collect::<std::result::Result<_, _>>()?;
+    let d = envs[0].observation_space().flat_dim();
+    let mut out = Episodes {
+        returns: vec![0.0; episodes],
+        lengths: vec![0; episodes],
+        transitions: vec![Vec::new(); if record { episodes } else { 0 }],
+    };
+    // slot -> (episode index, current observation)
+    let mut slots: Vec<Option<(usize, Vec<f32>)>> = Vec::with_capacity(width);
+    let mut next_episode = 0;
+    for env in envs.iter_mut() {
+        slots.push(Some((
+            next_episode,
+            env.reset(Some(seed + next_episode as u64)),
+        )));
+        next_episode += 1;
+    }
+    let mut batch = Vec::with_capacity(width * d);
+    loop {
+        let active: Vec<usize> = (0..width).filter(|&s| slots[s].is_some()).collect();
+        if active.is_empty() {
+            break;
+        }
+        batch.clear();
+        for &s in &active {
+            if let Some((_, obs)) = &slots[s] {
+                batch.extend_from_slice(obs);
+            }
+        }
+        let actions = policy(&batch)?;
+        if actions.len() != active.len() {
+            return Err(Error::Config(
+                "policy returned the wrong number of actions".into(),
+            ));
+        }
+        for (&s, &a) in active.iter().zip(&actions) {
+            let Some((ep, obs)) = slots[s].take() else {
+                continue;
+            };
+            let step = envs[s].step(Action::Discrete(a))?;
+            out.returns[ep] += step.reward;
+            out.lengths[ep] += 1;
+            let done = step.terminated || step.truncated;
+            if record {
+                out.transitions[ep].push(Transition {
+                    obs,
+                    action: a,
+                    reward: step.reward,
+                    next_obs: step.obs.clone(),
+                    terminated: step.terminated,
+                    truncated: step.truncated,
+                });
+            }
+            if !done {
+                slots[s] = Some((ep, step.obs));
+            } else if next_episode < episodes {
+                let o = envs[s].reset(Some(seed + next_episode as u64));
+                slots[s] = Some((next_episode, o));
+                next_episode += 1;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Summary of an evaluation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EvalSummary {
+    /// Gymnasium id.
+    pub env: String,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Seed of the first episode (episode `k` used `seed + k`).
+    pub seed: u64,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Standard deviation of the returns (population, as numpy's default).
+    pub std_return: f64,
+    /// Mean episode length.
+    pub mean_length: f64,
+}
+
+impl EvalSummary {
+    /// Summarises `eps`.
+    pub fn of(env: &str, seed: u64, eps: &Episodes) -> Self {
+        let (mean, std) = mean_std(&eps.returns);
+        let lens: Vec<f64> = eps.lengths.iter().map(|&l| l as f64).collect();
+        Self {
+            env: env.to_string(),
+            episodes: eps.returns.len(),
+            seed,
+            mean_return: mean,
+            std_return: std,
+            mean_length: mean_std(&lens).0,
+        }
+    }
+}
+
+/// Mean and population standard deviation.
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// Evaluates `actor` on `episodes` episodes (greedy actions when `deterministic`, else
+/// sampled with a generator seeded from `seed`).
+pub fn evaluate(
+    actor: &Actor,
+    env_id: &str,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> Result<EvalSummary> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_e7a1);
+    let eps = run_episodes(env_id, episodes, seed, false, &mut |obs| {
+        let r = if deterministic { None } else { Some(&mut rng) };
+        Ok(actor.act(obs, r)?.0)
+    })?;
+    Ok(EvalSummary::of(env_id, seed, &eps))
+}
+
+/// Evaluates the uniform random policy.
+pub fn evaluate_random(env_id: &str, episodes: usize, seed: u64) -> Result<EvalSummary> {
+    let env = imitate_envs::make(env_id)?;
+    let n = match env.action_space() {
+        Space::Discrete { n } => *n,
+        Space::Box { .. } => {
+            return Err(Error::Config(
+                "random baseline for Box action spaces is not supported yet".into(),
+            ))
+        }
+    };
+    let d = env.observation_space().flat_dim();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let eps = run_episodes(env_id, episodes, seed, false, &mut |obs| {
+        Ok((0..obs.len() / d).map(|_| rng.random_range(0..n)).collect())
+    })?;
+    Ok(EvalSummary::of(env_id, seed, &eps))
+}
+
+/// Where cached results live: `$IMITATE_CACHE_DIR`, else `$XDG_CACHE_HOME/imitate`, else
+/// `~/.cache/imitate`, else `.imitate-cache`.
+pub fn cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("IMITATE_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("imitate");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("imitate");
+    }
+    PathBuf::from(".imitate-cache")
+}
+
+/// The random policy's summary for `(env_id, episodes, seed)`, computed once and cached in
+/// `cache/random_returns.json` (written atomically; a corrupt cache is recomputed).
+pub fn random_baseline(
+    env_id: &str,
+    episodes: usize,
+    seed: u64,
+    cache: &Path,
+) -> Result<EvalSummary> {
+    let file = cache.join("random_returns.json");
+    let key = format!("{env_id}|episodes={episodes}|seed={seed}|v1");
+    let mut table: BTreeMap<String, EvalSummary> = crate::io::read_json(&file).unwrap_or_default();
+    if let Some(s) = table.get(&key) {
+        return Ok(s.clone());
+    }
+    let s = evaluate_random(env_id, episodes, seed)?;
+    table.insert(key, s.clone());
+    // A cache that cannot be written is not an error: the value is still correct.
+    if let Err(e) = crate::io::write_json_atomic(&file, &table) {
+        tracing::warn!("could not cache the random baseline: {e}");
+    }
+    Ok(s)
+}
+
+/// The paper's scaling: `(score - random) / (expert - random)`.
+pub fn normalized_score(score: f64, expert: f64, random: f64) -> f64 {
+    (score - random) / (expert - random)
+}

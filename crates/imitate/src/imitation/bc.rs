@@ -1,0 +1,177 @@
+//! Behaviour cloning as in the paper's baseline (Section 5.1): the demonstrations are split by
+//! episode into 70% training and 30% validation data, the policy is fit by maximum likelihood
+//! with Adam on minibatches, and training stops once the validation loss has not improved for
+//! `patience` epochs, restoring the best weights.
+
+use super::Demonstrations;
+use crate::nn::{self, Activation, Adam, AdamConfig};
+use crate::policy::{Actor, ActorSpec};
+use crate::rl::ppo::shuffle;
+use crate::run::Row;
+use crate::{Error, Result};
+use candle_core::Tensor;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Behaviour cloning's hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BcConfig {
+    /// Hidden widths of the policy.
+    pub hidden: Vec<usize>,
+    /// Hidden non-linearity.
+    pub activation: Activation,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Upper bound on epochs.
+    pub max_epochs: usize,
+    /// Epochs without validation improvement before stopping.
+    pub patience: usize,
+    /// Fraction of episodes held out for validation.
+    pub val_fraction: f64,
+}
+
+impl Default for BcConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+            lr: 1e-3,
+            batch_size: 64,
+            max_epochs: 200,
+            patience: 10,
+            val_fraction: 0.3,
+        }
+    }
+}
+
+/// How a BC fit went.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BcReport {
+    /// Epochs run.
+    pub epochs: usize,
+    /// Epoch (1-based) whose weights were kept.
+    pub best_epoch: usize,
+    /// Validation loss of the kept weights.
+    pub best_val_loss: f64,
+    /// Episodes used for training / validation.
+    pub train_episodes: usize,
+    /// Episodes held out.
+    pub val_episodes: usize,
+}
+
+fn rows_of(demos: &Demonstrations, episodes: &[usize]) -> Vec<u32> {
+    let ranges = demos.episode_ranges();
+    episodes
+        .iter()
+        .flat_map(|&e| (ranges[e].0 as u32)..(ranges[e].1 as u32))
+        .collect()
+}
+
+/// Fits a policy to `demos`; calls `on_epoch` with each epoch's metrics
+/// (`epoch`, `train_loss`, `val_loss`, `val_accuracy`).
+pub fn train_bc(
+    demos: &Demonstrations,
+    config: &BcConfig,
+    seed: u64,
+    on_epoch: &mut dyn FnMut(&Row) -> Result<()>,
+) -> Result<(Actor, BcReport)> {
+    let e = demos.episode_lengths.len();
+    if e < 2 {
+        return Err(Error::Config(format!(
+            "behaviour cloning needs at least 2 episodes to split into training and validation, the demonstrations hold {e}"
+        )));
+    }
+    if !(config.val_fraction > 0.0 && config.val_fraction < 1.0) {
+        return Err(Error::Config("bc.val_fraction must be in (0, 1)".into()));
+    }
+    if config.batch_size == 0 || config.max_epochs == 0 {
+        return Err(Error::Config(
+            "bc.batch_size and bc.max_epochs must be at least 1".into(),
+        ));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut episodes: Vec<usize> = (0..e).collect();
+    shuffle(&mut episodes, &mut rng);
+    let n_val = ((e as f64 * config.val_fraction).round() as usize).clamp(1, e - 1);
+    let (val_eps, train_eps) = episodes.split_at(n_val);
+    let train_rows = rows_of(demos, train_eps);
+    let val_rows = rows_of(demos, val_eps);
+
+    let spec = ActorSpec {
+        obs_dim: demos.obs_dim(),
+        action_space: demos.meta.action_space.clone(),
+        hidden: config.hidden.clone(),
+        activation: config.activation,
+    };
+    let actor = Actor::new(spec, &mut rng)?;
+    let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));
+    let dev = nn::device();
+    let n = demos.len();
+    let obs = Tensor::from_slice(&demos.obs, (n, demos.obs_dim()), &dev)?;
+    let acts: Vec<u32> = demos.actions.iter().map(|&a| a as u32).collect();
+    let acts = Tensor::from_vec(acts, n, &dev)?;
+    let val_idx = Tensor::from_slice(&val_rows, val_rows.len(), &dev)?;
+    let (val_obs, val_acts) = (
+        obs.index_select(&val_idx, 0)?,
+        acts.index_select(&val_idx, 0)?,
+    );
+
+    let mut best = (f64::INFINITY, 0usize, actor.params.snapshot()?);
+    let mut order = train_rows.clone();
+    let mut epochs = 0;
+    for epoch in 1..=config.max_epochs {
+        epochs = epoch;
+        shuffle(&mut order, &mut rng);
+        let mut train_loss = 0.0;
+        let mut batches = 0usize;
+        for chunk in order.chunks(config.batch_size) {
+            let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
+            let ev = actor.evaluate(&obs.index_select(&idx, 0)?, &acts.index_select(&idx, 0)?)?;
+            let loss = ev.log_prob.mean_all()?.neg()?;
+            let l = loss.to_scalar::<f32>()? as f64;
+            if !l.is_finite() {
+                return Err(Error::NonFinite(format!("BC loss at epoch {epoch}")));
+            }
+            opt.step(&loss.backward()?)?;
+            train_loss += l;
+            batches += 1;
+        }
+        let logits = actor.logits(&val_obs)?;
+        let val_loss = actor
+            .evaluate(&val_obs, &val_acts)?
+            .log_prob
+            .mean_all()?
+            .neg()?;
+        let val_loss = val_loss.to_scalar::<f32>()? as f64;
+        let pred = logits.argmax(1)?.to_vec1::<u32>()?;
+        let truth = val_acts.to_vec1::<u32>()?;
+        let acc =
+            pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64;
+        let mut row = Row::default();
+        row.push("epoch", epoch as f64);
+        row.push("train_loss", train_loss / batches.max(1) as f64);
+        row.push("val_loss", val_loss);
+        row.push("val_accuracy", acc);
+        on_epoch(&row)?;
+        if val_loss < best.0 {
+            best = (val_loss, epoch, actor.params.snapshot()?);
+        } else if epoch - best.1 >= config.patience {
+            break;
+        }
+    }
+    actor.params.copy_from(&best.2)?;
+    Ok((
+        actor,
+        BcReport {
+            epochs,
+            best_epoch: best.1,
+            best_val_loss: best.0,
+            train_episodes: train_eps.len(),
+            val_episodes: val_eps.len(),
+        },
+    ))
+}

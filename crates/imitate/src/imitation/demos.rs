@@ -1,0 +1,372 @@
+//! Expert demonstrations in `.npz` files that `numpy.load` opens.
+//!
+//! | array | dtype | shape | meaning |
+//! |---|---|---|---|
+//! | `obs` | float32 | (N, obs_dim) | observation before each step |
+//! | `actions` | int64 | (N,) | discrete action taken |
+//! | `rewards` | float32 | (N,) | environment reward |
+//! | `next_obs` | float32 | (N, obs_dim) | observation after the step (the final one at an episode's end) |
+//! | `terminated` | bool | (N,) | the episode reached a terminal state at this step |
+//! | `truncated` | bool | (N,) | the episode was cut by the time limit at this step |
+//! | `episode_returns` | float64 | (E,) | return of each episode |
+//! | `episode_lengths` | int64 | (E,) | length of each episode; transitions are stored episode after episode |
+//! | `metadata` | uint8 | (bytes,) | UTF-8 JSON [`DemoMeta`]: `json.loads(d["metadata"].tobytes())` |
+
+use crate::eval::Episodes;
+use crate::{Error, Result};
+use imitate_envs::Space;
+use ndarray::{Array1, Array2};
+use ndarray_npy::{NpzReader, NpzWriter};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Version of the file layout above.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What the `metadata` array says.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoMeta {
+    /// File layout version.
+    pub format_version: u32,
+    /// Gymnasium id of the environment.
+    pub env_id: String,
+    /// Observation width.
+    pub obs_dim: usize,
+    /// The environment's action space.
+    pub action_space: Space,
+    /// Mean return of the demonstrations' episodes: the expert's score (normalised 1.0).
+    pub expert_return: f64,
+    /// Standard deviation of those returns.
+    pub expert_return_std: f64,
+    /// Seed of the first episode (episode `k` was reset with `seed + k`).
+    pub seed: u64,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Whether the expert acted greedily.
+    pub deterministic: bool,
+    /// Directory of the expert policy.
+    pub expert: Option<PathBuf>,
+    /// Version of `imitate` that wrote the file.
+    pub imitate_version: String,
+}
+
+/// A set of expert episodes, stored flat.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demonstrations {
+    /// Metadata.
+    pub meta: DemoMeta,
+    /// `(N, obs_dim)` row-major.
+    pub obs: Vec<f32>,
+    /// `(N,)`.
+    pub actions: Vec<i64>,
+    /// `(N,)`.
+    pub rewards: Vec<f32>,
+    /// `(N, obs_dim)` row-major.
+    pub next_obs: Vec<f32>,
+    /// `(N,)`.
+    pub terminated: Vec<bool>,
+    /// `(N,)`.
+    pub truncated: Vec<bool>,
+    /// `(E,)`.
+    pub episode_returns: Vec<f64>,
+    /// `(E,)`.
+    pub episode_lengths: Vec<i64>,
+}
+
+impl Demonstrations {
+    /// Builds demonstrations from recorded episodes.
+    pub fn from_episodes(
+        eps: &Episodes,
+        env_id: &str,
+        obs_dim: usize,
+        action_space: Space,
+        seed: u64,
+        deterministic: bool,
+        expert: Option<PathBuf>,
+    ) -> Self {
+        let mut d = Demonstrations {
+            meta: DemoMeta {
+                format_version: FORMAT_VERSION,
+                env_id: env_id.into(),
+                obs_dim,
+                action_space,
+                expert_return: 0.0,
+                expert_return_std: 0.0,
+                seed,
+                episodes: eps.transitions.len(),
+                deterministic,
+                expert,
+                imitate_version: crate::VERSION.into(),
+            },
+            obs: vec![],
+            actions: vec![],
+            rewards: vec![],
+            next_obs: vec![],
+            terminated: vec![],
+            truncated: vec![],
+            episode_returns: eps.returns.clone(),
+            episode_lengths: eps.lengths.iter().map(|&l| l as i64).collect(),
+        };
+        for ep in &eps.transitions {
+            for t in ep {
+                d.obs.extend_from_slice(&t.obs);
+                d.actions.push(t.action as i64);
+                d.rewards.push(t.reward as f32);
+                d.next_obs.extend_from_slice(&t.next_obs);
+                d.terminated.push(t.terminated);
+                d.truncated.push(t.truncated);
+            }
+        }
+        let (m, s) = crate::eval::mean_std(&eps.returns);
+        d.meta.expert_return = m;
+        d.meta.expert_return_std = s;
+        d
+    }
+
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Whether there are no transitions.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.meta.obs_dim
+    }
+
+    /// `(start, end)` transition ranges of each episode.
+    pub fn episode_ranges(&self) -> Vec<(usize, usize)> {
+        let mut start = 0;
+        self.episode_lengths
+            .iter()
+            .map(|&l| {
+                let r = (start, start + l as usize);
+                start += l as usize;
+                r
+            })
+            .collect()
+    }
+
+    /// Writes the `.npz` atomically (to a temporary file renamed into place).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let n = self.len();
+        let d = self.obs_dim();
+        let err = |e: &dyn std::fmt::Display| Error::bad_file(path, format!("cannot write: {e}"));
+        let meta = serde_json::to_vec(&self.meta).map_err(|e| err(&e))?;
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = NpzWriter::new(&mut buf);
+            let obs = Array2::from_shape_vec((n, d), self.obs.clone()).map_err(|e| err(&e))?;
+            let next =
+                Array2::from_shape_vec((n, d), self.next_obs.clone()).map_err(|e| err(&e))?;
+            w.add_array("obs", &obs).map_err(|e| err(&e))?;
+            w.add_array("actions", &Array1::from(self.actions.clone()))
+                .map_err(|e| err(&e))?;
+            w.add_array("rewards", &Array1::from(self.rewards.clone()))
+                .map_err(|e| err(&e))?;
+            w.add_array("next_obs", &next).map_err(|e| err(&e))?;
+            w.add_array("terminated", &Array1::from(self.terminated.clone()))
+                .map_err(|e| err(&e))?;
+            w.add_array("truncated", &Array1::from(self.truncated.clone()))
+                .map_err(|e| err(&e))?;
+            w.add_array(
+                "episode_returns",
+                &Array1::from(self.episode_returns.clone()),
+            )
+            .map_err(|e| err(&e))?;
+            w.add_array(
+                "episode_lengths",
+                &Array1::from(self.episode_lengths.clone()),
+            )
+            .map_err(|e| err(&e))?;
+            w.add_array("metadata", &Array1::from(meta))
+                .map_err(|e| err(&e))?;
+            w.finish().map_err(|e| err(&e))?;
+        }
+        crate::io::write_atomic(path, &buf.into_inner())
+    }
+
+    /// Reads and validates a `.npz`: every array present with the documented dtype and shape,
+    /// consistent lengths, finite values, actions inside the action space, at least one episode.
+    /// With `expect_env`, the file must be for that environment. Errors name the file and field.
+    pub fn load(path: &Path, expect_env: Option<&str>) -> Result<Self> {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let bad = |msg: String| Error::bad_file(path, msg);
+        let mut z = NpzReader::new(file)
+            .map_err(|e| bad(format!("not a readable .npz (zip) file: {e}")))?;
+        let names = z.names().map_err(|e| bad(format!("corrupt .npz: {e}")))?;
+        for want in [
+            "obs",
+            "actions",
+            "rewards",
+            "next_obs",
+            "terminated",
+            "truncated",
+            "episode_returns",
+            "episode_lengths",
+            "metadata",
+        ] {
+            if !names.iter().any(|n| n == want) {
+                return Err(bad(format!(
+                    "missing array `{want}` (found: {})",
+                    names.join(", ")
+                )));
+            }
+        }
+        macro_rules! read {
+            ($name:literal, $t:ty, $dim:ty, $what:literal) => {
+                z.by_name::<ndarray::OwnedRepr<$t>, $dim>($name)
+                    .map_err(|e| bad(format!("array `{}` must be {} ({e})", $name, $what)))?
+            };
+        }
+        let meta_bytes = read!("metadata", u8, ndarray::Ix1, "uint8 bytes of JSON");
+        let meta: DemoMeta = serde_json::from_slice(&meta_bytes.to_vec())
+            .map_err(|e| bad(format!("array `metadata` is not valid metadata JSON: {e}")))?;
+        if meta.format_version != FORMAT_VERSION {
+            return Err(bad(format!(
+                "metadata field `format_version` is {}, this version reads {FORMAT_VERSION}",
+                meta.format_version
+            )));
+        }
+        if let Some(env) = expect_env {
+            if meta.env_id != env {
+                return Err(bad(format!(
+                    "metadata field `env_id`: demonstrations are for `{}`, not `{env}`",
+                    meta.env_id
+                )));
+            }
+        }
+        let obs = read!("obs", f32, ndarray::Ix2, "float32 of shape (N, obs_dim)");
+        let next_obs = read!(
+            "next_obs",
+            f32,
+            ndarray::Ix2,
+            "float32 of shape (N, obs_dim)"
+        );
+        let actions = read!("actions", i64, ndarray::Ix1, "int64 of shape (N,)");
+        let rewards = read!("rewards", f32, ndarray::Ix1, "float32 of shape (N,)");
+        let terminated = read!("terminated", bool, ndarray::Ix1, "bool of shape (N,)");
+        let truncated = read!("truncated", bool, ndarray::Ix1, "bool of shape (N,)");
+        let episode_returns = read!(
+            "episode_returns",
+            f64,
+            ndarray::Ix1,
+            "float64 of shape (E,)"
+        );
+        let episode_lengths = read!("episode_lengths", i64, ndarray::Ix1, "int64 of shape (E,)");
+
+        let n = actions.len();
+        if n == 0 || episode_lengths.is_empty() {
+            return Err(bad(
+                "the dataset is empty: no transitions or no episodes".into()
+            ));
+        }
+        for (name, arr) in [("obs", &obs), ("next_obs", &next_obs)] {
+            if arr.dim() != (n, meta.obs_dim) {
+                return Err(bad(format!(
+                    "array `{name}` has shape {:?}, expected ({n}, {}) (N from `actions`, obs_dim from metadata)",
+                    arr.shape(),
+                    meta.obs_dim
+                )));
+            }
+        }
+        for (name, len) in [
+            ("rewards", rewards.len()),
+            ("terminated", terminated.len()),
+            ("truncated", truncated.len()),
+        ] {
+            if len != n {
+                return Err(bad(format!(
+                    "array `{name}` has {len} entries, `actions` has {n}"
+                )));
+            }
+        }
+        if episode_returns.len() != episode_lengths.len() {
+            return Err(bad(format!(
+                "array `episode_returns` has {} entries, `episode_lengths` has {}",
+                episode_returns.len(),
+                episode_lengths.len()
+            )));
+        }
+        if let Some(l) = episode_lengths.iter().find(|&&l| l <= 0) {
+            return Err(bad(format!(
+                "array `episode_lengths` holds a non-positive length {l}"
+            )));
+        }
+        let total: i64 = episode_lengths.iter().sum();
+        if total as usize != n {
+            return Err(bad(format!(
+                "array `episode_lengths` sums to {total}, but there are {n} transitions"
+            )));
+        }
+        let check_finite = |name: &str, it: &mut dyn Iterator<Item = f64>| -> Result<()> {
+            if let Some((i, v)) = it.enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(bad(format!("array `{name}` holds {v} at flat index {i}")));
+            }
+            Ok(())
+        };
+        check_finite("obs", &mut obs.iter().map(|&x| x as f64))?;
+        check_finite("next_obs", &mut next_obs.iter().map(|&x| x as f64))?;
+        check_finite("rewards", &mut rewards.iter().map(|&x| x as f64))?;
+        check_finite("episode_returns", &mut episode_returns.iter().copied())?;
+        match &meta.action_space {
+            Space::Discrete { n: k } => {
+                if let Some((i, a)) = actions
+                    .iter()
+                    .enumerate()
+                    .find(|(_, &a)| a < 0 || a >= *k as i64)
+                {
+                    return Err(bad(format!(
+                        "array `actions` holds {a} at index {i}, outside Discrete({k})"
+                    )));
+                }
+            }
+            Space::Box { .. } => {
+                return Err(bad(
+                    "metadata field `action_space`: Box actions are not supported yet".into(),
+                ))
+            }
+        }
+        let d = Demonstrations {
+            meta,
+            obs: obs.iter().copied().collect(),
+            actions: actions.to_vec(),
+            rewards: rewards.to_vec(),
+            next_obs: next_obs.iter().copied().collect(),
+            terminated: terminated.to_vec(),
+            truncated: truncated.to_vec(),
+            episode_returns: episode_returns.to_vec(),
+            episode_lengths: episode_lengths.to_vec(),
+        };
+        for (k, (s, e)) in d.episode_ranges().into_iter().enumerate() {
+            if d.terminated[s..e - 1]
+                .iter()
+                .chain(&d.truncated[s..e - 1])
+                .any(|&x| x)
+            {
+                return Err(bad(format!(
+                    "episode {k} ends before its recorded length (`terminated`/`truncated` set inside it)"
+                )));
+            }
+        }
+        Ok(d)
+    }
+
+    /// Checks that these demonstrations fit an environment's spaces.
+    pub fn check_env(&self, obs_dim: usize, action_space: &Space, path: &Path) -> Result<()> {
+        if self.meta.obs_dim != obs_dim || &self.meta.action_space != action_space {
+            return Err(Error::bad_file(
+                path,
+                format!(
+                    "metadata: observation width {} / action space {:?} do not match `{}` ({} / {:?})",
+                    self.meta.obs_dim, self.meta.action_space, self.meta.env_id, obs_dim, action_space
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,190 @@
+//! Adam (Kingma & Ba, 2014) with gradient-norm clipping and a saveable state.
+//!
+//! candle-nn's `AdamW` keeps its moments private (so a checkpoint could not resume it exactly)
+//! and defaults to weight decay 0.01; this is plain Adam, as `torch.optim.Adam`.
+
+use super::ParamStore;
+use crate::{Error, Result};
+use candle_core::backprop::GradStore;
+use candle_core::{Tensor, Var};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Adam's hyperparameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AdamConfig {
+    /// Step size.
+    pub lr: f64,
+    /// First-moment decay.
+    pub beta1: f64,
+    /// Second-moment decay.
+    pub beta2: f64,
+    /// Denominator guard.
+    pub eps: f64,
+    /// Rescale the gradient when its global L2 norm exceeds this.
+    pub max_grad_norm: Option<f64>,
+}
+
+impl AdamConfig {
+    /// `torch.optim.Adam` defaults with the given learning rate.
+    pub fn with_lr(lr: f64) -> Self {
+        Self {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            max_grad_norm: None,
+        }
+    }
+}
+
+/// What one optimiser step saw.
+#[derive(Debug, Clone, Default)]
+pub struct StepStats {
+    /// Global gradient L2 norm before clipping.
+    pub grad_norm: f64,
+    /// Per-layer gradient L2 norms (weight and bias together), by layer name.
+    pub layer_norms: Vec<(String, f64)>,
+}
+
+/// Adam over the variables of one [`ParamStore`].
+pub struct Adam {
+    /// Hyperparameters; `lr` may be changed between steps (annealing).
+    pub config: AdamConfig,
+    params: Vec<(String, Var)>,
+    m: Vec<Vec<f32>>,
+    v: Vec<Vec<f32>>,
+    t: u64,
+}
+
+impl Adam {
+    /// An optimiser over every variable of `store`.
+    pub fn new(store: &ParamStore, config: AdamConfig) -> Self {
+        let params: Vec<(String, Var)> =
+            store.vars().map(|(k, v)| (k.clone(), v.clone())).collect();
+        let m = params
+            .iter()
+            .map(|(_, v)| vec![0.0; v.elem_count()])
+            .collect();
+        let v = params
+            .iter()
+            .map(|(_, v)| vec![0.0; v.elem_count()])
+            .collect();
+        Self {
+            config,
+            params,
+            m,
+            v,
+            t: 0,
+        }
+    }
+
+    /// One update from the gradients in `grads`. Variables without a gradient are left alone.
+    /// A non-finite gradient is an error and leaves every parameter untouched.
+    pub fn step(&mut self, grads: &GradStore) -> Result<StepStats> {
+        let mut gs: Vec<Option<Vec<f32>>> = Vec::with_capacity(self.params.len());
+        let mut sq = 0.0f64;
+        let mut layers: Vec<(String, f64)> = Vec::new();
+        for (name, var) in &self.params {
+            let g = match grads.get(var.as_tensor()) {
+                Some(g) => g.flatten_all()?.to_vec1::<f32>()?,
+                None => {
+                    gs.push(None);
+                    continue;
+                }
+            };
+            let s: f64 = g.iter().map(|&x| (x as f64) * (x as f64)).sum();
+            if !s.is_finite() {
+                return Err(Error::NonFinite(format!("gradient of `{name}`")));
+            }
+            sq += s;
+            let layer = name.rsplit_once('.').map_or(name.as_str(), |(l, _)| l);
+            match layers.last_mut() {
+                Some((l, acc)) if l == layer => *acc += s,
+                _ => layers.push((layer.to_string(), s)),
+            }
+            gs.push(Some(g));
+        }
+        let grad_norm = sq.sqrt();
+        let scale = match self.config.max_grad_norm {
+            Some(max) if grad_norm > max => (max / (grad_norm + 1e-6)) as f32,
+            _ => 1.0,
+        };
+        self.t += 1;
+        let c = &self.config;
+        let bc1 = 1.0 - c.beta1.powi(self.t as i32);
+        let bc2 = 1.0 - c.beta2.powi(self.t as i32);
+        let step_size = (c.lr / bc1) as f32;
+        let bc2_sqrt = bc2.sqrt() as f32;
+        let (b1, b2, eps) = (c.beta1 as f32, c.beta2 as f32, c.eps as f32);
+        for (i, g) in gs.into_iter().enumerate() {
+            let Some(g) = g else { continue };
+            let var = &self.params[i].1;
+            let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let (m, v) = (&mut self.m[i], &mut self.v[i]);
+            for j in 0..p.len() {
+                let gj = g[j] * scale;
+                m[j] = b1 * m[j] + (1.0 - b1) * gj;
+                v[j] = b2 * v[j] + (1.0 - b2) * gj * gj;
+                // torch.optim.Adam: p -= lr/bc1 * m / (sqrt(v)/sqrt(bc2) + eps)
+                p[j] -= step_size * m[j] / (v[j].sqrt() / bc2_sqrt + eps);
+            }
+            var.set(&Tensor::from_vec(p, var.dims(), var.device())?)?;
+        }
+        Ok(StepStats {
+            grad_norm,
+            layer_norms: layers.into_iter().map(|(l, s)| (l, s.sqrt())).collect(),
+        })
+    }
+
+    /// Number of steps taken.
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+
+    /// The moments as tensors keyed `prefix{m|v}.name`, for checkpoints.
+    pub fn state_tensors(&self, prefix: &str) -> Result<HashMap<String, Tensor>> {
+        let mut out = HashMap::new();
+        for (i, (name, var)) in self.params.iter().enumerate() {
+            let dev = var.device();
+            out.insert(
+                format!("{prefix}m.{name}"),
+                Tensor::from_slice(&self.m[i], var.dims(), dev)?,
+            );
+            out.insert(
+                format!("{prefix}v.{name}"),
+                Tensor::from_slice(&self.v[i], var.dims(), dev)?,
+            );
+        }
+        Ok(out)
+    }
+
+    /// Restores moments saved by [`Adam::state_tensors`] and the step count `t`.
+    pub fn load_state(
+        &mut self,
+        map: &HashMap<String, Tensor>,
+        prefix: &str,
+        t: u64,
+        file: &Path,
+    ) -> Result<()> {
+        for (i, (name, var)) in self.params.iter().enumerate() {
+            for (kind, dst) in [("m", &mut self.m[i]), ("v", &mut self.v[i])] {
+                let key = format!("{prefix}{kind}.{name}");
+                let t = map
+                    .get(&key)
+                    .ok_or_else(|| Error::bad_file(file, format!("missing tensor `{key}`")))?;
+                let vals = t.flatten_all()?.to_vec1::<f32>()?;
+                if vals.len() != var.elem_count() {
+                    return Err(Error::bad_file(
+                        file,
+                        format!("tensor `{key}` has the wrong size"),
+                    ));
+                }
+                *dst = vals;
+            }
+        }
+        self.t = t;
+        Ok(())
+    }
+}

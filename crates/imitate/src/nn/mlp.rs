@@ -1,0 +1,101 @@
+//! Multi-layer perceptrons.
+
+use super::ParamStore;
+use crate::Result;
+use candle_core::{Module, Tensor};
+use candle_nn::Linear;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Hidden-layer non-linearity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// `tanh`, the default of Stable-Baselines3's PPO policies.
+    Tanh,
+    /// `relu`, as in the paper's reference code.
+    Relu,
+}
+
+/// Shape of an MLP: `input -> hidden[0] -> ... -> output`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MlpSpec {
+    /// Input width.
+    pub input: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Output width.
+    pub output: usize,
+    /// Hidden non-linearity.
+    pub activation: Activation,
+}
+
+/// A fully connected network with `activation` after every hidden layer.
+#[derive(Clone)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+    activation: Activation,
+    layer_names: Vec<String>,
+}
+
+impl Mlp {
+    /// Creates the layers `prefix.l{i}.weight|bias` in `store`, initialised as PyTorch's
+    /// `nn.Linear` (uniform in `±1/sqrt(fan_in)`); the output layer's weights are scaled by
+    /// `out_gain` (0.01 for policy heads, as CleanRL's small-gain output initialisation).
+    pub fn new(
+        store: &mut ParamStore,
+        prefix: &str,
+        spec: &MlpSpec,
+        out_gain: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self> {
+        let mut widths = vec![spec.input];
+        widths.extend(&spec.hidden);
+        widths.push(spec.output);
+        let mut layers = Vec::new();
+        let mut layer_names = Vec::new();
+        let last = widths.len() - 2;
+        for i in 0..widths.len() - 1 {
+            let (fan_in, fan_out) = (widths[i], widths[i + 1]);
+            let bound = 1.0 / (fan_in as f64).sqrt();
+            let gain = if i == last { out_gain } else { 1.0 };
+            let name = format!("{prefix}.l{i}");
+            let w = store.uniform(
+                &format!("{name}.weight"),
+                &[fan_out, fan_in],
+                bound,
+                gain,
+                rng,
+            )?;
+            let b = store.uniform(&format!("{name}.bias"), &[fan_out], bound, gain, rng)?;
+            layers.push(Linear::new(w, Some(b)));
+            layer_names.push(name);
+        }
+        Ok(Self {
+            layers,
+            activation: spec.activation,
+            layer_names,
+        })
+    }
+
+    /// Applies the network to a `(batch, input)` tensor.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            h = layer.forward(&h)?;
+            if i < last {
+                h = match self.activation {
+                    Activation::Tanh => h.tanh()?,
+                    Activation::Relu => h.relu()?,
+                };
+            }
+        }
+        Ok(h)
+    }
+
+    /// Layer names (`prefix.l0`, ...), whose `.weight` and `.bias` are in the store.
+    pub fn layer_names(&self) -> &[String] {
+        &self.layer_names
+    }
+}

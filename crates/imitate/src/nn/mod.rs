@@ -1,0 +1,16 @@
+//! Small neural-network building blocks on candle: seeded parameters, MLPs, Adam.
+
+mod adam;
+mod mlp;
+mod params;
+
+pub use adam::{Adam, AdamConfig};
+pub use mlp::{Activation, Mlp, MlpSpec};
+pub use params::ParamStore;
+
+use candle_core::Device;
+
+/// All networks run on the CPU; candle's per-op overhead is amortised by batching.
+pub fn device() -> Device {
+    Device::Cpu
+}

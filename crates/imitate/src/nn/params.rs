@@ -1,0 +1,117 @@
+//! A named, ordered set of trainable variables with seeded initialisation.
+//!
+//! candle-nn's `VarMap` draws initial weights from candle's unseedable CPU generator; runs here
+//! must be reproducible from one seed, so parameters are drawn from the caller's generator.
+
+use crate::{Error, Result};
+use candle_core::{DType, Tensor, Var};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+/// Trainable variables by name, iterated in name order (so reductions over them are
+/// deterministic).
+#[derive(Default, Clone)]
+pub struct ParamStore {
+    vars: BTreeMap<String, Var>,
+}
+
+impl ParamStore {
+    /// An empty store.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a variable drawn uniformly from `[-bound, bound)`, scaled by `gain`.
+    pub fn uniform(
+        &mut self,
+        name: &str,
+        shape: &[usize],
+        bound: f64,
+        gain: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Tensor> {
+        let n: usize = shape.iter().product();
+        let data: Vec<f32> = (0..n)
+            .map(|_| ((rng.random::<f64>() * 2.0 - 1.0) * bound * gain) as f32)
+            .collect();
+        self.insert(name, Tensor::from_vec(data, shape, &super::device())?)
+    }
+
+    /// Adds a variable with the given initial value.
+    pub fn insert(&mut self, name: &str, init: Tensor) -> Result<Tensor> {
+        let var = Var::from_tensor(&init.to_dtype(DType::F32)?)?;
+        let t = var.as_tensor().clone();
+        self.vars.insert(name.to_string(), var);
+        Ok(t)
+    }
+
+    /// The variables in name order.
+    pub fn vars(&self) -> impl Iterator<Item = (&String, &Var)> {
+        self.vars.iter()
+    }
+
+    /// Number of scalar parameters.
+    pub fn num_params(&self) -> usize {
+        self.vars.values().map(|v| v.elem_count()).sum()
+    }
+
+    /// Current values, keyed `prefix + name`.
+    pub fn tensors(&self, prefix: &str) -> HashMap<String, Tensor> {
+        self.vars
+            .iter()
+            .map(|(k, v)| (format!("{prefix}{k}"), v.as_tensor().clone()))
+            .collect()
+    }
+
+    /// Overwrites every variable from `map[prefix + name]`, checking that all are present
+    /// with the same shape. `file` names the source in errors.
+    pub fn load(&self, map: &HashMap<String, Tensor>, prefix: &str, file: &Path) -> Result<()> {
+        for (k, var) in &self.vars {
+            let key = format!("{prefix}{k}");
+            let t = map
+                .get(&key)
+                .ok_or_else(|| Error::bad_file(file, format!("missing tensor `{key}`")))?;
+            if t.dims() != var.dims() {
+                return Err(Error::bad_file(
+                    file,
+                    format!(
+                        "tensor `{key}` has shape {:?}, the network needs {:?}",
+                        t.dims(),
+                        var.dims()
+                    ),
+                ));
+            }
+            let t = t.to_dtype(DType::F32)?;
+            let values = t.flatten_all()?.to_vec1::<f32>()?;
+            if values.iter().any(|x| !x.is_finite()) {
+                return Err(Error::bad_file(
+                    file,
+                    format!("tensor `{key}` holds NaN or infinite values"),
+                ));
+            }
+            var.set(&t)?;
+        }
+        Ok(())
+    }
+
+    /// Copies every value from `other` (same names and shapes), e.g. to restore best weights.
+    pub fn copy_from(&self, other: &ParamStore) -> Result<()> {
+        for (k, var) in &self.vars {
+            if let Some(src) = other.vars.get(k) {
+                var.set(&src.as_tensor().copy()?)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A deep copy with independent storage.
+    pub fn snapshot(&self) -> Result<ParamStore> {
+        let mut out = ParamStore::new();
+        for (k, v) in &self.vars {
+            out.insert(k, v.as_tensor().copy()?)?;
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,561 @@
+//! The jobs a user runs, each end to end: train an expert, record demonstrations, train BC or
+//! GAIL, evaluate, and the whole CartPole pipeline. The CLI is a thin layer over these.
+
+use crate::eval::{self, EvalSummary};
+use crate::imitation::bc::{train_bc, BcConfig, BcReport};
+use crate::imitation::gail::{Gail, GailConfig};
+use crate::imitation::Demonstrations;
+use crate::policy::{Actor, PolicyMeta};
+use crate::rl::{Ppo, PpoConfig};
+use crate::run::{self, Row, RunDir, Trainer};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a job reports while it runs (for progress bars).
+#[derive(Debug, Clone, Copy)]
+pub struct Tick {
+    /// Work done (environment steps, or epochs for BC).
+    pub done: u64,
+    /// Work planned.
+    pub total: u64,
+    /// Latest mean training return, or BC's validation loss.
+    pub latest: Option<f64>,
+}
+
+/// A progress sink.
+pub type OnTick<'a> = &'a mut dyn FnMut(Tick);
+
+/// How to open the output directory.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OutputMode {
+    /// Overwrite a run that is there.
+    pub force: bool,
+    /// Continue the run that is there from its checkpoint.
+    pub resume: bool,
+}
+
+/// The resolved configuration of `imitate expert`, saved as the run's `config.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpertConfig {
+    /// Gymnasium id.
+    pub env_id: String,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Environment-step budget.
+    pub total_steps: u64,
+    /// Episodes of the final evaluation (greedy actions, seeds `10_000 + k`).
+    pub eval_episodes: usize,
+    /// Iterations between checkpoints.
+    pub checkpoint_every: u64,
+    /// The learner.
+    pub ppo: PpoConfig,
+    /// Version of `imitate` that ran it.
+    pub imitate_version: String,
+}
+
+/// Seed offset of evaluations made at the end of training, so they never reuse training seeds.
+pub const FINAL_EVAL_SEED: u64 = 10_000;
+
+/// What a training job produced.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainOutcome {
+    /// Run directory.
+    pub dir: PathBuf,
+    /// Environment steps used.
+    pub env_steps: u64,
+    /// Wall-clock seconds of training.
+    pub wall_seconds: f64,
+    /// Final evaluation.
+    pub eval: EvalSummary,
+}
+
+fn env_steps_tick(on_tick: OnTick<'_>) -> impl FnMut(&run::Progress<'_>) + '_ {
+    move |p| {
+        on_tick(Tick {
+            done: p.env_steps,
+            total: p.total_steps,
+            latest: p.row.get("ep_return_mean").filter(|v| v.is_finite()),
+        })
+    }
+}
+
+/// Trains a PPO expert on the environment's reward and saves it (with its evaluation) in `out`.
+pub fn train_expert(
+    config: ExpertConfig,
+    out: &Path,
+    mode: OutputMode,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
+    let run = RunDir::open(out, mode.force, mode.resume)?;
+    let config = if mode.resume {
+        run.read_config()?
+    } else {
+        config
+    };
+    run.write_config(&config)?;
+    let mut ppo = Ppo::new(
+        &config.env_id,
+        config.ppo.clone(),
+        config.seed,
+        config.total_steps,
+    )?;
+    let (_, wall) = run::train(
+        &mut ppo,
+        &run,
+        config.total_steps,
+        config.checkpoint_every,
+        mode.resume,
+        &mut env_steps_tick(on_tick),
+    )?;
+    let summary = eval::evaluate(
+        &ppo.actor,
+        &config.env_id,
+        config.eval_episodes,
+        FINAL_EVAL_SEED,
+        true,
+    )?;
+    let meta = PolicyMeta {
+        env_id: config.env_id.clone(),
+        spec: ppo.actor.spec.clone(),
+        algo: "ppo".into(),
+        seed: config.seed,
+        env_steps: ppo.env_steps,
+        wall_seconds: wall,
+        expert_return: Some(summary.mean_return),
+        eval_return: Some(summary.mean_return),
+        imitate_version: crate::VERSION.into(),
+        source: Some(out.to_path_buf()),
+    };
+    ppo.actor.save(out, &meta)?;
+    Ok(TrainOutcome {
+        dir: out.to_path_buf(),
+        env_steps: ppo.env_steps,
+        wall_seconds: wall,
+        eval: summary,
+    })
+}
+
+/// Records `episodes` episodes of the policy in `expert` (greedy unless `stochastic`),
+/// episode `k` seeded with `seed + k`, and writes them to `out` (refusing to overwrite unless
+/// `force`).
+pub fn record_demos(
+    expert: &Path,
+    episodes: usize,
+    seed: u64,
+    stochastic: bool,
+    out: &Path,
+    force: bool,
+) -> Result<Demonstrations> {
+    if out.exists() && !force {
+        return Err(Error::Config(format!(
+            "{} already exists; pass --force to overwrite it",
+            out.display()
+        )));
+    }
+    let (actor, meta) = Actor::load(expert)?;
+    let mut rng = rand::SeedableRng::seed_from_u64(seed ^ 0xde40);
+    let eps = eval::run_episodes(&meta.env_id, episodes, seed, true, &mut |obs| {
+        let r = if stochastic { Some(&mut rng) } else { None };
+        Ok(actor.act(obs, r)?.0)
+    })?;
+    let demos = Demonstrations::from_episodes(
+        &eps,
+        &meta.env_id,
+        actor.spec.obs_dim,
+        actor.spec.action_space.clone(),
+        seed,
+        !stochastic,
+        Some(expert.to_path_buf()),
+    );
+    demos.save(out)?;
+    Ok(demos)
+}
+
+/// Which imitation algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    /// Behaviour cloning.
+    Bc,
+    /// GAIL with a PPO learner.
+    Gail,
+}
+
+/// The resolved configuration of `imitate train`, saved as the run's `config.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The algorithm.
+    pub algo: Algo,
+    /// Gymnasium id.
+    pub env_id: String,
+    /// Demonstrations file.
+    pub demos: PathBuf,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Environment-step budget (BC uses none).
+    pub total_steps: u64,
+    /// Episodes of the final evaluation.
+    pub eval_episodes: usize,
+    /// Iterations between checkpoints.
+    pub checkpoint_every: u64,
+    /// BC's hyperparameters, for `algo = bc`.
+    pub bc: Option<BcConfig>,
+    /// GAIL's hyperparameters, for `algo = gail`.
+    pub gail: Option<GailConfig>,
+    /// Version of `imitate` that ran it.
+    pub imitate_version: String,
+}
+
+/// Loads demonstrations for `env_id` and checks them against the environment's spaces.
+pub fn load_demos_for(path: &Path, env_id: &str) -> Result<Demonstrations> {
+    let env = imitate_envs::make(env_id)?;
+    let demos = Demonstrations::load(path, Some(env_id))?;
+    demos.check_env(env.observation_space().flat_dim(), env.action_space(), path)?;
+    Ok(demos)
+}
+
+/// Trains BC or GAIL on demonstrations and saves the policy (with its evaluation) in `out`.
+pub fn train_imitation(
+    config: TrainConfig,
+    out: &Path,
+    mode: OutputMode,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
+    // Validate everything before touching the output directory.
+    let demos = load_demos_for(&config.demos, &config.env_id)?;
+    let run = RunDir::open(out, mode.force, mode.resume)?;
+    let config = if mode.resume {
+        run.read_config()?
+    } else {
+        config
+    };
+    run.write_config(&config)?;
+    let expert_return = demos.meta.expert_return;
+    let start = Instant::now();
+    let (actor, env_steps, wall) = match config.algo {
+        Algo::Bc => {
+            let bc = config.bc.clone().unwrap_or_default();
+            let max = bc.max_epochs as u64;
+            let (actor, report): (Actor, BcReport) =
+                train_bc(&demos, &bc, config.seed, &mut |row: &Row| {
+                    run.append_metrics(row)?;
+                    on_tick(Tick {
+                        done: row.get("epoch").unwrap_or(0.0) as u64,
+                        total: max,
+                        latest: row.get("val_loss"),
+                    });
+                    Ok(())
+                })?;
+            crate::io::write_json_atomic(&out.join("bc_report.json"), &report)?;
+            (actor, 0, start.elapsed().as_secs_f64())
+        }
+        Algo::Gail => {
+            let gail_cfg = config.gail.clone().unwrap_or_default();
+            let mut gail = Gail::new(
+                &config.env_id,
+                &demos,
+                gail_cfg,
+                config.seed,
+                config.total_steps,
+            )?;
+            let (_, wall) = run::train(
+                &mut gail,
+                &run,
+                config.total_steps,
+                config.checkpoint_every,
+                mode.resume,
+                &mut env_steps_tick(on_tick),
+            )?;
+            let steps = gail.env_steps();
+            (gail.ppo.actor, steps, wall)
+        }
+    };
+    let summary = eval::evaluate(
+        &actor,
+        &config.env_id,
+        config.eval_episodes,
+        FINAL_EVAL_SEED,
+        true,
+    )?;
+    let meta = PolicyMeta {
+        env_id: config.env_id.clone(),
+        spec: actor.spec.clone(),
+        algo: match config.algo {
+            Algo::Bc => "bc".into(),
+            Algo::Gail => "gail".into(),
+        },
+        seed: config.seed,
+        env_steps,
+        wall_seconds: wall,
+        expert_return: Some(expert_return),
+        eval_return: Some(summary.mean_return),
+        imitate_version: crate::VERSION.into(),
+        source: Some(config.demos.clone()),
+    };
+    actor.save(out, &meta)?;
+    Ok(TrainOutcome {
+        dir: out.to_path_buf(),
+        env_steps,
+        wall_seconds: wall,
+        eval: summary,
+    })
+}
+
+/// The answer of `imitate eval --json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// Gymnasium id.
+    pub env: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Seed of the first episode.
+    pub seed: u64,
+    /// Whether actions were greedy.
+    pub deterministic: bool,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Standard deviation of returns.
+    pub std_return: f64,
+    /// Mean episode length.
+    pub mean_length: f64,
+    /// The expert's return (from the demonstrations' metadata, via the policy's).
+    pub expert_return: f64,
+    /// The uniform random policy's mean return.
+    pub random_return: f64,
+    /// Episodes behind `random_return`.
+    pub random_episodes: usize,
+    /// `(mean - random) / (expert - random)`.
+    pub normalized_score: f64,
+    /// The policy directory.
+    pub policy: PathBuf,
+    /// How the policy was trained.
+    pub algo: String,
+}
+
+/// Evaluates the policy in `dir` and scales its score (expert = 1, random = 0). The expert's
+/// return is `expert_return` if given, else the policy's metadata (the demonstrations' figure).
+pub fn evaluate_policy(
+    dir: &Path,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+    expert_return: Option<f64>,
+    random_episodes: usize,
+) -> Result<EvalReport> {
+    let (actor, meta) = Actor::load(dir)?;
+    let expert_return = expert_return.or(meta.expert_return).ok_or_else(|| {
+        Error::bad_file(
+            dir.join(crate::policy::POLICY_META),
+            "field `expert_return` is empty; pass --expert-return",
+        )
+    })?;
+    let s = eval::evaluate(&actor, &meta.env_id, episodes, seed, deterministic)?;
+    let random = eval::random_baseline(
+        &meta.env_id,
+        random_episodes.max(100),
+        seed,
+        &eval::cache_dir(),
+    )?;
+    Ok(EvalReport {
+        env: meta.env_id.clone(),
+        episodes,
+        seed,
+        deterministic,
+        mean_return: s.mean_return,
+        std_return: s.std_return,
+        mean_length: s.mean_length,
+        expert_return,
+        random_return: random.mean_return,
+        random_episodes: random.episodes,
+        normalized_score: eval::normalized_score(s.mean_return, expert_return, random.mean_return),
+        policy: dir.to_path_buf(),
+        algo: meta.algo,
+    })
+}
+
+/// Settings of the whole pipeline (`imitate pipeline`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PipelineConfig {
+    /// Gymnasium id.
+    pub env_id: String,
+    /// Seed of the expert, the demonstrations and the learners.
+    pub seed: u64,
+    /// PPO steps for the expert.
+    pub expert_steps: u64,
+    /// Expert episodes recorded.
+    pub demo_episodes: usize,
+    /// GAIL's environment-step budget.
+    pub gail_steps: u64,
+    /// Evaluation episodes per policy.
+    pub eval_episodes: usize,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        Self {
+            env_id: "CartPole-v1".into(),
+            seed: 0,
+            expert_steps: 150_000,
+            demo_episodes: 50,
+            gail_steps: 200_000,
+            eval_episodes: 100,
+        }
+    }
+}
+
+/// What the pipeline produced, also written to `OUT/summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PipelineSummary {
+    /// The settings.
+    pub config: PipelineConfig,
+    /// Evaluation of the expert, BC and GAIL, in that order.
+    pub results: Vec<EvalReport>,
+    /// Wall-clock seconds of each stage: expert, demos, bc, gail, eval.
+    pub stage_seconds: Vec<(String, f64)>,
+    /// The learning-curve plot.
+    pub plot: PathBuf,
+}
+
+/// Runs expert -> demonstrations -> BC -> GAIL -> evaluation -> plot in `out`.
+/// `on_stage` is told each stage's name before it starts.
+pub fn run_pipeline(
+    config: &PipelineConfig,
+    out: &Path,
+    force: bool,
+    on_stage: &mut dyn FnMut(&str),
+    on_tick: OnTick<'_>,
+) -> Result<PipelineSummary> {
+    let mode = OutputMode {
+        force,
+        resume: false,
+    };
+    if out.join("summary.json").exists() && !force {
+        return Err(Error::RunExists(out.to_path_buf()));
+    }
+    let mut stages = Vec::new();
+    let timed = |name: &str, stages: &mut Vec<(String, f64)>, t: Instant| {
+        stages.push((name.to_string(), t.elapsed().as_secs_f64()));
+    };
+    let (expert_dir, demos_path) = (out.join("expert"), out.join("demos.npz"));
+    let (bc_dir, gail_dir) = (out.join("bc"), out.join("gail"));
+
+    on_stage("expert (PPO)");
+    let t = Instant::now();
+    let expert_cfg = ExpertConfig {
+        env_id: config.env_id.clone(),
+        seed: config.seed,
+        total_steps: config.expert_steps,
+        eval_episodes: 50,
+        checkpoint_every: 50,
+        ppo: PpoConfig::default(),
+        imitate_version: crate::VERSION.into(),
+    };
+    train_expert(expert_cfg, &expert_dir, mode, &mut *on_tick)?;
+    timed("expert", &mut stages, t);
+
+    on_stage("demonstrations");
+    let t = Instant::now();
+    record_demos(
+        &expert_dir,
+        config.demo_episodes,
+        config.seed,
+        false,
+        &demos_path,
+        force,
+    )?;
+    timed("demos", &mut stages, t);
+
+    let base = TrainConfig {
+        algo: Algo::Bc,
+        env_id: config.env_id.clone(),
+        demos: demos_path.clone(),
+        seed: config.seed,
+        total_steps: config.gail_steps,
+        eval_episodes: config.eval_episodes,
+        checkpoint_every: 50,
+        bc: Some(BcConfig::default()),
+        gail: None,
+        imitate_version: crate::VERSION.into(),
+    };
+    on_stage("behaviour cloning");
+    let t = Instant::now();
+    train_imitation(base.clone(), &bc_dir, mode, &mut *on_tick)?;
+    timed("bc", &mut stages, t);
+
+    on_stage("GAIL");
+    let t = Instant::now();
+    let gail_cfg = TrainConfig {
+        algo: Algo::Gail,
+        bc: None,
+        gail: Some(GailConfig::default()),
+        ..base
+    };
+    train_imitation(gail_cfg, &gail_dir, mode, &mut *on_tick)?;
+    timed("gail", &mut stages, t);
+
+    on_stage("evaluation");
+    let t = Instant::now();
+    let results = [&expert_dir, &bc_dir, &gail_dir]
+        .iter()
+        .map(|d| evaluate_policy(d, config.eval_episodes, 1, true, None, 100))
+        .collect::<Result<Vec<_>>>()?;
+    timed("eval", &mut stages, t);
+
+    let plot = out.join("learning_curves.png");
+    let curve = read_curve(&gail_dir.join(run::METRICS), "ep_return_mean")?;
+    let (expert, bc, gail) = (&results[0], &results[1], &results[2]);
+    crate::plot::learning_curves(
+        &plot,
+        &format!(
+            "{}: GAIL from {} expert episodes",
+            config.env_id, config.demo_episodes
+        ),
+        "environment steps",
+        "mean episode return (training, last 20 episodes)",
+        &[crate::plot::Series {
+            label: format!("GAIL (final eval {:.1})", gail.mean_return),
+            points: curve,
+        }],
+        &[
+            ("expert".into(), expert.expert_return),
+            ("BC".into(), bc.mean_return),
+            ("random".into(), expert.random_return),
+        ],
+    )?;
+    let summary = PipelineSummary {
+        config: config.clone(),
+        results,
+        stage_seconds: stages,
+        plot,
+    };
+    crate::io::write_json_atomic(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// Reads `(env_steps, column)` pairs from a run's `metrics.csv`, skipping empty cells.
+pub fn read_curve(metrics: &Path, column: &str) -> Result<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(metrics).map_err(|e| Error::io(metrics, e))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let find = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| Error::bad_file(metrics, format!("no column `{name}`")))
+    };
+    let (xi, yi) = (find("env_steps")?, find(column)?);
+    let mut out = Vec::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        if let (Some(x), Some(y)) = (cells.get(xi), cells.get(yi)) {
+            if let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) {
+                out.push((x, y));
+            }
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,593 @@
+//! Proximal policy optimisation (Schulman et al., 2017) for discrete actions, CleanRL-style:
+//! every hyperparameter in [`PpoConfig`], the algorithm readable top to bottom in [`Ppo`].
+//!
+//! The reward is pluggable: [`Ppo::collect`] records the environment's rewards and
+//! [`Ppo::update`] takes the rewards to learn from, so GAIL can relabel them in between.
+
+use super::{gae, Rollout};
+use crate::nn::{self, Activation, Adam, AdamConfig};
+use crate::policy::{Actor, ActorSpec, Critic};
+use crate::run::{Row, Trainer};
+use crate::{Error, Result};
+use candle_core::Tensor;
+use imitate_envs::{VecActions, VecEnv};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, VecDeque};
+
+/// PPO's hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Name of the preset these values started from.
+    pub preset: String,
+    /// Parallel environments.
+    pub n_envs: usize,
+    /// Steps per environment per rollout.
+    pub n_steps: usize,
+    /// Passes over each rollout.
+    pub n_epochs: usize,
+    /// Minibatch size (the whole rollout when equal to `n_envs * n_steps`).
+    pub minibatch_size: usize,
+    /// Discount factor.
+    pub gamma: f64,
+    /// GAE lambda.
+    pub gae_lambda: f64,
+    /// Clipping range epsilon of the surrogate objective.
+    pub clip_range: f64,
+    /// Entropy bonus coefficient.
+    pub ent_coef: f64,
+    /// Adam learning rate of the policy.
+    pub actor_lr: f64,
+    /// Adam learning rate of the value function.
+    pub critic_lr: f64,
+    /// Adam epsilon.
+    pub adam_eps: f64,
+    /// Decay both learning rates linearly to 0 over the step budget.
+    pub anneal_lr: bool,
+    /// Gradient-norm clipping threshold, per network.
+    pub max_grad_norm: Option<f64>,
+    /// Normalise advantages per minibatch.
+    pub normalize_advantage: bool,
+    /// Hidden widths of policy and value networks.
+    pub hidden: Vec<usize>,
+    /// Hidden non-linearity.
+    pub activation: Activation,
+}
+
+impl Default for PpoConfig {
+    /// The `default` preset: tuned for fast, reliable CartPole learning (close to the
+    /// RL-Baselines3-Zoo CartPole-v1 settings): 8 envs x 32 steps, 20 epochs, lr 1e-3 annealed,
+    /// gamma 0.98, lambda 0.8, two tanh layers of 64.
+    fn default() -> Self {
+        Self {
+            preset: "default".into(),
+            n_envs: 8,
+            n_steps: 32,
+            n_epochs: 20,
+            minibatch_size: 256,
+            gamma: 0.98,
+            gae_lambda: 0.8,
+            clip_range: 0.2,
+            ent_coef: 0.0,
+            actor_lr: 1e-3,
+            critic_lr: 1e-3,
+            adam_eps: 1e-5,
+            anneal_lr: true,
+            max_grad_norm: Some(0.5),
+            normalize_advantage: true,
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// The paper's Table 1: one hidden layer of 128 (ReLU), actor lr 1e-3, critic lr 1e-2,
+    /// gamma 0.98, lambda 0.95, clip 0.2, 10 epochs on the whole batch, no entropy bonus,
+    /// advantage normalisation or gradient clipping (as the "Hands-on RL" code it follows).
+    /// Table 1 gives no rollout length: one environment, 500 steps per update (one full
+    /// CartPole episode at most) is this project's choice.
+    pub fn paper() -> Self {
+        Self {
+            preset: "paper".into(),
+            n_envs: 1,
+            n_steps: 500,
+            n_epochs: 10,
+            minibatch_size: 500,
+            gamma: 0.98,
+            gae_lambda: 0.95,
+            clip_range: 0.2,
+            ent_coef: 0.0,
+            actor_lr: 1e-3,
+            critic_lr: 1e-2,
+            adam_eps: 1e-8,
+            anneal_lr: false,
+            max_grad_norm: None,
+            normalize_advantage: false,
+            hidden: vec![128],
+            activation: Activation::Relu,
+        }
+    }
+
+    /// A preset by name: `default` or `paper`.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "default" => Ok(Self::default()),
+            "paper" => Ok(Self::paper()),
+            other => Err(Error::Config(format!(
+                "unknown PPO preset `{other}`; known: default, paper"
+            ))),
+        }
+    }
+
+    /// Transitions per rollout.
+    pub fn batch_size(&self) -> usize {
+        self.n_envs * self.n_steps
+    }
+
+    /// Checks every value, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |f: &str, why: &str| Err(Error::Config(format!("ppo.{f}: {why}")));
+        if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 || self.minibatch_size == 0 {
+            return bad(
+                "n_envs/n_steps/n_epochs/minibatch_size",
+                "must be at least 1",
+            );
+        }
+        if self.minibatch_size > self.batch_size() {
+            return bad("minibatch_size", "is larger than n_envs * n_steps");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma", "must be in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.gae_lambda) {
+            return bad("gae_lambda", "must be in [0, 1]");
+        }
+        if self.clip_range.is_nan() || self.clip_range <= 0.0 {
+            return bad("clip_range", "must be positive");
+        }
+        for (f, v) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(f, "must be a positive number");
+            }
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden", "needs at least one layer, each of width >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// Averages over one [`Ppo::update`].
+#[derive(Debug, Clone, Default)]
+pub struct UpdateStats {
+    /// Clipped surrogate loss.
+    pub policy_loss: f64,
+    /// Value-function MSE.
+    pub value_loss: f64,
+    /// Mean policy entropy.
+    pub entropy: f64,
+    /// Approximate KL(old || new), `mean((r - 1) - log r)`.
+    pub approx_kl: f64,
+    /// Fraction of samples whose ratio was clipped.
+    pub clip_fraction: f64,
+    /// Mean gradient norm of the policy, before clipping.
+    pub actor_grad_norm: f64,
+    /// Mean gradient norm of the value function, before clipping.
+    pub critic_grad_norm: f64,
+    /// Mean gradient norm per layer of both networks (`actor.l0`, ..., `critic.l0`, ...).
+    pub layer_grad_norms: Vec<(String, f64)>,
+    /// Explained variance of the value targets by the old values.
+    pub explained_variance: f64,
+}
+
+/// A PPO learner: its networks, optimisers, environments, generator and counters.
+pub struct Ppo {
+    /// Hyperparameters.
+    pub config: PpoConfig,
+    /// The policy.
+    pub actor: Actor,
+    /// The value function.
+    pub critic: Critic,
+    actor_opt: Adam,
+    critic_opt: Adam,
+    /// The environments it collects from.
+    pub venv: VecEnv,
+    /// The last rollout.
+    pub rollout: Rollout,
+    /// The generator behind action sampling and minibatch shuffling.
+    pub rng: ChaCha8Rng,
+    /// Environment steps taken so far.
+    pub env_steps: u64,
+    /// Updates done so far.
+    pub iteration: u64,
+    /// Step budget, for learning-rate annealing.
+    pub total_steps: u64,
+    /// Returns of the most recent finished episodes (environment reward).
+    pub recent_returns: VecDeque<f64>,
+    /// Lengths of the most recent finished episodes.
+    pub recent_lengths: VecDeque<usize>,
+}
+
+const RECENT: usize = 20;
+
+impl Ppo {
+    /// A learner on `config.n_envs` copies of `env_id`, seeded with `seed`, for a budget of
+    /// `total_steps` environment steps.
+    pub fn new(env_id: &str, config: PpoConfig, seed: u64, total_steps: u64) -> Result<Self> {
+        config.validate()?;
+        let mut venv = VecEnv::new(config.n_envs, || imitate_envs::make(env_id))?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let spec = ActorSpec {
+            obs_dim: venv.obs_dim(),
+            action_space: venv.action_space().clone(),
+            hidden: config.hidden.clone(),
+            activation: config.activation,
+        };
+        let actor = Actor::new(spec, &mut rng)?;
+        let critic = Critic::new(venv.obs_dim(), &config.hidden, config.activation, &mut rng)?;
+        let adam = |lr| AdamConfig {
+            eps: config.adam_eps,
+            max_grad_norm: config.max_grad_norm,
+            ..AdamConfig::with_lr(lr)
+        };
+        let actor_opt = Adam::new(&actor.params, adam(config.actor_lr));
+        let critic_opt = Adam::new(&critic.params, adam(config.critic_lr));
+        venv.reset(rng.random());
+        let rollout = Rollout::new(config.n_steps, config.n_envs, venv.obs_dim());
+        Ok(Self {
+            config,
+            actor,
+            critic,
+            actor_opt,
+            critic_opt,
+            venv,
+            rollout,
+            rng,
+            env_steps: 0,
+            iteration: 0,
+            total_steps,
+            recent_returns: VecDeque::new(),
+            recent_lengths: VecDeque::new(),
+        })
+    }
+
+    /// Runs the policy for `n_steps` in every environment, filling [`Ppo::rollout`].
+    pub fn collect(&mut self) -> Result<()> {
+        let (n, d) = (self.config.n_envs, self.venv.obs_dim());
+        let mut ro = std::mem::take(&mut self.rollout);
+        ro.clear();
+        for _ in 0..self.config.n_steps {
+            let obs = self.venv.obs().to_vec();
+            let (actions, log_probs) = self.actor.act(&obs, Some(&mut self.rng))?;
+            let values = self.critic.values(&obs, d)?;
+            self.venv.step(VecActions::Discrete(&actions))?;
+            ro.obs.extend_from_slice(&obs);
+            ro.actions.extend_from_slice(&actions);
+            ro.log_probs.extend_from_slice(&log_probs);
+            ro.values.extend_from_slice(&values);
+            ro.env_rewards
+                .extend(self.venv.rewards().iter().map(|&r| r as f32));
+            ro.terminated.extend_from_slice(self.venv.terminated());
+            ro.truncated.extend_from_slice(self.venv.truncated());
+            // Values of the final observations of truncated episodes, in one batch.
+            let truncated: Vec<usize> = (0..n)
+                .filter(|&i| self.venv.truncated()[i] && !self.venv.terminated()[i])
+                .collect();
+            let mut final_values = vec![0.0f32; n];
+            if !truncated.is_empty() {
+                let fo: Vec<f32> = truncated
+                    .iter()
+                    .flat_map(|&i| self.venv.final_obs(i).to_vec())
+                    .collect();
+                for (&i, v) in truncated.iter().zip(self.critic.values(&fo, d)?) {
+                    final_values[i] = v;
+                }
+            }
+            ro.final_values.extend_from_slice(&final_values);
+            for i in 0..n {
+                let done = self.venv.terminated()[i] || self.venv.truncated()[i];
+                let next = if done {
+                    self.venv.final_obs(i)
+                } else {
+                    &self.venv.obs()[i * d..(i + 1) * d]
+                };
+                ro.next_obs.extend_from_slice(next);
+            }
+            for ep in self.venv.finished() {
+                self.recent_returns.push_back(ep.ret);
+                self.recent_lengths.push_back(ep.len);
+                if self.recent_returns.len() > RECENT {
+                    self.recent_returns.pop_front();
+                    self.recent_lengths.pop_front();
+                }
+            }
+        }
+        ro.last_values = self.critic.values(self.venv.obs(), d)?;
+        self.env_steps += (n * self.config.n_steps) as u64;
+        self.rollout = ro;
+        Ok(())
+    }
+
+    /// One PPO update on the last rollout, learning from `rewards` (one per transition).
+    pub fn update(&mut self, rewards: &[f32]) -> Result<UpdateStats> {
+        let cfg = self.config.clone();
+        let ro = &self.rollout;
+        if rewards.len() != ro.len() {
+            return Err(Error::Config(format!(
+                "{} rewards for {} transitions",
+                rewards.len(),
+                ro.len()
+            )));
+        }
+        if let Some(i) = rewards.iter().position(|r| !r.is_finite()) {
+            return Err(Error::NonFinite(format!("reward of transition {i}")));
+        }
+        if cfg.anneal_lr && self.total_steps > 0 {
+            let frac = (1.0
+                - self.env_steps.saturating_sub(ro.len() as u64) as f64 / self.total_steps as f64)
+                .max(0.0);
+            self.actor_opt.config.lr = frac * cfg.actor_lr;
+            self.critic_opt.config.lr = frac * cfg.critic_lr;
+        }
+        let (adv, ret) = gae(ro, rewards, cfg.gamma, cfg.gae_lambda);
+        let len = ro.len();
+        let dev = nn::device();
+        let obs = Tensor::from_slice(&ro.obs, (len, ro.obs_dim), &dev)?;
+        let acts: Vec<u32> = ro.actions.iter().map(|&a| a as u32).collect();
+        let acts = Tensor::from_vec(acts, len, &dev)?;
+        let old_logp = Tensor::from_slice(&ro.log_probs, len, &dev)?;
+        let adv_t = Tensor::from_slice(&adv, len, &dev)?;
+        let ret_t = Tensor::from_slice(&ret, len, &dev)?;
+
+        let mut stats = UpdateStats {
+            explained_variance: explained_variance(&ro.values, &ret),
+            ..Default::default()
+        };
+        let mut layer_sums: Vec<(String, f64)> = Vec::new();
+        let mut n_mb = 0usize;
+        let mut idx: Vec<u32> = (0..len as u32).collect();
+        for _epoch in 0..cfg.n_epochs {
+            shuffle(&mut idx, &mut self.rng);
+            for chunk in idx.chunks(cfg.minibatch_size) {
+                let mb = Tensor::from_slice(chunk, chunk.len(), &dev)?;
+                let (o, a) = (obs.index_select(&mb, 0)?, acts.index_select(&mb, 0)?);
+                let mut mb_adv = adv_t.index_select(&mb, 0)?;
+                if cfg.normalize_advantage && chunk.len() > 1 {
+                    let mean = mb_adv.mean_all()?;
+                    let centred = mb_adv.broadcast_sub(&mean)?;
+                    let std = (centred.sqr()?.sum_all()? / (chunk.len() - 1) as f64)?.sqrt()?;
+                    mb_adv = centred.broadcast_div(&(std + 1e-8)?)?;
+                }
+                let ev = self.actor.evaluate(&o, &a)?;
+                let log_ratio = (&ev.log_prob - old_logp.index_select(&mb, 0)?)?;
+                let ratio = log_ratio.exp()?;
+                let clipped = ratio.clamp(1.0 - cfg.clip_range, 1.0 + cfg.clip_range)?;
+                let surr1 = (&mb_adv * &ratio)?;
+                let surr2 = (&mb_adv * &clipped)?;
+                let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
+                let entropy = ev.entropy.mean_all()?;
+                let actor_loss = (&policy_loss - (&entropy * cfg.ent_coef)?)?;
+                let v = self.critic.forward(&o)?;
+                let value_loss = (v - ret_t.index_select(&mb, 0)?)?.sqr()?.mean_all()?;
+                let total = (&actor_loss + &value_loss)?;
+                let pl = policy_loss.to_scalar::<f32>()? as f64;
+                let vl = value_loss.to_scalar::<f32>()? as f64;
+                if !pl.is_finite() || !vl.is_finite() {
+                    return Err(Error::NonFinite(format!(
+                        "PPO loss at update {} (policy {pl}, value {vl})",
+                        self.iteration
+                    )));
+                }
+                let grads = total.backward()?;
+                let sa = self.actor_opt.step(&grads)?;
+                let sc = self.critic_opt.step(&grads)?;
+                // Diagnostics, without gradients.
+                let r = ratio.detach();
+                let kl = ((&r - 1.0)? - log_ratio.detach())?.mean_all()?;
+                let clip_frac = (&r - 1.0)?
+                    .abs()?
+                    .gt(cfg.clip_range)?
+                    .to_dtype(candle_core::DType::F32)?
+                    .mean_all()?;
+                stats.policy_loss += pl;
+                stats.value_loss += vl;
+                stats.entropy += entropy.to_scalar::<f32>()? as f64;
+                stats.approx_kl += kl.to_scalar::<f32>()? as f64;
+                stats.clip_fraction += clip_frac.to_scalar::<f32>()? as f64;
+                stats.actor_grad_norm += sa.grad_norm;
+                stats.critic_grad_norm += sc.grad_norm;
+                accumulate(
+                    &mut layer_sums,
+                    sa.layer_norms.iter().chain(&sc.layer_norms),
+                );
+                n_mb += 1;
+            }
+        }
+        let k = n_mb.max(1) as f64;
+        for v in [
+            &mut stats.policy_loss,
+            &mut stats.value_loss,
+            &mut stats.entropy,
+            &mut stats.approx_kl,
+            &mut stats.clip_fraction,
+            &mut stats.actor_grad_norm,
+            &mut stats.critic_grad_norm,
+        ] {
+            *v /= k;
+        }
+        stats.layer_grad_norms = layer_sums.into_iter().map(|(n, s)| (n, s / k)).collect();
+        self.iteration += 1;
+        Ok(stats)
+    }
+
+    /// Mean return over the most recent finished episodes, if any finished.
+    pub fn recent_return(&self) -> Option<f64> {
+        mean(self.recent_returns.iter().copied())
+    }
+
+    /// Mean length over the most recent finished episodes, if any finished.
+    pub fn recent_length(&self) -> Option<f64> {
+        mean(self.recent_lengths.iter().map(|&l| l as f64))
+    }
+
+    /// Everything needed to resume exactly: tensors (weights and optimiser moments) and a JSON
+    /// document (counters, generator, environments).
+    pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        let mut t = self.actor.params.tensors("actor/");
+        t.extend(self.critic.params.tensors("critic/"));
+        t.extend(self.actor_opt.state_tensors("actor_opt/")?);
+        t.extend(self.critic_opt.state_tensors("critic_opt/")?);
+        let state = serde_json::json!({
+            "env_steps": self.env_steps,
+            "iteration": self.iteration,
+            "actor_opt_t": self.actor_opt.steps(),
+            "critic_opt_t": self.critic_opt.steps(),
+            "rng": self.rng,
+            "venv": self.venv.save_state(),
+            "recent_returns": self.recent_returns,
+            "recent_lengths": self.recent_lengths,
+        });
+        Ok((t, state))
+    }
+
+    /// Restores what [`Ppo::checkpoint`] produced; `file` names the source in errors.
+    pub fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &std::path::Path,
+    ) -> Result<()> {
+        let field = |k: &str| {
+            state
+                .get(k)
+                .cloned()
+                .ok_or_else(|| Error::bad_file(file, format!("checkpoint lacks `{k}`")))
+        };
+        let parse = |k: &str| -> Result<serde_json::Value> { field(k) };
+        let u = |k: &str| -> Result<u64> {
+            parse(k)?.as_u64().ok_or_else(|| {
+                Error::bad_file(file, format!("checkpoint field `{k}` is not an integer"))
+            })
+        };
+        self.actor.params.load(tensors, "actor/", file)?;
+        self.critic.params.load(tensors, "critic/", file)?;
+        self.actor_opt
+            .load_state(tensors, "actor_opt/", u("actor_opt_t")?, file)?;
+        self.critic_opt
+            .load_state(tensors, "critic_opt/", u("critic_opt_t")?, file)?;
+        self.env_steps = u("env_steps")?;
+        self.iteration = u("iteration")?;
+        let bad = |k: &str, e: serde_json::Error| {
+            Error::bad_file(file, format!("checkpoint field `{k}`: {e}"))
+        };
+        self.rng = serde_json::from_value(field("rng")?).map_err(|e| bad("rng", e))?;
+        self.recent_returns = serde_json::from_value(field("recent_returns")?)
+            .map_err(|e| bad("recent_returns", e))?;
+        self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
+            .map_err(|e| bad("recent_lengths", e))?;
+        self.venv
+            .load_state(&field("venv")?)
+            .map_err(|e| Error::bad_file(file, format!("checkpoint field `venv`: {e}")))?;
+        Ok(())
+    }
+}
+
+impl UpdateStats {
+    /// Appends this update's columns to a metrics row.
+    pub fn write_to(&self, row: &mut Row) {
+        row.push("policy_loss", self.policy_loss);
+        row.push("value_loss", self.value_loss);
+        row.push("entropy", self.entropy);
+        row.push("approx_kl", self.approx_kl);
+        row.push("clip_fraction", self.clip_fraction);
+        row.push("explained_variance", self.explained_variance);
+        row.push("grad_norm_actor", self.actor_grad_norm);
+        row.push("grad_norm_critic", self.critic_grad_norm);
+        for (layer, v) in &self.layer_grad_norms {
+            row.push(format!("grad_norm/{layer}"), *v);
+        }
+    }
+}
+
+impl Ppo {
+    /// The metrics row of an iteration: episode statistics, then the update's columns.
+    pub fn metrics_row(&self, stats: &UpdateStats) -> Row {
+        let mut row = Row::default();
+        row.push_opt("ep_return_mean", self.recent_return());
+        row.push_opt("ep_length_mean", self.recent_length());
+        row.push("learning_rate", self.actor_opt.config.lr);
+        stats.write_to(&mut row);
+        row
+    }
+}
+
+/// Plain PPO on the environment's reward: how experts are trained.
+impl Trainer for Ppo {
+    fn iterate(&mut self) -> Result<Row> {
+        self.collect()?;
+        let rewards = self.rollout.env_rewards.clone();
+        let stats = self.update(&rewards)?;
+        Ok(self.metrics_row(&stats))
+    }
+    fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        Ppo::checkpoint(self)
+    }
+    fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &std::path::Path,
+    ) -> Result<()> {
+        Ppo::restore(self, tensors, state, file)
+    }
+}
+
+fn accumulate<'a>(sums: &mut Vec<(String, f64)>, items: impl Iterator<Item = &'a (String, f64)>) {
+    for (name, v) in items {
+        match sums.iter_mut().find(|(n, _)| n == name) {
+            Some((_, s)) => *s += v,
+            None => sums.push((name.clone(), *v)),
+        }
+    }
+}
+
+/// Fisher-Yates shuffle with the learner's generator.
+pub(crate) fn shuffle<T>(v: &mut [T], rng: &mut ChaCha8Rng) {
+    for i in (1..v.len()).rev() {
+        let j = rng.random_range(0..=i);
+        v.swap(i, j);
+    }
+}
+
+pub(crate) fn mean(it: impl Iterator<Item = f64>) -> Option<f64> {
+    let (mut s, mut n) = (0.0, 0usize);
+    for x in it {
+        s += x;
+        n += 1;
+    }
+    (n > 0).then(|| s / n as f64)
+}
+
+fn explained_variance(pred: &[f32], target: &[f32]) -> f64 {
+    let n = target.len() as f64;
+    let mt = target.iter().map(|&x| x as f64).sum::<f64>() / n;
+    let var_t = target.iter().map(|&x| (x as f64 - mt).powi(2)).sum::<f64>() / n;
+    let diff: Vec<f64> = target
+        .iter()
+        .zip(pred)
+        .map(|(&t, &p)| (t - p) as f64)
+        .collect();
+    let md = diff.iter().sum::<f64>() / n;
+    let var_d = diff.iter().map(|d| (d - md).powi(2)).sum::<f64>() / n;
+    if var_t == 0.0 {
+        f64::NAN
+    } else {
+        1.0 - var_d / var_t
+    }
+}

@@ -1,0 +1,256 @@
+//! Run directories: resolved config, `metrics.csv`, atomic checkpoints, resumption, and the
+//! training loop shared by every iterative algorithm.
+//!
+//! ```text
+//! RUN/config.json            the fully resolved configuration
+//! RUN/metrics.csv            one row per iteration
+//! RUN/checkpoint.safetensors weights, optimiser moments and (as metadata) counters, generators,
+//!                            environment states: all a resume needs, in one atomically written file
+//! RUN/policy.{safetensors,json}  the final policy, what `imitate eval` reads
+//! ```
+
+use crate::{Error, Result};
+use candle_core::Tensor;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A metrics row: named numbers in column order (NaN is written as an empty cell).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Row(pub Vec<(String, f64)>);
+
+impl Row {
+    /// Appends a column.
+    pub fn push(&mut self, name: impl Into<String>, v: f64) {
+        self.0.push((name.into(), v));
+    }
+    /// Appends a column whose value may be missing.
+    pub fn push_opt(&mut self, name: impl Into<String>, v: Option<f64>) {
+        self.push(name, v.unwrap_or(f64::NAN));
+    }
+    /// The value of a column.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+    }
+}
+
+/// What [`train`] drives: one algorithm that improves in iterations.
+pub trait Trainer {
+    /// Runs one iteration (collect, learn) and reports its metrics (without wall time).
+    fn iterate(&mut self) -> Result<Row>;
+    /// Environment steps taken so far.
+    fn env_steps(&self) -> u64;
+    /// Everything a resume needs.
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)>;
+    /// Restores a checkpoint.
+    fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()>;
+}
+
+/// A run directory.
+pub struct RunDir {
+    path: PathBuf,
+}
+
+/// The file name of a run's configuration.
+pub const CONFIG: &str = "config.json";
+/// The file name of a run's metrics.
+pub const METRICS: &str = "metrics.csv";
+/// The file name of a run's checkpoint.
+pub const CHECKPOINT: &str = "checkpoint.safetensors";
+
+impl RunDir {
+    /// Opens `path` for a new run, or for resuming one.
+    ///
+    /// A directory that already holds a run (a `config.json`) is refused unless `force`
+    /// (its run files are deleted first) or `resume` (it must hold a checkpoint).
+    pub fn open(path: &Path, force: bool, resume: bool) -> Result<Self> {
+        let has_run = path.join(CONFIG).exists();
+        if resume {
+            if !path.join(CHECKPOINT).exists() {
+                return Err(Error::Config(format!(
+                    "--resume: {} holds no checkpoint ({CHECKPOINT}) to resume from",
+                    path.display()
+                )));
+            }
+        } else if has_run {
+            if !force {
+                return Err(Error::RunExists(path.to_path_buf()));
+            }
+            for f in [
+                CONFIG,
+                METRICS,
+                CHECKPOINT,
+                crate::policy::POLICY_WEIGHTS,
+                crate::policy::POLICY_META,
+            ] {
+                let p = path.join(f);
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                }
+            }
+        }
+        std::fs::create_dir_all(path).map_err(|e| Error::io(path, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes the resolved configuration.
+    pub fn write_config<T: Serialize>(&self, config: &T) -> Result<()> {
+        crate::io::write_json_atomic(&self.path.join(CONFIG), config)
+    }
+
+    /// Reads the configuration back (for `--resume`).
+    pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
+        crate::io::read_json(&self.path.join(CONFIG))
+    }
+
+    /// Appends a row to `metrics.csv`, writing the header first when the file is new.
+    pub fn append_metrics(&self, row: &Row) -> Result<()> {
+        let p = self.path.join(METRICS);
+        let new = !p.exists();
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&p)
+            .map_err(|e| Error::io(&p, e))?;
+        let mut text = String::new();
+        if new {
+            text += &row
+                .0
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>()
+                .join(",");
+            text.push('\n');
+        }
+        let cells: Vec<String> = row
+            .0
+            .iter()
+            .map(|(_, v)| {
+                if v.is_nan() {
+                    String::new()
+                } else {
+                    format!("{v}")
+                }
+            })
+            .collect();
+        text += &cells.join(",");
+        text.push('\n');
+        f.write_all(text.as_bytes()).map_err(|e| Error::io(&p, e))
+    }
+
+    /// Keeps the header and the first `rows` rows of `metrics.csv` (used when resuming from a
+    /// checkpoint taken after `rows` iterations), atomically.
+    pub fn truncate_metrics(&self, rows: usize) -> Result<()> {
+        let p = self.path.join(METRICS);
+        if !p.exists() {
+            return Ok(());
+        }
+        let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+        let kept: Vec<&str> = text.lines().take(rows + 1).collect();
+        crate::io::write_atomic(&p, (kept.join("\n") + "\n").as_bytes())
+    }
+
+    /// Writes the checkpoint atomically: tensors plus `state` as the file's metadata.
+    pub fn save_checkpoint(
+        &self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+    ) -> Result<()> {
+        let meta = HashMap::from([("state".to_string(), state.to_string())]);
+        crate::io::save_tensors(&self.path.join(CHECKPOINT), tensors, Some(meta))
+    }
+
+    /// Reads the checkpoint.
+    pub fn load_checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value, PathBuf)> {
+        let p = self.path.join(CHECKPOINT);
+        let (tensors, meta) = crate::io::load_tensors(&p)?;
+        let state = meta
+            .get("state")
+            .ok_or_else(|| Error::bad_file(&p, "metadata lacks `state`"))?;
+        let state: serde_json::Value = serde_json::from_str(state)
+            .map_err(|e| Error::bad_file(&p, format!("metadata `state` is not JSON: {e}")))?;
+        Ok((tensors, state, p))
+    }
+}
+
+/// How [`train`] reports progress after each iteration.
+pub struct Progress<'a> {
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// The budget.
+    pub total_steps: u64,
+    /// The iteration's metrics.
+    pub row: &'a Row,
+}
+
+/// Runs `trainer` until it has taken `total_steps` environment steps, appending a metrics row
+/// per iteration and checkpointing every `checkpoint_every` iterations and at the end.
+/// With `resume`, it first restores the run's checkpoint (and drops metrics rows after it).
+/// Returns the rows of this invocation and the total wall time in seconds.
+pub fn train(
+    trainer: &mut dyn Trainer,
+    run: &RunDir,
+    total_steps: u64,
+    checkpoint_every: u64,
+    resume: bool,
+    progress: &mut dyn FnMut(&Progress<'_>),
+) -> Result<(Vec<Row>, f64)> {
+    let mut iteration = 0u64;
+    let mut wall_before = 0.0;
+    if resume {
+        let (t, state, file) = run.load_checkpoint()?;
+        let inner = state
+            .get("trainer")
+            .ok_or_else(|| Error::bad_file(&file, "checkpoint lacks `trainer`"))?;
+        trainer.restore(&t, inner, &file)?;
+        iteration = state.get("iteration").and_then(|v| v.as_u64()).unwrap_or(0);
+        wall_before = state
+            .get("wall_seconds")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0);
+        run.truncate_metrics(iteration as usize)?;
+    }
+    let start = Instant::now();
+    let save = |it: u64, wall: f64, trainer: &dyn Trainer| -> Result<()> {
+        let (t, inner) = trainer.checkpoint()?;
+        let state = serde_json::json!({"iteration": it, "wall_seconds": wall, "trainer": inner});
+        run.save_checkpoint(&t, &state)
+    };
+    let mut rows = Vec::new();
+    while trainer.env_steps() < total_steps {
+        let mut row = trainer.iterate()?;
+        iteration += 1;
+        let wall = wall_before + start.elapsed().as_secs_f64();
+        row.0.insert(0, ("iteration".into(), iteration as f64));
+        row.0
+            .insert(1, ("env_steps".into(), trainer.env_steps() as f64));
+        row.0.insert(2, ("wall_seconds".into(), wall));
+        run.append_metrics(&row)?;
+        progress(&Progress {
+            env_steps: trainer.env_steps(),
+            total_steps,
+            row: &row,
+        });
+        rows.push(row);
+        if checkpoint_every > 0 && iteration % checkpoint_every == 0 {
+            save(iteration, wall, trainer)?;
+        }
+    }
+    let wall = wall_before + start.elapsed().as_secs_f64();
+    save(iteration, wall, trainer)?;
+    Ok((rows, wall))
+}

@@ -1,0 +1,315 @@
+//! The `imitate` binary end to end: the commands of the README, `eval --json`, and clear
+//! errors with a non-zero exit status for bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn imitate(args: &[&str], cache: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .args(args)
+        .env("IMITATE_CACHE_DIR", cache)
+        .env("IMITATE_NO_PROGRESS", "1")
+        .output()
+        .expect("run imitate")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn fails(out: &Output) -> String {
+    assert!(
+        !out.status.success(),
+        "should fail: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert_eq!(out.status.code(), Some(1), "an error, not a crash");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(err.starts_with("error:"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+#[test]
+fn every_command_has_help() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    for cmd in ["expert", "demos", "train", "eval", "pipeline", "bench"] {
+        let out = ok(&imitate(&[cmd, "--help"], tmp.path()));
+        assert!(out.contains("Usage"), "{cmd}: {out}");
+    }
+}
+
+#[test]
+fn expert_demos_bc_eval_json_and_bad_input() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    ok(&imitate(
+        &[
+            "expert",
+            "--env",
+            "CartPole-v1",
+            "--out",
+            &p("expert"),
+            "--steps",
+            "2048",
+            "--eval-episodes",
+            "2",
+        ],
+        &cache,
+    ));
+    for f in [
+        "policy.safetensors",
+        "policy.json",
+        "config.json",
+        "metrics.csv",
+        "checkpoint.safetensors",
+    ] {
+        assert!(tmp.path().join("expert").join(f).exists(), "{f}");
+    }
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("expert/policy.json")).expect("r"),
+    )
+    .expect("j");
+    for k in [
+        "env_id",
+        "spec",
+        "algo",
+        "seed",
+        "env_steps",
+        "wall_seconds",
+        "eval_return",
+        "imitate_version",
+    ] {
+        assert!(meta.get(k).is_some(), "expert metadata has `{k}`");
+    }
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &p("expert"),
+            "--episodes",
+            "5",
+            "--seed",
+            "0",
+            "--out",
+            &p("demos.npz"),
+        ],
+        &cache,
+    ));
+    let refused = fails(&imitate(
+        &["demos", "--expert", &p("expert"), "--out", &p("demos.npz")],
+        &cache,
+    ));
+    assert!(refused.contains("--force"), "{refused}");
+
+    ok(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            &p("demos.npz"),
+            "--seed",
+            "0",
+            "--out",
+            &p("bc"),
+            "--eval-episodes",
+            "2",
+        ],
+        &cache,
+    ));
+    let json = ok(&imitate(
+        &[
+            "eval",
+            "--policy",
+            &p("bc"),
+            "--episodes",
+            "3",
+            "--seed",
+            "1",
+            "--json",
+        ],
+        &cache,
+    ));
+    let v: serde_json::Value = serde_json::from_str(json.trim()).expect("one JSON object");
+    for k in [
+        "env",
+        "episodes",
+        "mean_return",
+        "std_return",
+        "expert_return",
+        "random_return",
+        "normalized_score",
+    ] {
+        assert!(v.get(k).is_some(), "eval --json has `{k}`: {json}");
+    }
+    assert_eq!(v["env"], "CartPole-v1");
+    assert_eq!(v["episodes"], 3);
+    assert!(v["random_episodes"].as_u64().expect("n") >= 100);
+    let (m, e, r) = (
+        v["mean_return"].as_f64().expect("m"),
+        v["expert_return"].as_f64().expect("e"),
+        v["random_return"].as_f64().expect("r"),
+    );
+    assert!((v["normalized_score"].as_f64().expect("s") - (m - r) / (e - r)).abs() < 1e-9);
+    assert!(
+        cache.join("random_returns.json").exists(),
+        "random baseline cached"
+    );
+
+    // An output directory holding a run is refused, and left intact.
+    let again = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--demos",
+            &p("demos.npz"),
+            "--out",
+            &p("bc"),
+        ],
+        &cache,
+    ));
+    assert!(again.contains("--force") && again.contains("bc"), "{again}");
+    assert!(tmp.path().join("bc/policy.json").exists());
+    ok(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--demos",
+            &p("demos.npz"),
+            "--out",
+            &p("bc"),
+            "--force",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+
+    // Unknown environment.
+    let err = fails(&imitate(
+        &["expert", "--env", "Pong-v9", "--out", &p("pong")],
+        &cache,
+    ));
+    assert!(
+        err.contains("Pong-v9") && err.contains("CartPole-v1"),
+        "{err}"
+    );
+    // A corrupt demonstrations file.
+    std::fs::write(tmp.path().join("bad.npz"), b"PK\x03\x04 truncated").expect("w");
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "gail",
+            "--demos",
+            &p("bad.npz"),
+            "--out",
+            &p("g"),
+        ],
+        &cache,
+    ));
+    assert!(err.contains("bad.npz"), "{err}");
+    // Demonstrations of another environment.
+    let mut d = imitate::imitation::Demonstrations::load(&tmp.path().join("demos.npz"), None)
+        .expect("load");
+    d.meta.env_id = "LunarLander-v3".into();
+    d.save(&tmp.path().join("lunar.npz")).expect("save");
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            &p("lunar.npz"),
+            "--out",
+            &p("x"),
+        ],
+        &cache,
+    ));
+    assert!(
+        err.contains("lunar.npz") && err.contains("env_id") && err.contains("LunarLander-v3"),
+        "{err}"
+    );
+    // A missing policy.
+    let err = fails(&imitate(&["eval", "--policy", &p("nowhere")], &cache));
+    assert!(err.contains("nowhere"), "{err}");
+    // Bad flag values are clap's errors (exit 2), never panics.
+    let out = imitate(
+        &["train", "--algo", "dagger", "--demos", "x", "--out", "y"],
+        &cache,
+    );
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,
+/// which it exports as IMITATE_PYTHON).
+#[test]
+fn numpy_opens_the_demonstrations() {
+    let Some(python) = std::env::var_os("IMITATE_PYTHON") else {
+        eprintln!("IMITATE_PYTHON is not set: scripts/test.sh sets it; skipping the numpy check");
+        return;
+    };
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    ok(&imitate(
+        &[
+            "expert",
+            "--out",
+            &p("e"),
+            "--steps",
+            "1024",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &p("e"),
+            "--episodes",
+            "3",
+            "--out",
+            &p("d.npz"),
+        ],
+        &cache,
+    ));
+    let script = r#"
+import json, sys, numpy as np
+d = np.load(sys.argv[1])
+n = d["actions"].shape[0]
+assert d["obs"].dtype == np.float32 and d["obs"].shape == (n, 4)
+assert d["next_obs"].shape == (n, 4)
+assert d["actions"].dtype == np.int64
+assert d["terminated"].dtype == np.bool_ and d["truncated"].dtype == np.bool_
+assert d["episode_lengths"].sum() == n and d["episode_returns"].shape == (3,)
+meta = json.loads(d["metadata"].tobytes())
+assert meta["env_id"] == "CartPole-v1" and meta["episodes"] == 3
+print("ok", n)
+"#;
+    let out = Command::new(python)
+        .args(["-c", script, &p("d.npz")])
+        .output()
+        .expect("python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -1,0 +1,296 @@
+//! The demonstrations file: round trip, and every kind of bad input gets an error naming the
+//! file and the field.
+
+use imitate::eval::{Episodes, Transition};
+use imitate::imitation::Demonstrations;
+use imitate_envs::Space;
+use ndarray::{Array1, Array2};
+use ndarray_npy::NpzWriter;
+use std::path::Path;
+
+fn sample() -> Demonstrations {
+    // Two episodes of different lengths (3 and 2 steps), the second truncated.
+    let mut eps = Episodes::default();
+    for (k, len) in [3usize, 2].into_iter().enumerate() {
+        let mut ep = Vec::new();
+        for t in 0..len {
+            let o = vec![k as f32, t as f32, 0.5, -0.5];
+            ep.push(Transition {
+                obs: o.clone(),
+                action: t % 2,
+                reward: 1.0,
+                next_obs: o.iter().map(|x| x + 1.0).collect(),
+                terminated: k == 0 && t + 1 == len,
+                truncated: k == 1 && t + 1 == len,
+            });
+        }
+        eps.returns.push(len as f64);
+        eps.lengths.push(len);
+        eps.transitions.push(ep);
+    }
+    Demonstrations::from_episodes(
+        &eps,
+        "CartPole-v1",
+        4,
+        Space::Discrete { n: 2 },
+        7,
+        true,
+        None,
+    )
+}
+
+fn dir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+#[test]
+fn round_trip_keeps_every_array_and_the_metadata() {
+    let d = dir();
+    let p = d.path().join("demos.npz");
+    let demos = sample();
+    demos.save(&p).expect("save");
+    let back = Demonstrations::load(&p, Some("CartPole-v1")).expect("load");
+    assert_eq!(back, demos);
+    assert_eq!(back.meta.expert_return, 2.5);
+    assert_eq!(back.episode_ranges(), vec![(0, 3), (3, 5)]);
+    // numpy's layout: one `NAME.npy` member per array.
+    let bytes = std::fs::read(&p).expect("read");
+    let text = String::from_utf8_lossy(&bytes);
+    for name in [
+        "obs.npy",
+        "actions.npy",
+        "next_obs.npy",
+        "terminated.npy",
+        "metadata.npy",
+    ] {
+        assert!(text.contains(name), "{name} member");
+    }
+}
+
+/// Writes an npz with the given arrays, overriding or dropping some of the good ones.
+fn write_variant(path: &Path, drop: &[&str], edit: impl FnOnce(&mut NpzWriter<std::fs::File>)) {
+    let good = sample();
+    let f = std::fs::File::create(path).expect("create");
+    let mut w = NpzWriter::new(f);
+    let n = good.len();
+    let keep = |name: &str| !drop.contains(&name);
+    if keep("obs") {
+        w.add_array(
+            "obs",
+            &Array2::from_shape_vec((n, 4), good.obs.clone()).expect("s"),
+        )
+        .expect("w");
+    }
+    if keep("actions") {
+        w.add_array("actions", &Array1::from(good.actions.clone()))
+            .expect("w");
+    }
+    if keep("rewards") {
+        w.add_array("rewards", &Array1::from(good.rewards.clone()))
+            .expect("w");
+    }
+    if keep("next_obs") {
+        w.add_array(
+            "next_obs",
+            &Array2::from_shape_vec((n, 4), good.next_obs.clone()).expect("s"),
+        )
+        .expect("w");
+    }
+    if keep("terminated") {
+        w.add_array("terminated", &Array1::from(good.terminated.clone()))
+            .expect("w");
+    }
+    if keep("truncated") {
+        w.add_array("truncated", &Array1::from(good.truncated.clone()))
+            .expect("w");
+    }
+    if keep("episode_returns") {
+        w.add_array(
+            "episode_returns",
+            &Array1::from(good.episode_returns.clone()),
+        )
+        .expect("w");
+    }
+    if keep("episode_lengths") {
+        w.add_array(
+            "episode_lengths",
+            &Array1::from(good.episode_lengths.clone()),
+        )
+        .expect("w");
+    }
+    if keep("metadata") {
+        let meta = serde_json::to_vec(&good.meta).expect("json");
+        w.add_array("metadata", &Array1::from(meta)).expect("w");
+    }
+    edit(&mut w);
+    w.finish().expect("finish");
+}
+
+fn load_err(path: &Path, env: Option<&str>) -> String {
+    Demonstrations::load(path, env)
+        .expect_err("must be rejected")
+        .to_string()
+}
+
+fn assert_names(msg: &str, path: &Path, field: &str) {
+    assert!(
+        msg.contains(&path.display().to_string()),
+        "names the file: {msg}"
+    );
+    assert!(msg.contains(field), "names `{field}`: {msg}");
+}
+
+#[test]
+fn missing_arrays_are_named() {
+    let d = dir();
+    for name in [
+        "obs",
+        "actions",
+        "next_obs",
+        "terminated",
+        "episode_lengths",
+        "metadata",
+    ] {
+        let p = d.path().join(format!("no_{name}.npz"));
+        write_variant(&p, &[name], |_| {});
+        assert_names(&load_err(&p, None), &p, &format!("`{name}`"));
+    }
+}
+
+#[test]
+fn wrong_dtypes_and_shapes_are_named() {
+    let d = dir();
+    let n = sample().len();
+    let p = d.path().join("obs_f64.npz");
+    write_variant(&p, &["obs"], |w| {
+        w.add_array("obs", &Array2::<f64>::zeros((n, 4)))
+            .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`obs`");
+
+    let p = d.path().join("obs_shape.npz");
+    write_variant(&p, &["obs"], |w| {
+        w.add_array("obs", &Array2::<f32>::zeros((n, 3)))
+            .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`obs`");
+
+    let p = d.path().join("actions_float.npz");
+    write_variant(&p, &["actions"], |w| {
+        w.add_array("actions", &Array1::<f32>::zeros(n)).expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`actions`");
+
+    let p = d.path().join("rewards_short.npz");
+    write_variant(&p, &["rewards"], |w| {
+        w.add_array("rewards", &Array1::<f32>::zeros(n - 1))
+            .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`rewards`");
+
+    let p = d.path().join("lengths_sum.npz");
+    write_variant(&p, &["episode_lengths"], |w| {
+        w.add_array("episode_lengths", &Array1::from(vec![3i64, 3]))
+            .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`episode_lengths`");
+
+    let p = d.path().join("action_range.npz");
+    write_variant(&p, &["actions"], |w| {
+        w.add_array("actions", &Array1::from(vec![0i64, 1, 2, 0, 1]))
+            .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`actions`");
+}
+
+#[test]
+fn non_finite_values_are_rejected() {
+    let d = dir();
+    let good = sample();
+    let p = d.path().join("nan.npz");
+    let mut obs = good.obs.clone();
+    obs[5] = f32::NAN;
+    write_variant(&p, &["obs"], |w| {
+        w.add_array(
+            "obs",
+            &Array2::from_shape_vec((good.len(), 4), obs).expect("s"),
+        )
+        .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`obs`");
+    let p = d.path().join("inf.npz");
+    write_variant(&p, &["rewards"], |w| {
+        w.add_array(
+            "rewards",
+            &Array1::from(vec![1.0f32, f32::INFINITY, 1.0, 1.0, 1.0]),
+        )
+        .expect("w");
+    });
+    assert_names(&load_err(&p, None), &p, "`rewards`");
+}
+
+#[test]
+fn empty_corrupt_truncated_and_foreign_files_are_rejected() {
+    let d = dir();
+    let good = sample();
+    let p = d.path().join("empty.npz");
+    {
+        let mut w = NpzWriter::new(std::fs::File::create(&p).expect("c"));
+        w.add_array("obs", &Array2::<f32>::zeros((0, 4)))
+            .expect("w");
+        w.add_array("next_obs", &Array2::<f32>::zeros((0, 4)))
+            .expect("w");
+        for name in ["actions", "episode_lengths"] {
+            w.add_array(name, &Array1::<i64>::zeros(0)).expect("w");
+        }
+        w.add_array("rewards", &Array1::<f32>::zeros(0)).expect("w");
+        w.add_array("episode_returns", &Array1::<f64>::zeros(0))
+            .expect("w");
+        for name in ["terminated", "truncated"] {
+            w.add_array(name, &Array1::<bool>::from(vec![])).expect("w");
+        }
+        w.add_array(
+            "metadata",
+            &Array1::from(serde_json::to_vec(&good.meta).expect("j")),
+        )
+        .expect("w");
+        w.finish().expect("f");
+    }
+    assert_names(&load_err(&p, None), &p, "empty");
+
+    let p = d.path().join("garbage.npz");
+    std::fs::write(&p, b"this is not a zip file").expect("write");
+    assert_names(&load_err(&p, None), &p, ".npz");
+
+    let full = d.path().join("full.npz");
+    good.save(&full).expect("save");
+    let bytes = std::fs::read(&full).expect("read");
+    let p = d.path().join("truncated.npz");
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).expect("write");
+    let msg = load_err(&p, None);
+    assert!(msg.contains(&p.display().to_string()), "{msg}");
+
+    let msg = load_err(&full, Some("LunarLander-v3"));
+    assert_names(&msg, &full, "env_id");
+    assert!(msg.contains("CartPole-v1"));
+
+    let missing = d.path().join("nope.npz");
+    assert!(load_err(&missing, None).contains("nope.npz"));
+}
+
+#[test]
+fn saving_is_atomic_and_never_leaves_partial_files() {
+    let d = dir();
+    let p = d.path().join("demos.npz");
+    sample().save(&p).expect("save");
+    let before = std::fs::read(&p).expect("read");
+    // Saving into a path whose parent is a file fails without touching anything else.
+    let bad = p.join("inner.npz");
+    assert!(sample().save(&bad).is_err());
+    assert_eq!(std::fs::read(&p).expect("read"), before);
+    let leftovers: Vec<_> = std::fs::read_dir(d.path())
+        .expect("ls")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+}

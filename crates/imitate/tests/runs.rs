@@ -1,0 +1,204 @@
+//! Run directories: determinism, exact resumption, refusing to clobber, checkpoints.
+
+use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::pipeline::{self, Algo, OutputMode, TrainConfig};
+use imitate::rl::{Ppo, PpoConfig};
+use imitate::run::{self, RunDir};
+use imitate::Error;
+use std::path::Path;
+
+/// `metrics.csv` without its wall-clock column.
+fn metrics_without_time(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
+    text.lines()
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            [&cells[..2], &cells[3..]].concat().join(",")
+        })
+        .collect()
+}
+
+fn small_demos(dir: &Path) -> std::path::PathBuf {
+    let cfg = pipeline::ExpertConfig {
+        env_id: "CartPole-v1".into(),
+        seed: 3,
+        total_steps: 4096,
+        eval_episodes: 2,
+        checkpoint_every: 0,
+        ppo: PpoConfig::default(),
+        imitate_version: imitate::VERSION.into(),
+    };
+    pipeline::train_expert(cfg, &dir.join("expert"), OutputMode::default(), &mut |_| {})
+        .expect("expert");
+    let p = dir.join("demos.npz");
+    pipeline::record_demos(&dir.join("expert"), 4, 0, false, &p, false).expect("demos");
+    p
+}
+
+fn gail(demos: &Path, seed: u64, total: u64) -> Gail {
+    let d = pipeline::load_demos_for(demos, "CartPole-v1").expect("demos");
+    Gail::new("CartPole-v1", &d, GailConfig::default(), seed, total).expect("gail")
+}
+
+#[test]
+fn same_seed_gives_identical_metrics_and_other_seeds_differ() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    for (name, seed) in [("a", 1), ("b", 1), ("c", 2)] {
+        let run = RunDir::open(&tmp.path().join(name), false, false).expect("open");
+        run::train(
+            &mut gail(&demos, seed, 5120),
+            &run,
+            5120,
+            0,
+            false,
+            &mut |_| {},
+        )
+        .expect("train");
+    }
+    let a = metrics_without_time(&tmp.path().join("a"));
+    assert_eq!(a.len(), 21, "header + 20 iterations");
+    assert_eq!(a, metrics_without_time(&tmp.path().join("b")));
+    assert_ne!(a, metrics_without_time(&tmp.path().join("c")));
+}
+
+#[test]
+fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let total = 6144;
+    let straight = RunDir::open(&tmp.path().join("straight"), false, false).expect("open");
+    run::train(
+        &mut gail(&demos, 5, total),
+        &straight,
+        total,
+        4,
+        false,
+        &mut |_| {},
+    )
+    .expect("train");
+
+    // A run that crashed after 10 iterations, whose last checkpoint is from iteration 8:
+    // resuming drops the 2 rows after the checkpoint and redoes them.
+    let path = tmp.path().join("resumed");
+    let first = RunDir::open(&path, false, false).expect("open");
+    run::train(
+        &mut gail(&demos, 5, total),
+        &first,
+        2048,
+        4,
+        false,
+        &mut |_| {},
+    )
+    .expect("to 8");
+    let ckpt = path.join(run::CHECKPOINT);
+    let at8 = std::fs::read(&ckpt).expect("checkpoint");
+    let cont = RunDir::open(&path, false, true).expect("resume");
+    run::train(
+        &mut gail(&demos, 5, total),
+        &cont,
+        2560,
+        4,
+        true,
+        &mut |_| {},
+    )
+    .expect("to 10");
+    assert_eq!(metrics_without_time(&path).len(), 11);
+    std::fs::write(&ckpt, at8).expect("crash: the newest checkpoint is from iteration 8");
+    let again = RunDir::open(&path, false, true).expect("resume");
+    run::train(
+        &mut gail(&demos, 5, total),
+        &again,
+        total,
+        4,
+        true,
+        &mut |_| {},
+    )
+    .expect("rest");
+    assert_eq!(
+        metrics_without_time(&tmp.path().join("straight")),
+        metrics_without_time(&path)
+    );
+}
+
+#[test]
+fn an_existing_run_is_refused_unless_force_or_resume() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let path = tmp.path().join("run");
+    let run = RunDir::open(&path, false, false).expect("open");
+    run.write_config(&serde_json::json!({"x": 1}))
+        .expect("config");
+    let err = RunDir::open(&path, false, false).err().expect("refused");
+    assert!(matches!(err, Error::RunExists(_)));
+    assert!(err.to_string().contains("--force"));
+    assert!(path.join(run::CONFIG).exists(), "nothing was deleted");
+    let err = RunDir::open(&path, false, true)
+        .err()
+        .expect("no checkpoint to resume");
+    assert!(err.to_string().contains("checkpoint"), "{err}");
+    RunDir::open(&path, true, false).expect("force");
+    assert!(!path.join(run::CONFIG).exists(), "force starts afresh");
+}
+
+#[test]
+fn training_refuses_bad_demonstrations_before_touching_the_output() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let bogus = tmp.path().join("bogus.npz");
+    std::fs::write(&bogus, b"nope").expect("write");
+    let out = tmp.path().join("out");
+    let cfg = TrainConfig {
+        algo: Algo::Gail,
+        env_id: "CartPole-v1".into(),
+        demos: bogus.clone(),
+        seed: 0,
+        total_steps: 1000,
+        eval_episodes: 1,
+        checkpoint_every: 0,
+        bc: None,
+        gail: Some(GailConfig::default()),
+        imitate_version: imitate::VERSION.into(),
+    };
+    let err = pipeline::train_imitation(cfg.clone(), &out, OutputMode::default(), &mut |_| {})
+        .expect_err("rejected");
+    assert!(err.to_string().contains("bogus.npz"), "{err}");
+    assert!(!out.exists(), "no half-made run directory");
+    let unknown = TrainConfig {
+        env_id: "NoSuchEnv-v0".into(),
+        ..cfg
+    };
+    let err = pipeline::train_imitation(unknown, &out, OutputMode::default(), &mut |_| {})
+        .expect_err("rejected");
+    assert!(err.to_string().contains("NoSuchEnv-v0") && err.to_string().contains("CartPole-v1"));
+}
+
+#[test]
+fn ppo_checkpoint_restores_weights_and_counters() {
+    let mut a = Ppo::new("CartPole-v1", PpoConfig::default(), 9, 10_000).expect("ppo");
+    a.collect().expect("collect");
+    let rewards = a.rollout.env_rewards.clone();
+    a.update(&rewards).expect("update");
+    let (t, s) = a.checkpoint().expect("checkpoint");
+    let mut b = Ppo::new("CartPole-v1", PpoConfig::default(), 1234, 10_000).expect("ppo");
+    b.restore(&t, &s, Path::new("mem")).expect("restore");
+    assert_eq!(b.env_steps, a.env_steps);
+    for p in [&mut a, &mut b] {
+        p.collect().expect("collect");
+    }
+    assert_eq!(a.rollout.actions, b.rollout.actions);
+    assert_eq!(a.rollout.values, b.rollout.values);
+    let bad = serde_json::json!({"env_steps": 1});
+    let err = b
+        .restore(&t, &bad, Path::new("ckpt.safetensors"))
+        .expect_err("bad state");
+    assert!(err.to_string().contains("ckpt.safetensors"));
+}
+
+#[test]
+fn nan_rewards_stop_training_with_an_error() {
+    let mut p = Ppo::new("CartPole-v1", PpoConfig::default(), 0, 10_000).expect("ppo");
+    p.collect().expect("collect");
+    let mut r = p.rollout.env_rewards.clone();
+    r[3] = f32::NAN;
+    let err = p.update(&r).expect_err("NaN reward refused");
+    assert!(matches!(err, Error::NonFinite(_)), "{err}");
+}

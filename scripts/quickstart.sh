@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The main job on a fresh machine: check the toolchain, build `imitate` (release), and run the
+# CartPole pipeline (PPO expert -> 50 demonstrations -> BC -> GAIL -> evaluation -> plot).
+# Usage: scripts/quickstart.sh [OUT_DIR]   (default runs/cartpole; an existing result is replaced)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-runs/cartpole}"
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "error: cargo (Rust 1.85 or newer) is required; install it with rustup (https://rustup.rs)" >&2
+  exit 1
+fi
+# Native dependencies of plotters' text rendering (present on most desktops).
+if command -v apt-get >/dev/null 2>&1 && ! pkg-config --exists fontconfig freetype2 2>/dev/null; then
+  echo "== installing fontconfig/freetype development files (apt-get)"
+  apt-get update -qq && apt-get install -y -qq pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core >/dev/null
+fi
+
+echo "== building imitate (release)"
+cargo build --release --locked -p imitate-cli
+echo "== running the CartPole pipeline into $out"
+./target/release/imitate pipeline --out "$out" --force

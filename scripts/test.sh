@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The whole test suite, as CI runs it: formatting, lints, then every test (optimised, since the
+# learning tests train real policies). Sets up a Python with numpy (in .venv) for the test that
+# checks numpy reads the demonstrations.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "error: cargo (Rust 1.85 or newer) is required; install it with rustup (https://rustup.rs)" >&2
+  exit 1
+fi
+if command -v apt-get >/dev/null 2>&1 && ! pkg-config --exists fontconfig freetype2 2>/dev/null; then
+  apt-get update -qq && apt-get install -y -qq pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core >/dev/null
+fi
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy" 2>/dev/null; then
+  echo "== setting up .venv with numpy"
+  python3 -m venv .venv
+  .venv/bin/pip install -q "numpy>=1.26"
+fi
+export IMITATE_PYTHON="$PWD/.venv/bin/python"
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy"
+cargo clippy --locked --workspace --all-targets -- -D warnings
+echo "== cargo test"
+cargo test --locked --workspace

@@ -1,12 +1,200 @@
-//! `imitate bench`: throughput figures (printed, never asserted).
+//! `imitate bench`: throughput figures, printed (never asserted). Each item runs in its own
+//! child process so that its peak memory is its own.
 
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use imitate::eval;
+use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::pipeline::{self, ExpertConfig, OutputMode};
+use imitate::rl::{Ppo, PpoConfig};
+use imitate::run::Trainer;
+use imitate_envs::{Action, VecActions, VecEnv};
+use rand::{Rng, SeedableRng};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What to measure.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum, Debug)]
+pub enum Item {
+    /// Raw CartPole-v1 stepping with random actions (one env, then a vector of 8).
+    Raw,
+    /// PPO training on CartPole-v1 (default preset).
+    Ppo,
+    /// GAIL training on CartPole-v1 from 50 expert demonstrations.
+    Gail,
+    /// Wall time for GAIL to reach 0.95 normalised from 50 demonstrations.
+    GailToScore,
+}
 
 /// Options of `imitate bench`.
 #[derive(clap::Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// Measure only this item (default: all, each in a child process).
+    #[arg(long, value_enum)]
+    item: Option<Item>,
+    /// Environment steps for the PPO and GAIL throughput items.
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    /// Demonstrations to use (default: train a CartPole expert and record 50 episodes).
+    #[arg(long)]
+    demos: Option<PathBuf>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Scratch directory for the expert and demonstrations (default: a temporary directory).
+    #[arg(long)]
+    work_dir: Option<PathBuf>,
+}
+
+/// Peak resident memory of this process (VmHWM), in MiB.
+fn peak_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn report(name: &str, steps: u64, secs: f64, extra: &str) {
+    println!(
+        "{name:<32} {:>10.0} env steps/s  {steps:>9} steps  {secs:>7.2} s  peak {:>6.1} MiB  {extra}",
+        steps as f64 / secs,
+        peak_mib().unwrap_or(f64::NAN)
+    );
+}
 
 /// Runs the benchmarks.
-pub fn run(_a: BenchArgs) -> Result<()> {
+pub fn run(a: BenchArgs) -> Result<()> {
+    let Some(item) = a.item else {
+        let exe = std::env::current_exe().context("locating the imitate binary")?;
+        let tmp = tempfile::tempdir().context("creating a scratch directory")?;
+        let work = a.work_dir.clone().unwrap_or_else(|| tmp.path().to_path_buf());
+        println!(
+            "imitate {} bench; RAYON_NUM_THREADS={}",
+            imitate::VERSION,
+            std::env::var("RAYON_NUM_THREADS").unwrap_or_default()
+        );
+        let demos = match &a.demos {
+            Some(d) => d.clone(),
+            None => make_demos(&work, a.seed)?,
+        };
+        for item in [Item::Raw, Item::Ppo, Item::Gail, Item::GailToScore] {
+            let name = item.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default();
+            let status = std::process::Command::new(&exe)
+                .args(["bench", "--item", &name, "--steps", &a.steps.to_string()])
+                .args(["--seed", &a.seed.to_string(), "--demos"])
+                .arg(&demos)
+                .status()
+                .context("running a bench item")?;
+            if !status.success() {
+                bail!("bench item {name} failed");
+            }
+        }
+        return Ok(());
+    };
+    let demos_path = || -> Result<PathBuf> {
+        a.demos.clone().context("--demos is required with --item gail/gail-to-score")
+    };
+    match item {
+        Item::Raw => {
+            let mut env = imitate_envs::make("CartPole-v1")?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+            env.reset(Some(a.seed));
+            let n = 5_000_000u64;
+            let t = Instant::now();
+            for _ in 0..n {
+                let s = env.step(Action::Discrete(rng.random_range(0..2)))?;
+                if s.terminated || s.truncated {
+                    env.reset(None);
+                }
+            }
+            report("raw CartPole-v1 (1 env)", n, t.elapsed().as_secs_f64(), "");
+            let mut venv = VecEnv::new(8, || imitate_envs::make("CartPole-v1"))?;
+            venv.reset(a.seed);
+            let mut actions = vec![0usize; 8];
+            let t = Instant::now();
+            for _ in 0..n / 8 {
+                actions.iter_mut().for_each(|x| *x = rng.random_range(0..2));
+                venv.step(VecActions::Discrete(&actions))?;
+            }
+            report("raw CartPole-v1 (VecEnv x8)", n, t.elapsed().as_secs_f64(), "");
+        }
+        Item::Ppo => {
+            let mut ppo = Ppo::new("CartPole-v1", PpoConfig::default(), a.seed, a.steps)?;
+            let t = Instant::now();
+            while ppo.env_steps < a.steps {
+                Trainer::iterate(&mut ppo)?;
+            }
+            let ret = ppo.recent_return().unwrap_or(f64::NAN);
+            report("PPO CartPole-v1 (default)", ppo.env_steps, t.elapsed().as_secs_f64(), &format!("final training return {ret:.1}"));
+        }
+        Item::Gail => {
+            let demos = pipeline::load_demos_for(&demos_path()?, "CartPole-v1")?;
+            let mut gail = Gail::new("CartPole-v1", &demos, GailConfig::default(), a.seed, a.steps)?;
+            let t = Instant::now();
+            while gail.env_steps() < a.steps {
+                gail.iterate()?;
+            }
+            let ret = gail.ppo.recent_return().unwrap_or(f64::NAN);
+            report("GAIL CartPole-v1 (default)", gail.env_steps(), t.elapsed().as_secs_f64(), &format!("final training return {ret:.1}"));
+        }
+        Item::GailToScore => {
+            let demos = pipeline::load_demos_for(&demos_path()?, "CartPole-v1")?;
+            let random = eval::evaluate_random("CartPole-v1", 100, 1)?.mean_return;
+            let expert = demos.meta.expert_return;
+            let budget = 200_000;
+            let mut gail = Gail::new("CartPole-v1", &demos, GailConfig::default(), a.seed, budget)?;
+            let (mut train_secs, mut eval_secs) = (0.0, 0.0);
+            let mut reached = None;
+            while gail.env_steps() < budget {
+                let t = Instant::now();
+                gail.iterate()?;
+                train_secs += t.elapsed().as_secs_f64();
+                // Check every 10 iterations (2560 steps) with 10 greedy episodes.
+                if gail.ppo.iteration % 10 == 0 {
+                    let t = Instant::now();
+                    let s = eval::evaluate(&gail.ppo.actor, "CartPole-v1", 10, 1, true)?;
+                    eval_secs += t.elapsed().as_secs_f64();
+                    let score = eval::normalized_score(s.mean_return, expert, random);
+                    if score >= 0.95 {
+                        reached = Some((gail.env_steps(), score));
+                        break;
+                    }
+                }
+            }
+            match reached {
+                Some((steps, score)) => report(
+                    "GAIL CartPole-v1 to 0.95 normalised",
+                    steps,
+                    train_secs,
+                    &format!(
+                        "score {score:.3} (10 greedy episodes); training {train_secs:.2} s + evaluation checks {eval_secs:.2} s"
+                    ),
+                ),
+                None => println!("GAIL CartPole-v1 did not reach 0.95 normalised within {budget} steps"),
+            }
+        }
+    }
     Ok(())
+}
+
+/// Trains a CartPole expert and records 50 demonstrations in `dir`.
+fn make_demos(dir: &std::path::Path, seed: u64) -> Result<PathBuf> {
+    let expert = dir.join("bench-expert");
+    let demos = dir.join("bench-demos.npz");
+    if demos.exists() {
+        return Ok(demos);
+    }
+    let cfg = ExpertConfig {
+        env_id: "CartPole-v1".into(),
+        seed,
+        total_steps: 150_000,
+        eval_episodes: 20,
+        checkpoint_every: 0,
+        ppo: PpoConfig::default(),
+        imitate_version: imitate::VERSION.into(),
+    };
+    let out = pipeline::train_expert(cfg, &expert, OutputMode { force: true, resume: false }, &mut |_| {})?;
+    println!("(expert for the benchmark: {:.1} over {} episodes)", out.eval.mean_return, out.eval.episodes);
+    pipeline::record_demos(&expert, 50, seed, false, &demos, true)?;
+    Ok(demos)
 }

@@ -64,6 +64,13 @@ pub fn learning_curves(
         chart
             .configure_mesh()
             .x_desc(x_label)
+            .x_label_formatter(&|x| {
+                if x.abs() >= 1000.0 {
+                    format!("{:.0}k", x / 1000.0)
+                } else {
+                    format!("{x:.0}")
+                }
+            })
             .y_desc(y_label)
             .draw()
             .map_err(|e| err(&e))?;

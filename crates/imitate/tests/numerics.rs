@@ -1,4 +1,5 @@
 //! Exact numerics: GAE, the stable GAIL losses, Adam, the replay buffer, the normalised score.
+#![allow(clippy::needless_range_loop)] // index loops mirror the hand computations
 
 use candle_core::{Device, Tensor};
 use imitate::eval::normalized_score;

@@ -67,7 +67,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let Some(item) = a.item else {
         let exe = std::env::current_exe().context("locating the imitate binary")?;
         let tmp = tempfile::tempdir().context("creating a scratch directory")?;
-        let work = a.work_dir.clone().unwrap_or_else(|| tmp.path().to_path_buf());
+        let work = a
+            .work_dir
+            .clone()
+            .unwrap_or_else(|| tmp.path().to_path_buf());
         println!(
             "imitate {} bench; RAYON_NUM_THREADS={}",
             imitate::VERSION,
@@ -78,7 +81,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
             None => make_demos(&work, a.seed)?,
         };
         for item in [Item::Raw, Item::Ppo, Item::Gail, Item::GailToScore] {
-            let name = item.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default();
+            let name = item
+                .to_possible_value()
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default();
             let status = std::process::Command::new(&exe)
                 .args(["bench", "--item", &name, "--steps", &a.steps.to_string()])
                 .args(["--seed", &a.seed.to_string(), "--demos"])
@@ -92,7 +98,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
         return Ok(());
     };
     let demos_path = || -> Result<PathBuf> {
-        a.demos.clone().context("--demos is required with --item gail/gail-to-score")
+        a.demos
+            .clone()
+            .context("--demos is required with --item gail/gail-to-score")
     };
     match item {
         Item::Raw => {
@@ -116,7 +124,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 actions.iter_mut().for_each(|x| *x = rng.random_range(0..2));
                 venv.step(VecActions::Discrete(&actions))?;
             }
-            report("raw CartPole-v1 (VecEnv x8)", n, t.elapsed().as_secs_f64(), "");
+            report(
+                "raw CartPole-v1 (VecEnv x8)",
+                n,
+                t.elapsed().as_secs_f64(),
+                "",
+            );
         }
         Item::Ppo => {
             let mut ppo = Ppo::new("CartPole-v1", PpoConfig::default(), a.seed, a.steps)?;
@@ -125,17 +138,33 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 Trainer::iterate(&mut ppo)?;
             }
             let ret = ppo.recent_return().unwrap_or(f64::NAN);
-            report("PPO CartPole-v1 (default)", ppo.env_steps, t.elapsed().as_secs_f64(), &format!("final training return {ret:.1}"));
+            report(
+                "PPO CartPole-v1 (default)",
+                ppo.env_steps,
+                t.elapsed().as_secs_f64(),
+                &format!("final training return {ret:.1}"),
+            );
         }
         Item::Gail => {
             let demos = pipeline::load_demos_for(&demos_path()?, "CartPole-v1")?;
-            let mut gail = Gail::new("CartPole-v1", &demos, GailConfig::default(), a.seed, a.steps)?;
+            let mut gail = Gail::new(
+                "CartPole-v1",
+                &demos,
+                GailConfig::default(),
+                a.seed,
+                a.steps,
+            )?;
             let t = Instant::now();
             while gail.env_steps() < a.steps {
                 gail.iterate()?;
             }
             let ret = gail.ppo.recent_return().unwrap_or(f64::NAN);
-            report("GAIL CartPole-v1 (default)", gail.env_steps(), t.elapsed().as_secs_f64(), &format!("final training return {ret:.1}"));
+            report(
+                "GAIL CartPole-v1 (default)",
+                gail.env_steps(),
+                t.elapsed().as_secs_f64(),
+                &format!("final training return {ret:.1}"),
+            );
         }
         Item::GailToScore => {
             let demos = pipeline::load_demos_for(&demos_path()?, "CartPole-v1")?;
@@ -193,8 +222,19 @@ fn make_demos(dir: &std::path::Path, seed: u64) -> Result<PathBuf> {
         ppo: PpoConfig::default(),
         imitate_version: imitate::VERSION.into(),
     };
-    let out = pipeline::train_expert(cfg, &expert, OutputMode { force: true, resume: false }, &mut |_| {})?;
-    println!("(expert for the benchmark: {:.1} over {} episodes)", out.eval.mean_return, out.eval.episodes);
+    let out = pipeline::train_expert(
+        cfg,
+        &expert,
+        OutputMode {
+            force: true,
+            resume: false,
+        },
+        &mut |_| {},
+    )?;
+    println!(
+        "(expert for the benchmark: {:.1} over {} episodes)",
+        out.eval.mean_return, out.eval.episodes
+    );
     pipeline::record_demos(&expert, 50, seed, false, &demos, true)?;
     Ok(demos)
 }

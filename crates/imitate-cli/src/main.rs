@@ -118,8 +118,124 @@ struct DemosArgs {
 enum AlgoArg {
     /// Behaviour cloning.
     Bc,
-    /// GAIL with a PPO learner.
+    /// GAIL with a PPO learner (plain unless --state-norm/--disc say otherwise).
     Gail,
+    /// The paper's method: GAIL with residual `paper` normalization and the attention discriminator.
+    GailNorm,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum NormArg {
+    /// No state normalization.
+    None,
+    /// (s - mean) / std.
+    Zscore,
+    /// (s - median) / IQR.
+    Robust,
+    /// ((s - median) / IQR) / mid-range, the paper's Eqs. 3-5.
+    Paper,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MidRangeArg {
+    /// One mid-range per feature.
+    PerFeature,
+    /// One mid-range over the whole state set.
+    WholeSet,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum DiscArg {
+    /// An MLP on [s, one_hot(a)].
+    Mlp,
+    /// Self-attention over the episode's past states and actions.
+    Attention,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum NetArg {
+    /// The policy.
+    Policy,
+    /// The value function.
+    Value,
+    /// The discriminator.
+    Disc,
+}
+
+#[derive(clap::Args)]
+struct MethodArgs {
+    /// State normalization (default: none for gail, paper for gail-norm).
+    #[arg(long, value_enum)]
+    state_norm: Option<NormArg>,
+    /// Feed norm(s) + s to the networks (the paper's residual connection; the default).
+    #[arg(long, overrides_with = "no_residual")]
+    residual: bool,
+    /// Feed norm(s) alone.
+    #[arg(long)]
+    no_residual: bool,
+    /// Scope of the paper mode's mid-range.
+    #[arg(long, value_enum, default_value = "per-feature")]
+    midrange: MidRangeArg,
+    /// Divisors (std, IQR, mid-range) below this magnitude are replaced by 1.
+    #[arg(long, default_value_t = 1e-6)]
+    norm_eps: f64,
+    /// Networks that get the normalized input (comma separated).
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "policy,value,disc"
+    )]
+    norm_inputs: Vec<NetArg>,
+    /// Discriminator (default: mlp for gail, attention for gail-norm).
+    #[arg(long, value_enum)]
+    disc: Option<DiscArg>,
+    /// Past steps the attention discriminator attends to (default 4 with attention).
+    #[arg(long)]
+    history: Option<usize>,
+}
+
+impl MethodArgs {
+    fn gail_config(&self, algo: AlgoArg, ppo: PpoConfig) -> GailConfig {
+        use imitate::imitation::discriminator::DiscKind;
+        use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode};
+        let mut g = match algo {
+            AlgoArg::GailNorm => GailConfig::gail_norm(),
+            _ => GailConfig::default(),
+        };
+        g.ppo = ppo;
+        if let Some(m) = self.state_norm {
+            g.state_norm.mode = match m {
+                NormArg::None => NormMode::None,
+                NormArg::Zscore => NormMode::Zscore,
+                NormArg::Robust => NormMode::Robust,
+                NormArg::Paper => NormMode::Paper,
+            };
+        }
+        g.state_norm.residual = !self.no_residual;
+        g.state_norm.midrange = match self.midrange {
+            MidRangeArg::PerFeature => MidRange::PerFeature,
+            MidRangeArg::WholeSet => MidRange::WholeSet,
+        };
+        g.state_norm.eps = self.norm_eps;
+        g.state_norm.inputs = NormInputs {
+            policy: self.norm_inputs.contains(&NetArg::Policy),
+            value: self.norm_inputs.contains(&NetArg::Value),
+            disc: self.norm_inputs.contains(&NetArg::Disc),
+        };
+        if let Some(d) = self.disc {
+            g.disc = match d {
+                DiscArg::Mlp => DiscKind::Mlp,
+                DiscArg::Attention => DiscKind::Attention,
+            };
+        }
+        g.history = match (self.history, g.disc) {
+            (Some(k), _) => k,
+            (None, DiscKind::Attention) => imitate::imitation::gail::DEFAULT_HISTORY,
+            (None, DiscKind::Mlp) => 0,
+        };
+        g
+    }
 }
 
 #[derive(clap::Args)]
@@ -148,6 +264,8 @@ struct TrainArgs {
     /// Episodes of the final evaluation.
     #[arg(long, default_value_t = 100)]
     eval_episodes: usize,
+    #[command(flatten)]
+    method: MethodArgs,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -301,14 +419,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             let (algo, bc, gail) = match a.algo {
                 AlgoArg::Bc => (Algo::Bc, Some(BcConfig::default()), None),
-                AlgoArg::Gail => (
-                    Algo::Gail,
-                    None,
-                    Some(GailConfig {
-                        ppo,
-                        ..GailConfig::default()
-                    }),
-                ),
+                AlgoArg::Gail | AlgoArg::GailNorm => {
+                    let g = a.method.gail_config(a.algo, ppo);
+                    g.validate().context("invalid method flags")?;
+                    (Algo::Gail, None, Some(g))
+                }
             };
             let config = TrainConfig {
                 algo,
@@ -324,7 +439,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let (label, what) = match a.algo {
                 AlgoArg::Bc => ("BC (epochs)", "val loss"),
-                AlgoArg::Gail => ("GAIL", "return"),
+                AlgoArg::Gail | AlgoArg::GailNorm => ("GAIL", "return"),
             };
             let pb = bar(label);
             let out = pipeline::train_imitation(

@@ -271,6 +271,13 @@ pub fn train_imitation(
                 &mut env_steps_tick(on_tick),
             )?;
             let steps = gail.env_steps();
+            if let Some(w) = gail.disc.attention_weights(&gail.expert_batch(256))? {
+                save_attention(
+                    &out.join(ATTENTION_FILE),
+                    &w,
+                    &gail.expert_batch(256).hist_len,
+                )?;
+            }
             (gail.ppo.actor, steps, wall)
         }
     };
@@ -284,9 +291,10 @@ pub fn train_imitation(
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
         spec: actor.spec.clone(),
-        algo: match config.algo {
-            Algo::Bc => "bc".into(),
-            Algo::Gail => "gail".into(),
+        algo: match (&config.algo, &config.gail) {
+            (Algo::Bc, _) => "bc".into(),
+            (Algo::Gail, Some(g)) => g.variant().into(),
+            (Algo::Gail, None) => "gail".into(),
         },
         seed: config.seed,
         env_steps,
@@ -303,6 +311,27 @@ pub fn train_imitation(
         wall_seconds: wall,
         eval: summary,
     })
+}
+
+/// Where a GAIL run with the attention discriminator writes its attention weights.
+pub const ATTENTION_FILE: &str = "attention_weights.npz";
+
+/// Writes attention weights `(B, K)` (oldest slot first) and each window's real length, for the
+/// first `B` expert pairs, as an `.npz`: arrays `weights` (float32) and `hist_len` (int64).
+fn save_attention(path: &Path, weights: &[Vec<f32>], hist_len: &[usize]) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| Error::bad_file(path, format!("cannot write: {e}"));
+    let (b, k) = (weights.len(), weights.first().map_or(0, |r| r.len()));
+    let flat: Vec<f32> = weights.iter().flatten().copied().collect();
+    let w = ndarray::Array2::from_shape_vec((b, k), flat).map_err(|e| err(&e))?;
+    let lens = ndarray::Array1::from(hist_len.iter().map(|&l| l as i64).collect::<Vec<_>>());
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut z = ndarray_npy::NpzWriter::new(&mut buf);
+        z.add_array("weights", &w).map_err(|e| err(&e))?;
+        z.add_array("hist_len", &lens).map_err(|e| err(&e))?;
+        z.finish().map_err(|e| err(&e))?;
+    }
+    crate::io::write_atomic(path, &buf.into_inner())
 }
 
 /// The answer of `imitate eval --json`.

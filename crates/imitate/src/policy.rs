@@ -1,6 +1,6 @@
 //! Policies and value functions: the networks PPO, BC and GAIL train and `eval` runs.
 
-use crate::nn::{self, Activation, Mlp, MlpSpec, ParamStore};
+use crate::nn::{self, Activation, InputTransform, Mlp, MlpSpec, ParamStore};
 use crate::{Error, Result};
 use candle_core::{DType, Tensor, D};
 use imitate_envs::Space;
@@ -20,6 +20,9 @@ pub struct ActorSpec {
     pub hidden: Vec<usize>,
     /// Hidden non-linearity.
     pub activation: Activation,
+    /// Whether observations pass through a saved [`InputTransform`] (state normalization).
+    #[serde(default)]
+    pub input_transform: bool,
 }
 
 impl ActorSpec {
@@ -39,6 +42,7 @@ pub struct Actor {
     pub params: ParamStore,
     mlp: Mlp,
     n_actions: usize,
+    input: Option<InputTransform>,
 }
 
 /// The outputs of [`Actor::evaluate`] for a batch.
@@ -66,12 +70,28 @@ impl Actor {
             params,
             mlp,
             n_actions,
+            input: None,
         })
+    }
+
+    /// Sets (or removes) the map applied to observations first, e.g. refreshed normalization
+    /// statistics. `spec.input_transform` follows.
+    pub fn set_input_transform(&mut self, t: Option<InputTransform>) {
+        self.spec.input_transform = t.is_some();
+        self.input = t;
+    }
+
+    /// The map applied to observations first, if any.
+    pub fn input_transform(&self) -> Option<&InputTransform> {
+        self.input.as_ref()
     }
 
     /// Unnormalised log-probabilities, `(batch, n_actions)`.
     pub fn logits(&self, obs: &Tensor) -> Result<Tensor> {
-        self.mlp.forward(obs)
+        match &self.input {
+            Some(t) => self.mlp.forward(&t.apply(obs)?),
+            None => self.mlp.forward(obs),
+        }
     }
 
     /// Log-probabilities of `actions` (`u32`, `(batch,)`) and entropies, differentiable.
@@ -125,7 +145,11 @@ impl Actor {
     pub fn save(&self, dir: &Path, meta: &PolicyMeta) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let weights = dir.join(POLICY_WEIGHTS);
-        crate::io::save_tensors(&weights, &self.params.tensors(""), None)?;
+        let mut tensors = self.params.tensors("");
+        if let Some(t) = &self.input {
+            tensors.extend(t.tensors(INPUT_PREFIX));
+        }
+        crate::io::save_tensors(&weights, &tensors, None)?;
         let mut meta = meta.clone();
         meta.spec = self.spec.clone();
         crate::io::write_json_atomic(&dir.join(POLICY_META), &meta)
@@ -138,9 +162,26 @@ impl Actor {
         let weights = dir.join(POLICY_WEIGHTS);
         let (tensors, _) = crate::io::load_tensors(&weights)?;
         let mut rng = rand::SeedableRng::seed_from_u64(0);
-        let actor = Actor::new(meta.spec.clone(), &mut rng)
+        let mut actor = Actor::new(meta.spec.clone(), &mut rng)
             .map_err(|e| Error::bad_file(&meta_path, format!("field `spec`: {e}")))?;
         actor.params.load(&tensors, "", &weights)?;
+        if meta.spec.input_transform {
+            let t = InputTransform::load(&tensors, INPUT_PREFIX, meta.spec.obs_dim, &weights)?;
+            actor.set_input_transform(Some(t));
+        }
+        if let Ok(env) = imitate_envs::make(&meta.env_id) {
+            if env.observation_space().flat_dim() != meta.spec.obs_dim {
+                return Err(Error::bad_file(
+                    &meta_path,
+                    format!(
+                        "field `spec.obs_dim` is {}, but `{}` observations have {} features",
+                        meta.spec.obs_dim,
+                        meta.env_id,
+                        env.observation_space().flat_dim()
+                    ),
+                ));
+            }
+        }
         Ok((actor, meta))
     }
 }
@@ -155,11 +196,15 @@ fn argmax(row: &[f32]) -> usize {
     best
 }
 
+/// Tensor-name prefix of a saved policy's input transform.
+pub const INPUT_PREFIX: &str = "input.";
+
 /// A state-value function `V(s) = MLP(s)`.
 pub struct Critic {
     /// Its parameters.
     pub params: ParamStore,
     mlp: Mlp,
+    input: Option<InputTransform>,
 }
 
 impl Critic {
@@ -178,12 +223,25 @@ impl Critic {
             activation,
         };
         let mlp = Mlp::new(&mut params, "critic", &spec, 1.0, rng)?;
-        Ok(Self { params, mlp })
+        Ok(Self {
+            params,
+            mlp,
+            input: None,
+        })
+    }
+
+    /// Sets (or removes) the map applied to observations first.
+    pub fn set_input_transform(&mut self, t: Option<InputTransform>) {
+        self.input = t;
     }
 
     /// Values, `(batch,)`.
     pub fn forward(&self, obs: &Tensor) -> Result<Tensor> {
-        Ok(self.mlp.forward(obs)?.squeeze(1)?)
+        let h = match &self.input {
+            Some(t) => self.mlp.forward(&t.apply(obs)?)?,
+            None => self.mlp.forward(obs)?,
+        };
+        Ok(h.squeeze(1)?)
     }
 
     /// Values of `obs.len() / obs_dim` observations, as plain numbers.

@@ -3,6 +3,7 @@
 
 use candle_core::{Device, Tensor};
 use imitate::eval::normalized_score;
+use imitate::imitation::discriminator::Batch;
 use imitate::imitation::discriminator::{bce_with_logits, reward_from_logits};
 use imitate::imitation::replay::ReplayBuffer;
 use imitate::nn::{Adam, AdamConfig, ParamStore};
@@ -189,24 +190,59 @@ fn adam_clips_the_global_gradient_norm_and_refuses_nan_gradients() {
     );
 }
 
+fn pairs(obs: &[f32], actions: &[usize]) -> Batch {
+    Batch {
+        obs: obs.to_vec(),
+        actions: actions.to_vec(),
+        hist_len: vec![0; actions.len()],
+        ..Default::default()
+    }
+}
+
 #[test]
 fn replay_buffer_is_fifo_with_capacity() {
-    let mut r = ReplayBuffer::new(3, 2);
-    r.push(&[0.0, 0.0, 1.0, 1.0], &[0, 1]);
+    let mut r = ReplayBuffer::new(3, 2, 0);
+    r.push(&pairs(&[0.0, 0.0, 1.0, 1.0], &[0, 1]));
     assert_eq!(r.len(), 2);
-    r.push(&[2.0, 2.0, 3.0, 3.0, 4.0, 4.0], &[2, 3, 4]);
+    r.push(&pairs(&[2.0, 2.0, 3.0, 3.0, 4.0, 4.0], &[2, 3, 4]));
     assert_eq!(r.len(), 3);
-    let (obs, acts) = r.ordered();
-    assert_eq!(acts, vec![2, 3, 4], "the two oldest were evicted");
-    assert_eq!(obs, vec![2.0, 2.0, 3.0, 3.0, 4.0, 4.0]);
+    let o = r.ordered();
+    assert_eq!(o.actions, vec![2, 3, 4], "the two oldest were evicted");
+    assert_eq!(o.obs, vec![2.0, 2.0, 3.0, 3.0, 4.0, 4.0]);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let (so, sa) = r.sample(50, &mut rng);
-    assert_eq!(so.len(), 100);
-    assert!(sa.iter().all(|a| (2..=4).contains(a)));
-    let (raw_obs, raw_acts, head) = r.raw();
-    let back =
-        ReplayBuffer::from_raw(3, 2, raw_obs.to_vec(), raw_acts.to_vec(), head).expect("fits");
+    let s = r.sample(50, &mut rng);
+    assert_eq!(s.obs.len(), 100);
+    assert!(s.actions.iter().all(|a| (2..=4).contains(a)));
+    for (i, a) in s.actions.iter().enumerate() {
+        assert_eq!(s.obs[2 * i], *a as f32, "pairs stay together");
+    }
+    let (raw, head) = r.raw();
+    let back = ReplayBuffer::from_raw(3, 2, 0, raw.clone(), head).expect("fits");
     assert_eq!(back.ordered(), r.ordered());
+    assert!(
+        ReplayBuffer::from_raw(2, 2, 0, raw.clone(), head).is_none(),
+        "over capacity"
+    );
+}
+
+#[test]
+fn replay_buffer_keeps_windows_with_their_pairs() {
+    // history 2, obs width 1: pair value v has window [v-2, v-1] and hist_len v.min(2).
+    let mut r = ReplayBuffer::new(4, 1, 2);
+    let mut b = Batch::default();
+    for v in 0..6usize {
+        b.obs.push(v as f32);
+        b.actions.push(v);
+        b.hist_obs.extend([v as f32 - 2.0, v as f32 - 1.0]);
+        b.hist_actions
+            .extend([v.saturating_sub(2), v.saturating_sub(1)]);
+        b.hist_len.push(v.min(2));
+    }
+    r.push(&b);
+    let o = r.ordered();
+    assert_eq!(o.actions, vec![2, 3, 4, 5]);
+    assert_eq!(o.hist_obs, vec![0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0]);
+    assert_eq!(o.hist_len, vec![2, 2, 2, 2]);
 }
 
 #[test]

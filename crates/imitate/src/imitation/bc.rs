@@ -106,6 +106,7 @@ pub fn train_bc(
         action_space: demos.meta.action_space.clone(),
         hidden: config.hidden.clone(),
         activation: config.activation,
+        input_transform: false,
     };
     let actor = Actor::new(spec, &mut rng)?;
     let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));

@@ -3,69 +3,229 @@
 //! Convention of the paper (Section 3, Eq. 2): `D(s, a)` is the probability that the pair
 //! comes from the *policy*; the discriminator is trained towards 1 on policy samples and 0 on
 //! expert samples, and the policy is rewarded with `-log D(s, a)`.
+//!
+//! Two architectures: an MLP on `[s, one_hot(a)]` (plain GAIL), and the self-attention network
+//! of [`super::attention_discriminator`], which also sees a window of the episode's past.
 
-use crate::nn::{self, Activation, Mlp, MlpSpec, ParamStore};
-use crate::Result;
-use candle_core::Tensor;
+use super::attention_discriminator::{self, AttentionNet};
+use crate::nn::{self, Activation, InputTransform, Mlp, MlpSpec, ParamStore};
+use crate::{Error, Result};
+use candle_core::{DType, Tensor};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// The discriminator's architecture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DiscKind {
+    /// An MLP on `[s, one_hot(a)]`.
+    Mlp,
+    /// Self-attention over the past `history` steps (the paper's Figure 4).
+    Attention,
+}
+
+/// The discriminator's shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DiscriminatorSpec {
     /// Observation width.
     pub obs_dim: usize,
-    /// Number of discrete actions (one-hot encoded at the input).
+    /// Number of discrete actions (one-hot encoded).
     pub n_actions: usize,
-    /// Hidden widths.
+    /// Hidden widths (the attention network uses the first).
     pub hidden: Vec<usize>,
     /// Hidden non-linearity.
     pub activation: Activation,
+    /// Architecture.
+    pub kind: DiscKind,
+    /// Past steps attended to (attention only).
+    pub history: usize,
+    /// Key/query/value width (attention only).
+    pub attn_dim: usize,
 }
 
-/// An MLP on `[s, one_hot(a)]` giving the logit of `D(s, a)`.
+/// Pairs `(s, a)` with their windows of past steps (empty when `history` is 0).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// `n * obs_dim`.
+    pub obs: Vec<f32>,
+    /// `n`.
+    pub actions: Vec<usize>,
+    /// `n * history * obs_dim`, oldest slot first, zeros where masked.
+    pub hist_obs: Vec<f32>,
+    /// `n * history`.
+    pub hist_actions: Vec<usize>,
+    /// `n`: real (unmasked) slots of each window, the last ones.
+    pub hist_len: Vec<usize>,
+}
+
+impl Batch {
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+    /// Whether it is empty.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+    /// Appends pair `i` of `other`.
+    pub fn push_from(&mut self, other: &Batch, i: usize, d: usize, k: usize) {
+        self.obs.extend_from_slice(&other.obs[i * d..(i + 1) * d]);
+        self.actions.push(other.actions[i]);
+        self.hist_obs
+            .extend_from_slice(&other.hist_obs[i * k * d..(i + 1) * k * d]);
+        self.hist_actions
+            .extend_from_slice(&other.hist_actions[i * k..(i + 1) * k]);
+        self.hist_len.push(other.hist_len[i]);
+    }
+    /// Appends all of `other`.
+    pub fn extend(&mut self, other: &Batch) {
+        self.obs.extend_from_slice(&other.obs);
+        self.actions.extend_from_slice(&other.actions);
+        self.hist_obs.extend_from_slice(&other.hist_obs);
+        self.hist_actions.extend_from_slice(&other.hist_actions);
+        self.hist_len.extend_from_slice(&other.hist_len);
+    }
+}
+
+enum Net {
+    Mlp(Mlp),
+    Attention(AttentionNet),
+}
+
+/// `D(s, a)` as a logit.
 pub struct Discriminator {
-    /// Its architecture.
+    /// Its shape.
     pub spec: DiscriminatorSpec,
     /// Its parameters.
     pub params: ParamStore,
-    mlp: Mlp,
+    net: Net,
+    input: Option<InputTransform>,
+}
+
+fn one_hot(actions: &[usize], k: usize) -> Vec<f32> {
+    let mut v = vec![0.0f32; actions.len() * k];
+    for (i, &a) in actions.iter().enumerate() {
+        v[i * k + a] = 1.0;
+    }
+    v
 }
 
 impl Discriminator {
     /// A freshly initialised discriminator.
     pub fn new(spec: DiscriminatorSpec, rng: &mut ChaCha8Rng) -> Result<Self> {
         let mut params = ParamStore::new();
-        let mlp_spec = MlpSpec {
-            input: spec.obs_dim + spec.n_actions,
-            hidden: spec.hidden.clone(),
-            output: 1,
-            activation: spec.activation,
+        let net = match spec.kind {
+            DiscKind::Mlp => {
+                let mlp_spec = MlpSpec {
+                    input: spec.obs_dim + spec.n_actions,
+                    hidden: spec.hidden.clone(),
+                    output: 1,
+                    activation: spec.activation,
+                };
+                Net::Mlp(Mlp::new(&mut params, "disc", &mlp_spec, 1.0, rng)?)
+            }
+            DiscKind::Attention => {
+                if spec.history == 0 {
+                    return Err(Error::Config(
+                        "the attention discriminator needs --history of at least 1".into(),
+                    ));
+                }
+                if spec.attn_dim == 0 || spec.hidden.is_empty() {
+                    return Err(Error::Config(
+                        "attention needs attn_dim >= 1 and a hidden layer".into(),
+                    ));
+                }
+                Net::Attention(AttentionNet::new(
+                    &mut params,
+                    spec.obs_dim,
+                    spec.n_actions,
+                    spec.hidden[0],
+                    spec.attn_dim,
+                    spec.activation,
+                    rng,
+                )?)
+            }
         };
-        let mlp = Mlp::new(&mut params, "disc", &mlp_spec, 1.0, rng)?;
-        Ok(Self { spec, params, mlp })
+        Ok(Self {
+            spec,
+            params,
+            net,
+            input: None,
+        })
     }
 
-    /// Builds the input rows `[s, one_hot(a)]` for `obs` (`n * obs_dim`) and `actions`.
-    pub fn input(&self, obs: &[f32], actions: &[usize]) -> Result<Tensor> {
-        let (d, k) = (self.spec.obs_dim, self.spec.n_actions);
-        let n = actions.len();
-        let mut x = Vec::with_capacity(n * (d + k));
-        for (i, &a) in actions.iter().enumerate() {
-            x.extend_from_slice(&obs[i * d..(i + 1) * d]);
-            x.extend((0..k).map(|j| if j == a { 1.0 } else { 0.0 }));
+    /// Window length the discriminator needs (0 for the MLP).
+    pub fn history(&self) -> usize {
+        match self.spec.kind {
+            DiscKind::Mlp => 0,
+            DiscKind::Attention => self.spec.history,
         }
-        Ok(Tensor::from_vec(x, (n, d + k), &nn::device())?)
     }
 
-    /// Logits of `D` for input rows built by [`Discriminator::input`], `(batch,)`.
-    pub fn logits(&self, input: &Tensor) -> Result<Tensor> {
-        Ok(self.mlp.forward(input)?.squeeze(1)?)
+    /// Sets (or removes) the map applied to states (not actions) first.
+    pub fn set_input_transform(&mut self, t: Option<InputTransform>) {
+        self.input = t;
+    }
+
+    fn states(&self, obs: &[f32], rows: usize) -> Result<Tensor> {
+        let x = Tensor::from_slice(obs, (rows, self.spec.obs_dim), &nn::device())?;
+        match &self.input {
+            Some(t) => t.apply(&x),
+            None => Ok(x),
+        }
+    }
+
+    /// Logits `(B,)` and, for attention, the weights `(B, history)`.
+    pub fn forward(&self, batch: &Batch) -> Result<(Tensor, Option<Tensor>)> {
+        let (b, a_n, d) = (batch.len(), self.spec.n_actions, self.spec.obs_dim);
+        let dev = nn::device();
+        let s = self.states(&batch.obs, b)?;
+        let a = Tensor::from_vec(one_hot(&batch.actions, a_n), (b, a_n), &dev)?;
+        match &self.net {
+            Net::Mlp(mlp) => Ok((mlp.forward(&Tensor::cat(&[&s, &a], 1)?)?.squeeze(1)?, None)),
+            Net::Attention(att) => {
+                let k = self.spec.history;
+                if batch.hist_len.len() != b || batch.hist_obs.len() != b * k * d {
+                    return Err(Error::Config("attention batch without its windows".into()));
+                }
+                let hs = self.states(&batch.hist_obs, b * k)?.reshape((b, k, d))?;
+                let ha = Tensor::from_vec(one_hot(&batch.hist_actions, a_n), (b, k, a_n), &dev)?;
+                let mut mask = vec![0.0f32; b * k];
+                for (i, &len) in batch.hist_len.iter().enumerate() {
+                    for j in k - len.min(k)..k {
+                        mask[i * k + j] = 1.0;
+                    }
+                }
+                let mask = Tensor::from_vec(mask, (b, k), &dev)?.to_dtype(DType::F32)?;
+                let (logits, w) = att.forward(&s, &a, &hs, &ha, &mask)?;
+                Ok((logits, Some(w)))
+            }
+        }
+    }
+
+    /// Logits `(B,)`.
+    pub fn logits(&self, batch: &Batch) -> Result<Tensor> {
+        Ok(self.forward(batch)?.0)
+    }
+
+    /// Where the attention discriminator looks: weights `(B, history)`, oldest slot first
+    /// (`None` for the MLP discriminator).
+    pub fn attention_weights(&self, batch: &Batch) -> Result<Option<Vec<Vec<f32>>>> {
+        match self.forward(batch)?.1 {
+            Some(w) => Ok(Some(w.to_vec2::<f32>()?)),
+            None => Ok(None),
+        }
     }
 
     /// Layer names, for gradient-norm diagnostics.
-    pub fn layer_names(&self) -> &[String] {
-        self.mlp.layer_names()
+    pub fn layer_names(&self) -> Vec<String> {
+        match &self.net {
+            Net::Mlp(m) => m.layer_names().to_vec(),
+            Net::Attention(_) => attention_discriminator::LAYERS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+        }
     }
 }
 

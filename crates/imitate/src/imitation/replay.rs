@@ -1,40 +1,41 @@
 //! The FIFO replay buffer of policy samples (Algorithm 1, lines 4-7).
 
+use super::discriminator::Batch;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
-/// Holds at most `capacity` recent `(s, a)` pairs of the policy; pushing more drops the oldest.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// Holds at most `capacity` recent policy pairs (with their windows of past steps, for the
+/// attention discriminator); pushing more drops the oldest.
+#[derive(Debug, Clone)]
 pub struct ReplayBuffer {
     capacity: usize,
     obs_dim: usize,
-    obs: Vec<f32>,
-    actions: Vec<usize>,
+    history: usize,
+    data: Batch,
     /// Slot the next push overwrites once full.
     head: usize,
 }
 
 impl ReplayBuffer {
-    /// An empty buffer.
-    pub fn new(capacity: usize, obs_dim: usize) -> Self {
+    /// An empty buffer for pairs of width `obs_dim` with windows of `history` steps.
+    pub fn new(capacity: usize, obs_dim: usize, history: usize) -> Self {
         Self {
             capacity: capacity.max(1),
             obs_dim,
-            obs: Vec::new(),
-            actions: Vec::new(),
+            history,
+            data: Batch::default(),
             head: 0,
         }
     }
 
     /// Number of pairs held.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.data.len()
     }
 
     /// Whether it holds nothing.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.data.is_empty()
     }
 
     /// Capacity C.
@@ -42,73 +43,82 @@ impl ReplayBuffer {
         self.capacity
     }
 
-    /// Appends pairs (`obs` is `actions.len() * obs_dim`), evicting the oldest beyond capacity.
-    pub fn push(&mut self, obs: &[f32], actions: &[usize]) {
-        let d = self.obs_dim;
-        for (i, &a) in actions.iter().enumerate() {
-            let row = &obs[i * d..(i + 1) * d];
-            if self.actions.len() < self.capacity {
-                self.obs.extend_from_slice(row);
-                self.actions.push(a);
+    fn overwrite(&mut self, slot: usize, src: &Batch, i: usize) {
+        let (d, k) = (self.obs_dim, self.history);
+        let b = &mut self.data;
+        b.obs[slot * d..(slot + 1) * d].copy_from_slice(&src.obs[i * d..(i + 1) * d]);
+        b.actions[slot] = src.actions[i];
+        b.hist_obs[slot * k * d..(slot + 1) * k * d]
+            .copy_from_slice(&src.hist_obs[i * k * d..(i + 1) * k * d]);
+        b.hist_actions[slot * k..(slot + 1) * k]
+            .copy_from_slice(&src.hist_actions[i * k..(i + 1) * k]);
+        b.hist_len[slot] = src.hist_len[i];
+    }
+
+    /// Appends the pairs of `batch`, evicting the oldest beyond capacity.
+    pub fn push(&mut self, batch: &Batch) {
+        for i in 0..batch.len() {
+            if self.data.len() < self.capacity {
+                self.data.push_from(batch, i, self.obs_dim, self.history);
             } else {
-                self.obs[self.head * d..(self.head + 1) * d].copy_from_slice(row);
-                self.actions[self.head] = a;
+                self.overwrite(self.head, batch, i);
                 self.head = (self.head + 1) % self.capacity;
             }
         }
     }
 
     /// Pairs in insertion order, oldest first.
-    pub fn ordered(&self) -> (Vec<f32>, Vec<usize>) {
-        let d = self.obs_dim;
+    pub fn ordered(&self) -> Batch {
         let n = self.len();
         let start = if n < self.capacity { 0 } else { self.head };
-        let mut obs = Vec::with_capacity(n * d);
-        let mut acts = Vec::with_capacity(n);
-        for k in 0..n {
-            let i = (start + k) % n;
-            obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
-            acts.push(self.actions[i]);
+        let mut out = Batch::default();
+        for j in 0..n {
+            out.push_from(&self.data, (start + j) % n, self.obs_dim, self.history);
         }
-        (obs, acts)
+        out
     }
 
-    /// The storage as it is (slot order, not insertion order) and the next slot to overwrite,
-    /// for checkpoints that resume exactly.
-    pub fn raw(&self) -> (&[f32], &[usize], usize) {
-        (&self.obs, &self.actions, self.head)
-    }
-
-    /// Rebuilds a buffer from [`ReplayBuffer::raw`]'s parts.
-    pub fn from_raw(
-        capacity: usize,
-        obs_dim: usize,
-        obs: Vec<f32>,
-        actions: Vec<usize>,
-        head: usize,
-    ) -> Option<Self> {
-        let ok = obs.len() == actions.len() * obs_dim
-            && actions.len() <= capacity
-            && (head == 0 || (actions.len() == capacity && head < capacity));
-        ok.then_some(Self {
-            capacity,
-            obs_dim,
-            obs,
-            actions,
-            head,
-        })
+    /// Every state held (`len * obs_dim`), in storage order.
+    pub fn states(&self) -> &[f32] {
+        &self.data.obs
     }
 
     /// Draws `batch` pairs uniformly with replacement.
-    pub fn sample(&self, batch: usize, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<usize>) {
-        let d = self.obs_dim;
-        let mut obs = Vec::with_capacity(batch * d);
-        let mut acts = Vec::with_capacity(batch);
+    pub fn sample(&self, batch: usize, rng: &mut ChaCha8Rng) -> Batch {
+        let mut out = Batch::default();
         for _ in 0..batch {
             let i = rng.random_range(0..self.len());
-            obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
-            acts.push(self.actions[i]);
+            out.push_from(&self.data, i, self.obs_dim, self.history);
         }
-        (obs, acts)
+        out
+    }
+
+    /// The storage as it is (slot order) and the next slot to overwrite, for checkpoints.
+    pub fn raw(&self) -> (&Batch, usize) {
+        (&self.data, self.head)
+    }
+
+    /// Rebuilds a buffer from [`ReplayBuffer::raw`]'s parts; `None` if they do not fit.
+    pub fn from_raw(
+        capacity: usize,
+        obs_dim: usize,
+        history: usize,
+        data: Batch,
+        head: usize,
+    ) -> Option<Self> {
+        let n = data.len();
+        let ok = data.obs.len() == n * obs_dim
+            && data.hist_obs.len() == n * history * obs_dim
+            && data.hist_actions.len() == n * history
+            && data.hist_len.len() == n
+            && n <= capacity
+            && (head == 0 || (n == capacity && head < capacity));
+        ok.then_some(Self {
+            capacity,
+            obs_dim,
+            history,
+            data,
+            head,
+        })
     }
 }

@@ -1,10 +1,12 @@
 //! Small neural-network building blocks on candle: seeded parameters, MLPs, Adam.
 
 mod adam;
+mod input;
 mod mlp;
 mod params;
 
-pub use adam::{Adam, AdamConfig};
+pub use adam::{Adam, AdamConfig, StepStats};
+pub use input::InputTransform;
 pub use mlp::{Activation, Mlp, MlpSpec};
 pub use params::ParamStore;
 

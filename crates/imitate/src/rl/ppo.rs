@@ -225,6 +225,7 @@ impl Ppo {
             action_space: venv.action_space().clone(),
             hidden: config.hidden.clone(),
             activation: config.activation,
+            input_transform: false,
         };
         let actor = Actor::new(spec, &mut rng)?;
         let critic = Critic::new(venv.obs_dim(), &config.hidden, config.activation, &mut rng)?;

@@ -1,0 +1,282 @@
+//! Residual state normalization (the paper's Section 4, Eqs. 3-5, Figure 3, Algorithm 1
+//! lines 12-18): states are normalized with statistics of the replay buffer R (expert plus
+//! recent policy states), and the network sees `norm(s) + s`.
+//!
+//! The paper's formulas disagree with each other (Eq. 3 says mu = 0 and sigma = 1 "since robust
+//! is chosen", Algorithm 1 computes a mean and a standard deviation, the text says median and
+//! interquartile range), so each reading is a named [`NormMode`]:
+//!
+//! | mode | `norm(s)` per feature i |
+//! |---|---|
+//! | `none` | no normalization (and no residual): the network sees `s` |
+//! | `zscore` | `(s_i - mean_i) / std_i` (Algorithm 1, line 13 and 16) |
+//! | `robust` | `(s_i - median_i) / IQR_i`, `IQR = q75 - q25` (the text's robust z-score) |
+//! | `paper` | `((s_i - median_i) / IQR_i) / m_i`, `m = (min + max) / 2` (Eqs. 3-5, the default) |
+//!
+//! Quantiles use numpy's default rule (linear interpolation between order statistics,
+//! `h = (n - 1) q`); the standard deviation is the population one (`ddof = 0`, Algorithm 1).
+//! The mid-range `m` is taken over the raw states (Algorithm 1, line 13), per feature by default
+//! ([`MidRange::PerFeature`]) or over the whole set at once ([`MidRange::WholeSet`], the other
+//! reading of "min_range(state)"). The paper says nothing of zero divisors: any divisor (std,
+//! IQR or mid-range) whose magnitude is at most `eps` is replaced by 1, i.e. that step is skipped
+//! for that feature, and the number of such *guarded* features is reported with each refresh.
+//! A negative mid-range is kept as it is (it flips the feature's sign), as the formula says.
+//!
+//! With the residual connection, the input is `norm(s) + s`; without it, `norm(s)`. Both are
+//! per-feature affine maps once the statistics are fixed, which is how the networks apply them
+//! ([`NormStats::transform`]).
+
+use crate::nn::InputTransform;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Which normalization (see the module's table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NormMode {
+    /// None.
+    None,
+    /// Mean and standard deviation.
+    Zscore,
+    /// Median and interquartile range.
+    Robust,
+    /// Median and interquartile range, then division by the mid-range.
+    Paper,
+}
+
+impl std::str::FromStr for NormMode {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "none" => Ok(NormMode::None),
+            "zscore" => Ok(NormMode::Zscore),
+            "robust" => Ok(NormMode::Robust),
+            "paper" => Ok(NormMode::Paper),
+            other => Err(Error::Config(format!(
+                "unknown state normalization `{other}`; known: none, zscore, robust, paper"
+            ))),
+        }
+    }
+}
+
+/// Over what the mid-range of `paper` mode is taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MidRange {
+    /// One mid-range per feature.
+    PerFeature,
+    /// One mid-range for the whole state set.
+    WholeSet,
+}
+
+/// Which networks see normalized states (the paper: all three).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NormInputs {
+    /// The policy.
+    pub policy: bool,
+    /// The value function.
+    pub value: bool,
+    /// The discriminator.
+    pub disc: bool,
+}
+
+impl Default for NormInputs {
+    fn default() -> Self {
+        Self {
+            policy: true,
+            value: true,
+            disc: true,
+        }
+    }
+}
+
+/// The configuration of residual state normalization.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateNormConfig {
+    /// Which normalization.
+    pub mode: NormMode,
+    /// Feed `norm(s) + s` (true) or `norm(s)` (false).
+    pub residual: bool,
+    /// Scope of the mid-range (`paper` mode).
+    pub midrange: MidRange,
+    /// Divisors of at most this magnitude are replaced by 1 (so 0 is always guarded).
+    pub eps: f64,
+    /// Which networks get normalized input.
+    pub inputs: NormInputs,
+}
+
+impl Default for StateNormConfig {
+    /// No normalization: plain GAIL.
+    fn default() -> Self {
+        Self {
+            mode: NormMode::None,
+            residual: true,
+            midrange: MidRange::PerFeature,
+            eps: 1e-6,
+            inputs: NormInputs::default(),
+        }
+    }
+}
+
+impl StateNormConfig {
+    /// The paper's method: `paper` mode with the residual connection, for every network.
+    pub fn paper() -> Self {
+        Self {
+            mode: NormMode::Paper,
+            ..Self::default()
+        }
+    }
+
+    /// Whether it changes anything.
+    pub fn enabled(&self) -> bool {
+        self.mode != NormMode::None
+    }
+
+    /// Checks the values.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.eps >= 0.0 && self.eps.is_finite()) {
+            return Err(Error::Config(
+                "state_norm.eps must be a non-negative number".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Statistics of one refresh: `norm(s)_i = (s_i - center_i) / (scale_i * midrange_i)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NormStats {
+    /// Mean or median per feature (after guarding: used as is).
+    pub center: Vec<f64>,
+    /// Standard deviation or IQR per feature (1 where guarded).
+    pub scale: Vec<f64>,
+    /// Mid-range per feature (1 outside `paper` mode, and where guarded).
+    pub midrange: Vec<f64>,
+    /// Features whose scale was below `eps` and replaced by 1.
+    pub guarded_scale: usize,
+    /// Features whose mid-range was below `eps` and replaced by 1.
+    pub guarded_midrange: usize,
+    /// Number of states the statistics came from.
+    pub n: usize,
+}
+
+/// The `q`-quantile of `values` with numpy's default linear interpolation. Reorders `values`.
+/// Runs in linear time (selection, not sorting).
+pub fn quantile(values: &mut [f64], q: f64) -> f64 {
+    let n = values.len();
+    assert!(n > 0, "quantile of an empty set");
+    let h = (n - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let frac = h - lo as f64;
+    let (_, &mut x_lo, upper) = values.select_nth_unstable_by(lo, f64::total_cmp);
+    if frac == 0.0 || upper.is_empty() {
+        return x_lo;
+    }
+    let x_hi = upper.iter().copied().fold(f64::INFINITY, f64::min);
+    x_lo + frac * (x_hi - x_lo)
+}
+
+/// Computes the statistics of `states` (`n * dim`, row-major) for `config`.
+pub fn compute_stats(states: &[f32], dim: usize, config: &StateNormConfig) -> Result<NormStats> {
+    if dim == 0 || states.is_empty() || states.len() % dim != 0 {
+        return Err(Error::Config(format!(
+            "state normalization needs at least one state of width {dim}, got {} numbers",
+            states.len()
+        )));
+    }
+    if let Some(i) = states.iter().position(|v| !v.is_finite()) {
+        return Err(Error::NonFinite(format!(
+            "state {} feature {} in the replay buffer",
+            i / dim,
+            i % dim
+        )));
+    }
+    let n = states.len() / dim;
+    let mut stats = NormStats {
+        center: vec![0.0; dim],
+        scale: vec![1.0; dim],
+        midrange: vec![1.0; dim],
+        guarded_scale: 0,
+        guarded_midrange: 0,
+        n,
+    };
+    if config.mode == NormMode::None {
+        return Ok(stats);
+    }
+    let mut column = vec![0.0f64; n];
+    let (mut all_min, mut all_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..dim {
+        for (r, c) in column.iter_mut().enumerate() {
+            *c = states[r * dim + i] as f64;
+        }
+        let (lo, hi) = column
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        all_min = all_min.min(lo);
+        all_max = all_max.max(hi);
+        stats.midrange[i] = (lo + hi) / 2.0;
+        let (center, scale) = match config.mode {
+            NormMode::Zscore => {
+                let mean = column.iter().sum::<f64>() / n as f64;
+                let var = column.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+                (mean, var.sqrt())
+            }
+            _ => {
+                let median = quantile(&mut column, 0.5);
+                let iqr = quantile(&mut column, 0.75) - quantile(&mut column, 0.25);
+                (median, iqr)
+            }
+        };
+        stats.center[i] = center;
+        stats.scale[i] = scale;
+    }
+    if config.midrange == MidRange::WholeSet {
+        stats
+            .midrange
+            .iter_mut()
+            .for_each(|m| *m = (all_min + all_max) / 2.0);
+    }
+    if config.mode != NormMode::Paper {
+        stats.midrange.iter_mut().for_each(|m| *m = 1.0);
+    }
+    for s in &mut stats.scale {
+        if s.abs() <= config.eps {
+            *s = 1.0;
+            stats.guarded_scale += 1;
+        }
+    }
+    if config.mode == NormMode::Paper {
+        for m in &mut stats.midrange {
+            if m.abs() <= config.eps {
+                *m = 1.0;
+                stats.guarded_midrange += 1;
+            }
+        }
+    }
+    Ok(stats)
+}
+
+impl NormStats {
+    /// `norm(s)` of one state, computed directly from the formulas (the reference for tests).
+    pub fn normalize(&self, s: &[f32]) -> Vec<f64> {
+        s.iter()
+            .enumerate()
+            .map(|(i, &x)| (x as f64 - self.center[i]) / self.scale[i] / self.midrange[i])
+            .collect()
+    }
+
+    /// The network input as an affine map: `norm(s) + s` with `residual`, else `norm(s)`.
+    pub fn transform(&self, residual: bool) -> Result<InputTransform> {
+        let r = if residual { 1.0 } else { 0.0 };
+        let (mut mul, mut add) = (Vec::new(), Vec::new());
+        for i in 0..self.center.len() {
+            let a = 1.0 / (self.scale[i] * self.midrange[i]);
+            mul.push((a + r) as f32);
+            add.push((-self.center[i] * a) as f32);
+        }
+        InputTransform::new(mul, add)
+    }
+}

@@ -1,0 +1,101 @@
+//! A per-feature affine map applied to observations before a network, `y = x * mul + add`.
+//! State normalization (with or without its residual connection) is such a map once its
+//! statistics are fixed; keeping the networks ignorant of how it was computed keeps them small.
+
+use crate::{Error, Result};
+use candle_core::Tensor;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// `y = x * mul + add`, broadcast over a batch.
+#[derive(Debug, Clone)]
+pub struct InputTransform {
+    mul: Vec<f32>,
+    add: Vec<f32>,
+    mul_t: Tensor,
+    add_t: Tensor,
+}
+
+impl PartialEq for InputTransform {
+    fn eq(&self, other: &Self) -> bool {
+        self.mul == other.mul && self.add == other.add
+    }
+}
+
+impl InputTransform {
+    /// The map with these coefficients; they must be finite and of equal length.
+    pub fn new(mul: Vec<f32>, add: Vec<f32>) -> Result<Self> {
+        if mul.len() != add.len() {
+            return Err(Error::Config(
+                "input transform: mul and add differ in length".into(),
+            ));
+        }
+        if mul.iter().chain(&add).any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite("input transform coefficients".into()));
+        }
+        let d = mul.len();
+        let dev = super::device();
+        Ok(Self {
+            mul_t: Tensor::from_slice(&mul, (1, d), &dev)?,
+            add_t: Tensor::from_slice(&add, (1, d), &dev)?,
+            mul,
+            add,
+        })
+    }
+
+    /// Input width.
+    pub fn dim(&self) -> usize {
+        self.mul.len()
+    }
+
+    /// Coefficients `mul`.
+    pub fn mul(&self) -> &[f32] {
+        &self.mul
+    }
+
+    /// Coefficients `add`.
+    pub fn add(&self) -> &[f32] {
+        &self.add
+    }
+
+    /// Applies the map to a `(batch, dim)` tensor.
+    pub fn apply(&self, x: &Tensor) -> Result<Tensor> {
+        Ok(x.broadcast_mul(&self.mul_t)?.broadcast_add(&self.add_t)?)
+    }
+
+    /// As tensors `{prefix}mul`, `{prefix}add`, for saving.
+    pub fn tensors(&self, prefix: &str) -> HashMap<String, Tensor> {
+        HashMap::from([
+            (format!("{prefix}mul"), self.mul_t.clone()),
+            (format!("{prefix}add"), self.add_t.clone()),
+        ])
+    }
+
+    /// Reads the map saved by [`InputTransform::tensors`], checking it has width `dim`.
+    pub fn load(
+        map: &HashMap<String, Tensor>,
+        prefix: &str,
+        dim: usize,
+        file: &Path,
+    ) -> Result<Self> {
+        let get = |k: &str| -> Result<Vec<f32>> {
+            let key = format!("{prefix}{k}");
+            let t = map
+                .get(&key)
+                .ok_or_else(|| Error::bad_file(file, format!("missing tensor `{key}`")))?;
+            Ok(t.flatten_all()?.to_vec1::<f32>()?)
+        };
+        let (mul, add) = (get("mul")?, get("add")?);
+        if mul.len() != dim || add.len() != dim {
+            return Err(Error::bad_file(
+                file,
+                format!(
+                    "normalization statistics `{prefix}*` have {} features, the environment's observations have {dim}",
+                    mul.len()
+                ),
+            ));
+        }
+        InputTransform::new(mul, add)
+            .map_err(|e| Error::bad_file(file, format!("`{prefix}*`: {e}")))
+    }
+}

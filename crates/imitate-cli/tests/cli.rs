@@ -255,6 +255,34 @@ fn expert_demos_bc_eval_json_and_bad_input() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+#[test]
+fn invalid_method_flags_are_rejected_with_a_clear_message() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("x").display().to_string();
+    let base = ["train", "--demos", "d.npz", "--out", out.as_str()];
+    let err = fails(&imitate(
+        &[
+            &base[..],
+            &["--algo", "gail", "--disc", "attention", "--history", "0"],
+        ]
+        .concat(),
+        tmp.path(),
+    ));
+    assert!(err.contains("history"), "{err}");
+    let err = fails(&imitate(
+        &[&base[..], &["--algo", "gail", "--history", "3"]].concat(),
+        tmp.path(),
+    ));
+    assert!(err.contains("attention"), "{err}");
+    let bad_mode = imitate(
+        &[&base[..], &["--algo", "gail", "--state-norm", "median"]].concat(),
+        tmp.path(),
+    );
+    assert_eq!(bad_mode.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad_mode.stderr).contains("median"));
+    assert!(!tmp.path().join("x").exists(), "nothing written");
+}
+
 /// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,
 /// which it exports as IMITATE_PYTHON).
 #[test]

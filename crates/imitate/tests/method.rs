@@ -425,8 +425,10 @@ fn invalid_method_combinations_are_rejected() {
     g.history = 0;
     let err = g.validate().expect_err("attention with history 0");
     assert!(err.to_string().contains("history"), "{err}");
-    let mut g = GailConfig::default();
-    g.history = 3;
+    let g = GailConfig {
+        history: 3,
+        ..GailConfig::default()
+    };
     assert!(g.validate().is_err(), "history without attention");
     assert!("median".parse::<NormMode>().is_err());
     assert_eq!("paper".parse::<NormMode>().expect("p"), NormMode::Paper);

@@ -36,8 +36,12 @@ fn small_demos(dir: &Path) -> std::path::PathBuf {
 }
 
 fn gail(demos: &Path, seed: u64, total: u64) -> Gail {
+    gail_with(demos, seed, total, GailConfig::default())
+}
+
+fn gail_with(demos: &Path, seed: u64, total: u64, cfg: GailConfig) -> Gail {
     let d = pipeline::load_demos_for(demos, "CartPole-v1").expect("demos");
-    Gail::new("CartPole-v1", &d, GailConfig::default(), seed, total).expect("gail")
+    Gail::new("CartPole-v1", &d, cfg, seed, total).expect("gail")
 }
 
 #[test]
@@ -118,6 +122,74 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
     assert_eq!(
         metrics_without_time(&tmp.path().join("straight")),
         metrics_without_time(&path)
+    );
+}
+
+#[test]
+fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let total = 4096;
+    let mk = || gail_with(&demos, 8, total, GailConfig::gail_norm());
+    let straight = RunDir::open(&tmp.path().join("straight"), false, false).expect("open");
+    run::train(&mut mk(), &straight, total, 3, false, &mut |_| {}).expect("train");
+    let path = tmp.path().join("resumed");
+    let first = RunDir::open(&path, false, false).expect("open");
+    run::train(&mut mk(), &first, 1536, 3, false, &mut |_| {}).expect("part 1");
+    let again = RunDir::open(&path, false, true).expect("resume");
+    run::train(&mut mk(), &again, total, 3, true, &mut |_| {}).expect("part 2");
+    let a = metrics_without_time(&tmp.path().join("straight"));
+    assert!(
+        a[0].contains("norm_input_absmax") && a[0].contains("grad_norm/disc.wq"),
+        "{}",
+        a[0]
+    );
+    assert_eq!(a, metrics_without_time(&path));
+}
+
+#[test]
+fn normalization_statistics_of_the_wrong_size_are_rejected() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // A policy whose saved statistics have 3 features, for CartPole's 4.
+    let ppo = Ppo::new("CartPole-v1", PpoConfig::default(), 0, 1000).expect("ppo");
+    let mut actor = ppo.actor;
+    let t = imitate::nn::InputTransform::new(vec![1.0; 3], vec![0.0; 3]).expect("t");
+    actor.set_input_transform(Some(t));
+    let meta = imitate::policy::PolicyMeta {
+        env_id: "CartPole-v1".into(),
+        spec: actor.spec.clone(),
+        algo: "gail-2".into(),
+        seed: 0,
+        env_steps: 0,
+        wall_seconds: 0.0,
+        expert_return: Some(500.0),
+        eval_return: None,
+        imitate_version: imitate::VERSION.into(),
+        source: None,
+    };
+    actor.save(tmp.path(), &meta).expect("save");
+    let err = imitate::policy::Actor::load(tmp.path())
+        .err()
+        .expect("rejected")
+        .to_string();
+    assert!(
+        err.contains("normalization statistics") && err.contains("policy.safetensors"),
+        "{err}"
+    );
+
+    // A GAIL checkpoint whose statistics are for another observation size.
+    let demos = small_demos(tmp.path());
+    let g = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
+    let (tensors, mut state) = run::Trainer::checkpoint(&g).expect("checkpoint");
+    state["norm"]["center"] = serde_json::json!([0.0, 0.0]);
+    let mut h = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
+    let err = run::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
+        .err()
+        .expect("rejected")
+        .to_string();
+    assert!(
+        err.contains("norm") && err.contains("ckpt.safetensors"),
+        "{err}"
     );
 }
 

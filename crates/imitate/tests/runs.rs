@@ -184,8 +184,7 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
     state["norm"]["center"] = serde_json::json!([0.0, 0.0]);
     let mut h = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
     let err = run::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
-        .err()
-        .expect("rejected")
+        .expect_err("rejected")
         .to_string();
     assert!(
         err.contains("norm") && err.contains("ckpt.safetensors"),

@@ -12,6 +12,14 @@ fi
 if command -v apt-get >/dev/null 2>&1 && ! pkg-config --exists fontconfig freetype2 2>/dev/null; then
   apt-get update -qq && apt-get install -y -qq pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core >/dev/null
 fi
+# Box2D (C++, built by the wrapped2d crate for LunarLander) needs CMake and a C++ compiler.
+if command -v apt-get >/dev/null 2>&1 && ! { command -v cmake && command -v g++; } >/dev/null 2>&1; then
+  apt-get update -qq && apt-get install -y -qq cmake g++ >/dev/null
+fi
+if ! command -v cmake >/dev/null 2>&1 || ! command -v c++ >/dev/null 2>&1; then
+  echo "error: cmake and a C++ compiler are required (Box2D); install them (Debian: apt-get install cmake g++)" >&2
+  exit 1
+fi
 if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy" 2>/dev/null; then
   echo "== setting up .venv with numpy"
   python3 -m venv .venv

@@ -24,6 +24,8 @@ pub enum Item {
     Gail,
     /// Wall time for GAIL to reach 0.95 normalised from 50 demonstrations.
     GailToScore,
+    /// Residual-normalization statistics (paper mode) of 10^6 states x 400 features.
+    NormStats,
 }
 
 /// Options of `imitate bench`.
@@ -80,7 +82,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
             Some(d) => d.clone(),
             None => make_demos(&work, a.seed)?,
         };
-        for item in [Item::Raw, Item::Ppo, Item::Gail, Item::GailToScore] {
+        for item in [
+            Item::Raw,
+            Item::Ppo,
+            Item::Gail,
+            Item::GailToScore,
+            Item::NormStats,
+        ] {
             let name = item
                 .to_possible_value()
                 .map(|v| v.get_name().to_string())
@@ -103,6 +111,22 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .context("--demos is required with --item gail/gail-to-score")
     };
     match item {
+        Item::NormStats => {
+            use imitate::imitation::residual_state_norm::{compute_stats, StateNormConfig};
+            let (n, d) = (1_000_000usize, 400usize);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+            let states: Vec<f32> = (0..n * d).map(|_| rng.random_range(-3.0..3.0f32)).collect();
+            let t = Instant::now();
+            let s = compute_stats(&states, d, &StateNormConfig::paper())?;
+            let secs = t.elapsed().as_secs_f64();
+            println!(
+                "{:<32} {:>10.1} M states/s  {n} x {d}  {secs:>7.2} s  peak {:>6.1} MiB  (median, IQR, mid-range per feature; guarded {})",
+                "normalization statistics",
+                n as f64 / secs / 1e6,
+                peak_mib().unwrap_or(f64::NAN),
+                s.guarded_midrange
+            );
+        }
         Item::Raw => {
             let mut env = imitate_envs::make("CartPole-v1")?;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);

@@ -6,7 +6,8 @@
 //! * [`TimeLimit`]: truncation after `max_episode_steps`, as `gymnasium.wrappers.TimeLimit`.
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset, so a policy can be
 //!   evaluated on a whole batch at once.
-//! * [`make`]: the registry, by Gymnasium id (`"CartPole-v1"`, ...).
+//! * [`make`]: the registry, by Gymnasium id (`"CartPole-v1"`, `"LunarLander-v3"`,
+//!   `"LunarLanderContinuous-v3"`).
 
 mod env;
 mod registry;
@@ -14,6 +15,7 @@ mod space;
 mod time_limit;
 mod vector;
 
+pub mod box2d;
 pub mod classic_control;
 
 pub use env::{Env, EnvError, Step};

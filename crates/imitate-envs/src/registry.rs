@@ -1,5 +1,6 @@
 //! Environments by Gymnasium id.
 
+use crate::box2d::LunarLander;
 use crate::classic_control::CartPole;
 use crate::{Env, EnvError, TimeLimit};
 
@@ -14,11 +15,24 @@ pub struct EnvSpec {
     pub reward_threshold: Option<f64>,
 }
 
-const SPECS: &[EnvSpec] = &[EnvSpec {
-    id: "CartPole-v1",
-    max_episode_steps: 500,
-    reward_threshold: Some(475.0),
-}];
+const SPECS: &[EnvSpec] = &[
+    EnvSpec {
+        id: "CartPole-v1",
+        max_episode_steps: 500,
+        reward_threshold: Some(475.0),
+    },
+    EnvSpec {
+        id: "LunarLander-v3",
+        max_episode_steps: 1000,
+        reward_threshold: Some(200.0),
+    },
+    // Gymnasium 1.x: gym.make("LunarLander-v3", continuous=True), same spec.
+    EnvSpec {
+        id: "LunarLanderContinuous-v3",
+        max_episode_steps: 1000,
+        reward_threshold: Some(200.0),
+    },
+];
 
 /// The ids [`make`] accepts.
 pub fn registered_ids() -> Vec<&'static str> {
@@ -43,6 +57,14 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
     match spec.id {
         "CartPole-v1" => Ok(Box::new(TimeLimit::new(
             CartPole::new(),
+            spec.max_episode_steps,
+        ))),
+        "LunarLander-v3" => Ok(Box::new(TimeLimit::new(
+            LunarLander::discrete(),
+            spec.max_episode_steps,
+        ))),
+        "LunarLanderContinuous-v3" => Ok(Box::new(TimeLimit::new(
+            LunarLander::continuous(),
             spec.max_episode_steps,
         ))),
         _ => unreachable!("every spec has a constructor"),

@@ -264,8 +264,11 @@ pub struct PolicyMeta {
     pub env_id: String,
     /// Architecture (filled in by [`Actor::save`]).
     pub spec: ActorSpec,
-    /// How it was trained: `ppo`, `bc`, `gail`, ...
+    /// How it was trained: `ppo`, `bc`, `gail`, `gail-1`, `gail-2`, `gail-norm`.
     pub algo: String,
+    /// The PPO preset of its learner (`default`, `paper`), where there was one.
+    #[serde(default)]
+    pub preset: Option<String>,
     /// Seed of the training run.
     pub seed: u64,
     /// Environment steps used in training (0 for BC).

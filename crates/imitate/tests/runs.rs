@@ -159,6 +159,7 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
         env_id: "CartPole-v1".into(),
         spec: actor.spec.clone(),
         algo: "gail-2".into(),
+        preset: None,
         seed: 0,
         env_steps: 0,
         wall_seconds: 0.0,

@@ -44,6 +44,8 @@ enum Preset {
     Default,
     /// The paper's Table 1 (128 ReLU units, actor lr 1e-3, critic lr 1e-2, ...).
     Paper,
+    /// RL-Baselines3-Zoo's LunarLander settings (16 envs x 1024 steps, gamma 0.999, ...).
+    Lunar,
 }
 
 impl Preset {
@@ -51,6 +53,7 @@ impl Preset {
         match self {
             Preset::Default => PpoConfig::default(),
             Preset::Paper => PpoConfig::paper(),
+            Preset::Lunar => PpoConfig::lunar(),
         }
     }
 }
@@ -413,10 +416,7 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::Train(a) => {
-            let mut ppo = a.preset.ppo();
-            if let Preset::Paper = a.preset {
-                ppo.preset = "paper".into();
-            }
+            let ppo = a.preset.ppo();
             let (algo, bc, gail) = match a.algo {
                 AlgoArg::Bc => (Algo::Bc, Some(BcConfig::default()), None),
                 AlgoArg::Gail | AlgoArg::GailNorm => {

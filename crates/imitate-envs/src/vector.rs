@@ -190,8 +190,14 @@ impl VecEnv {
         })
     }
 
-    /// Restores what [`VecEnv::save_state`] produced.
-    pub fn load_state(&mut self, state: &serde_json::Value) -> Result<(), EnvError> {
+    /// Restores what [`VecEnv::save_state`] produced. Returns whether the restoration is
+    /// exact: an environment that cannot snapshot its state (a Box2D world; its saved state is
+    /// `null`) is instead reset with seed `fallback_seed + i`, and its running episode is lost.
+    pub fn load_state(
+        &mut self,
+        state: &serde_json::Value,
+        fallback_seed: u64,
+    ) -> Result<bool, EnvError> {
         let bad = |w: &str| EnvError::BadState(format!("vector env: {w}"));
         let envs = state
             .get("envs")
@@ -203,6 +209,12 @@ impl VecEnv {
                 envs.len(),
                 self.envs.len()
             )));
+        }
+        let snapshot_less =
+            |s: &serde_json::Value| s.is_null() || s.get("inner").is_some_and(|i| i.is_null());
+        if envs.iter().any(snapshot_less) {
+            self.reset(fallback_seed);
+            return Ok(false);
         }
         for (env, s) in self.envs.iter_mut().zip(envs) {
             env.load_state(s)?;
@@ -223,6 +235,6 @@ impl VecEnv {
         self.ep_ret = ep_ret;
         self.ep_len = ep_len;
         self.ready = true;
-        Ok(())
+        Ok(true)
     }
 }

@@ -337,10 +337,11 @@ fn runs_in_a_vector_env_which_cannot_save_it() {
     }
     assert!(finished > 0, "random episodes end and auto-reset");
     let saved = venv.save_state();
-    let err = venv
-        .load_state(&saved)
-        .expect_err("no Box2D state to restore");
-    assert!(err.to_string().contains("Box2D"), "{err}");
+    // No Box2D snapshot: the vector falls back to fresh episodes and says it was not exact.
+    let exact = venv.load_state(&saved, 99).expect("fallback restore");
+    assert!(!exact);
+    let mut fresh = VecEnv::new(4, || make("LunarLanderContinuous-v3")).expect("vec");
+    assert_eq!(venv.obs(), fresh.reset(99));
 }
 
 #[test]

@@ -111,13 +111,38 @@ impl PpoConfig {
         }
     }
 
-    /// A preset by name: `default` or `paper`.
+    /// RL-Baselines3-Zoo's LunarLander-v2 PPO settings: 16 envs x 1024 steps, minibatches of
+    /// 64, 4 epochs, gamma 0.999, lambda 0.98, entropy 0.01, lr 3e-4, two tanh layers of 64.
+    pub fn lunar() -> Self {
+        Self {
+            preset: "lunar".into(),
+            n_envs: 16,
+            n_steps: 1024,
+            n_epochs: 4,
+            minibatch_size: 64,
+            gamma: 0.999,
+            gae_lambda: 0.98,
+            clip_range: 0.2,
+            ent_coef: 0.01,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            adam_eps: 1e-5,
+            anneal_lr: false,
+            max_grad_norm: Some(0.5),
+            normalize_advantage: true,
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+        }
+    }
+
+    /// A preset by name: `default`, `paper` or `lunar`.
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "default" => Ok(Self::default()),
             "paper" => Ok(Self::paper()),
+            "lunar" => Ok(Self::lunar()),
             other => Err(Error::Config(format!(
-                "unknown PPO preset `{other}`; known: default, paper"
+                "unknown PPO preset `{other}`; known: default, paper, lunar"
             ))),
         }
     }
@@ -489,9 +514,19 @@ impl Ppo {
             .map_err(|e| bad("recent_returns", e))?;
         self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
             .map_err(|e| bad("recent_lengths", e))?;
-        self.venv
-            .load_state(&field("venv")?)
+        let fallback = self.rng.random();
+        let exact = self
+            .venv
+            .load_state(&field("venv")?, fallback)
             .map_err(|e| Error::bad_file(file, format!("checkpoint field `venv`: {e}")))?;
+        if !exact {
+            tracing::warn!(
+                "{}: {} cannot snapshot its state; its environments were reset on resume, so this run \
+                 will not match an uninterrupted one exactly",
+                file.display(),
+                self.venv.id()
+            );
+        }
         Ok(())
     }
 }

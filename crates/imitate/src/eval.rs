@@ -1,7 +1,7 @@
 //! Running policies for whole episodes: evaluation, demonstrations, the random baseline and the
 //! normalised score of the paper (expert = 1, random = 0).
 
-use crate::policy::Actor;
+use crate::policy::{Actor, EnvActions};
 use crate::{Error, Result};
 use imitate_envs::{Action, Env, Space};
 use rand::{Rng, SeedableRng};
@@ -29,8 +29,9 @@ pub struct Episodes {
 pub struct Transition {
     /// Observation before the step.
     pub obs: Vec<f32>,
-    /// Action taken.
-    pub action: usize,
+    /// Action taken, as a flat row (the index for a discrete space; as stepped, i.e. clipped,
+    /// for a box).
+    pub action: Vec<f32>,
     /// Reward received.
     pub reward: f64,
     /// Observation after the step.
@@ -42,7 +43,8 @@ pub struct Transition {
 }
 
 /// Runs `episodes` episodes of `env_id`, episode `k` reset with seed `seed + k`, choosing
-/// actions with `policy` for a batch of observations (`n * obs_dim` floats -> `n` actions).
+/// actions with `policy` for a batch of observations (`n * obs_dim` floats -> `n` flat action
+/// rows; box actions are clipped to the bounds before stepping).
 /// Up to 16 episodes run side by side so that the policy sees batches; the result does not
 /// depend on that, since every episode has its own seed.
 pub fn run_episodes(
@@ -50,7 +52,7 @@ pub fn run_episodes(
     episodes: usize,
     seed: u64,
     record: bool,
-    policy: &mut dyn FnMut(&[f32]) -> Result<Vec<usize>>,
+    policy: &mut dyn FnMut(&[f32]) -> Result<Vec<f32>>,
 ) -> Result<Episodes> {
     if episodes == 0 {
         return Err(Error::Config(
@@ -62,6 +64,8 @@ pub fn run_episodes(
         .map(|_| imitate_envs::make(env_id))
         .collect::<std::result::Result<_, _>>()?;
     let d = envs[0].observation_space().flat_dim();
+    let space = envs[0].action_space().clone();
+    let w = space.flat_dim();
     let mut out = Episodes {
         returns: vec![0.0; episodes],
         lengths: vec![0; episodes],
@@ -89,24 +93,30 @@ pub fn run_episodes(
                 batch.extend_from_slice(obs);
             }
         }
-        let actions = policy(&batch)?;
-        if actions.len() != active.len() {
+        let rows = policy(&batch)?;
+        if rows.len() != active.len() * w {
             return Err(Error::Config(
                 "policy returned the wrong number of actions".into(),
             ));
         }
-        for (&s, &a) in active.iter().zip(&actions) {
+        let actions = EnvActions::from_rows(&space, &rows);
+        for (j, &s) in active.iter().enumerate() {
             let Some((ep, obs)) = slots[s].take() else {
                 continue;
             };
-            let step = envs[s].step(Action::Discrete(a))?;
+            let a = actions.get(j, w);
+            let step = envs[s].step(a)?;
             out.returns[ep] += step.reward;
             out.lengths[ep] += 1;
             let done = step.terminated || step.truncated;
             if record {
+                let action = match a {
+                    Action::Discrete(i) => vec![i as f32],
+                    Action::Continuous(x) => x.to_vec(),
+                };
                 out.transitions[ep].push(Transition {
                     obs,
-                    action: a,
+                    action,
                     reward: step.reward,
                     next_obs: step.obs.clone(),
                     terminated: step.terminated,
@@ -189,18 +199,23 @@ pub fn evaluate(
 /// Evaluates the uniform random policy.
 pub fn evaluate_random(env_id: &str, episodes: usize, seed: u64) -> Result<EvalSummary> {
     let env = imitate_envs::make(env_id)?;
-    let n = match env.action_space() {
-        Space::Discrete { n } => *n,
-        Space::Box { .. } => {
-            return Err(Error::Config(
-                "random baseline for Box action spaces is not supported yet".into(),
-            ))
-        }
-    };
+    let space = env.action_space().clone();
     let d = env.observation_space().flat_dim();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let eps = run_episodes(env_id, episodes, seed, false, &mut |obs| {
-        Ok((0..obs.len() / d).map(|_| rng.random_range(0..n)).collect())
+        let n = obs.len() / d;
+        Ok(match &space {
+            Space::Discrete { n: k } => (0..n).map(|_| rng.random_range(0..*k) as f32).collect(),
+            // Uniform in the box, as `action_space.sample()` for finite bounds.
+            Space::Box { low, high } => (0..n)
+                .flat_map(|_| {
+                    low.iter()
+                        .zip(high)
+                        .map(|(&l, &h)| l + (h - l) * rng.random::<f32>())
+                        .collect::<Vec<_>>()
+                })
+                .collect(),
+        })
     })?;
     Ok(EvalSummary::of(env_id, seed, &eps))
 }

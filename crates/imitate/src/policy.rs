@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub struct ActorSpec {
     /// Observation width.
     pub obs_dim: usize,
-    /// The action space (only `Discrete` is supported so far).
+    /// The action space: `Discrete` gives a categorical policy, `Box` a diagonal Gaussian.
     pub action_space: Space,
     /// Hidden widths.
     pub hidden: Vec<usize>,
@@ -26,22 +26,85 @@ pub struct ActorSpec {
 }
 
 impl ActorSpec {
-    /// Number of discrete actions, or an error for spaces not supported yet.
+    /// Number of discrete actions, or an error for a `Box` space.
     pub fn num_actions(&self) -> Result<usize> {
-        self.action_space.discrete_n().ok_or_else(|| {
-            Error::Config("continuous (Box) action spaces are not supported yet".into())
-        })
+        self.action_space
+            .discrete_n()
+            .ok_or_else(|| Error::Config("this needs a discrete action space".into()))
+    }
+
+    /// Floats per action in this crate's flat action rows: 1 (the index) for `Discrete`, the
+    /// dimension for `Box`.
+    pub fn action_width(&self) -> usize {
+        self.action_space.flat_dim()
     }
 }
 
-/// A categorical policy `pi(a|s) = softmax(MLP(s))`.
+/// Environment actions for a batch: indices, or continuous actions clipped to the box.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EnvActions {
+    /// One index per environment.
+    Discrete(Vec<usize>),
+    /// `n * dim`, clipped to the bounds.
+    Continuous(Vec<f32>),
+}
+
+impl EnvActions {
+    /// Converts flat action rows (see [`ActorSpec::action_width`]) for stepping: indices for a
+    /// discrete space; for a box, each coordinate clipped to its bounds (the Gaussian's samples
+    /// are unbounded; the unclipped sample is what PPO's ratio is computed on, as in SB3).
+    pub fn from_rows(space: &Space, rows: &[f32]) -> Self {
+        match space {
+            Space::Discrete { .. } => {
+                EnvActions::Discrete(rows.iter().map(|&a| a as usize).collect())
+            }
+            Space::Box { low, high } => {
+                let d = low.len();
+                EnvActions::Continuous(
+                    rows.iter()
+                        .enumerate()
+                        .map(|(i, &a)| a.clamp(low[i % d], high[i % d]))
+                        .collect(),
+                )
+            }
+        }
+    }
+
+    /// As the vector environment's borrowed form.
+    pub fn as_vec(&self) -> imitate_envs::VecActions<'_> {
+        match self {
+            EnvActions::Discrete(a) => imitate_envs::VecActions::Discrete(a),
+            EnvActions::Continuous(a) => imitate_envs::VecActions::Continuous(a),
+        }
+    }
+
+    /// Action `i` as the environment's borrowed form (`dim` floats each for a box).
+    pub fn get(&self, i: usize, dim: usize) -> imitate_envs::Action<'_> {
+        match self {
+            EnvActions::Discrete(a) => imitate_envs::Action::Discrete(a[i]),
+            EnvActions::Continuous(a) => {
+                imitate_envs::Action::Continuous(&a[i * dim..(i + 1) * dim])
+            }
+        }
+    }
+}
+
+enum Head {
+    /// `pi(a|s) = softmax(MLP(s))`.
+    Categorical { n: usize },
+    /// `pi(a|s) = N(MLP(s), diag(exp(log_std))^2)` with a state-independent `log_std`
+    /// (parameter `actor.log_std`, initialised to 0), as SB3's and CleanRL's PPO.
+    Gaussian { dim: usize, log_std: Tensor },
+}
+
+/// A policy: categorical for discrete actions, diagonal Gaussian for continuous ones.
 pub struct Actor {
     /// Its architecture.
     pub spec: ActorSpec,
     /// Its parameters.
     pub params: ParamStore,
     mlp: Mlp,
-    n_actions: usize,
+    head: Head,
     input: Option<InputTransform>,
 }
 
@@ -53,23 +116,40 @@ pub struct Evaluated {
     pub entropy: Tensor,
 }
 
+const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
+
 impl Actor {
     /// A freshly initialised policy.
     pub fn new(spec: ActorSpec, rng: &mut ChaCha8Rng) -> Result<Self> {
-        let n_actions = spec.num_actions()?;
         let mut params = ParamStore::new();
+        let (out, gaussian) = match &spec.action_space {
+            Space::Discrete { n } => (*n, false),
+            Space::Box { low, .. } => (low.len(), true),
+        };
+        if out == 0 {
+            return Err(Error::Config("the action space is empty".into()));
+        }
         let mlp_spec = MlpSpec {
             input: spec.obs_dim,
             hidden: spec.hidden.clone(),
-            output: n_actions,
+            output: out,
             activation: spec.activation,
         };
         let mlp = Mlp::new(&mut params, "actor", &mlp_spec, 0.01, rng)?;
+        let head = if gaussian {
+            let log_std = params.insert(
+                "actor.log_std",
+                Tensor::zeros(out, DType::F32, &nn::device())?,
+            )?;
+            Head::Gaussian { dim: out, log_std }
+        } else {
+            Head::Categorical { n: out }
+        };
         Ok(Self {
             spec,
             params,
             mlp,
-            n_actions,
+            head,
             input: None,
         })
     }
@@ -86,7 +166,8 @@ impl Actor {
         self.input.as_ref()
     }
 
-    /// Unnormalised log-probabilities, `(batch, n_actions)`.
+    /// The network's output: logits `(batch, n)` for a categorical policy, means
+    /// `(batch, dim)` for a Gaussian one.
     pub fn logits(&self, obs: &Tensor) -> Result<Tensor> {
         match &self.input {
             Some(t) => self.mlp.forward(&t.apply(obs)?),
@@ -94,48 +175,99 @@ impl Actor {
         }
     }
 
-    /// Log-probabilities of `actions` (`u32`, `(batch,)`) and entropies, differentiable.
+    /// Flat action rows as the tensor [`Actor::evaluate`] takes: `u32 (n,)` indices, or
+    /// `f32 (n, dim)`.
+    pub fn action_tensor(&self, rows: &[f32]) -> Result<Tensor> {
+        let dev = nn::device();
+        Ok(match self.head {
+            Head::Categorical { .. } => {
+                let idx: Vec<u32> = rows.iter().map(|&a| a as u32).collect();
+                let n = idx.len();
+                Tensor::from_vec(idx, n, &dev)?
+            }
+            Head::Gaussian { dim, .. } => Tensor::from_slice(rows, (rows.len() / dim, dim), &dev)?,
+        })
+    }
+
+    /// Log-probabilities of `actions` (from [`Actor::action_tensor`]) and entropies,
+    /// differentiable.
     pub fn evaluate(&self, obs: &Tensor, actions: &Tensor) -> Result<Evaluated> {
-        let logp_all = candle_nn::ops::log_softmax(&self.logits(obs)?, D::Minus1)?;
-        let log_prob = logp_all.gather(&actions.unsqueeze(1)?, 1)?.squeeze(1)?;
-        let entropy = (logp_all.exp()? * &logp_all)?.sum(1)?.neg()?;
-        Ok(Evaluated { log_prob, entropy })
+        let out = self.logits(obs)?;
+        match &self.head {
+            Head::Categorical { .. } => {
+                let logp_all = candle_nn::ops::log_softmax(&out, D::Minus1)?;
+                let log_prob = logp_all.gather(&actions.unsqueeze(1)?, 1)?.squeeze(1)?;
+                let entropy = (logp_all.exp()? * &logp_all)?.sum(1)?.neg()?;
+                Ok(Evaluated { log_prob, entropy })
+            }
+            Head::Gaussian { log_std, .. } => {
+                // log N(a; mu, sigma) = sum_i -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) / 2
+                let ls = log_std.unsqueeze(0)?;
+                let z = (actions - &out)?.broadcast_div(&ls.exp()?)?;
+                let per_dim = ((z.sqr()? * -0.5)?.broadcast_sub(&ls)? - HALF_LN_2PI)?;
+                let log_prob = per_dim.sum(1)?;
+                // H = sum_i 1/2 + log(2 pi)/2 + log sigma_i, the same for every state.
+                let h = (log_std + (0.5 + HALF_LN_2PI))?.sum_all()?;
+                let entropy = h.broadcast_as(log_prob.dims())?.contiguous()?;
+                Ok(Evaluated { log_prob, entropy })
+            }
+        }
     }
 
     /// Picks an action for each of the `obs.len() / obs_dim` observations: sampled from
-    /// `pi(.|s)` with `rng`, or the most probable one when `rng` is `None`. Returns the actions
-    /// and their log-probabilities.
-    pub fn act(&self, obs: &[f32], rng: Option<&mut ChaCha8Rng>) -> Result<(Vec<usize>, Vec<f32>)> {
+    /// `pi(.|s)` with `rng`, or the mode (most probable index, or the mean) when `rng` is
+    /// `None`. Returns flat action rows (see [`ActorSpec::action_width`]) and log-probabilities.
+    pub fn act(&self, obs: &[f32], rng: Option<&mut ChaCha8Rng>) -> Result<(Vec<f32>, Vec<f32>)> {
         let n = obs.len() / self.spec.obs_dim;
         let x = Tensor::from_slice(obs, (n, self.spec.obs_dim), &nn::device())?;
-        let logits = self.logits(&x)?.to_vec2::<f32>()?;
+        let out = self.logits(&x)?.to_vec2::<f32>()?;
+        if out.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite("policy outputs".into()));
+        }
+        let mut rng = rng;
         let mut actions = Vec::with_capacity(n);
         let mut logps = Vec::with_capacity(n);
-        let mut rng = rng;
-        for row in &logits {
-            let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            if !max.is_finite() {
-                return Err(Error::NonFinite("policy logits".into()));
-            }
-            let lse = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
-            let a = match rng.as_deref_mut() {
-                None => argmax(row),
-                Some(r) => {
-                    let u: f32 = r.random();
-                    let mut acc = 0.0;
-                    let mut pick = self.n_actions - 1;
-                    for (i, &l) in row.iter().enumerate() {
-                        acc += (l - lse).exp();
-                        if u < acc {
-                            pick = i;
-                            break;
+        match &self.head {
+            Head::Categorical { n: k } => {
+                for row in &out {
+                    let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                    let lse = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
+                    let a = match rng.as_deref_mut() {
+                        None => argmax(row),
+                        Some(r) => {
+                            let u: f32 = r.random();
+                            let mut acc = 0.0;
+                            let mut pick = k - 1;
+                            for (i, &l) in row.iter().enumerate() {
+                                acc += (l - lse).exp();
+                                if u < acc {
+                                    pick = i;
+                                    break;
+                                }
+                            }
+                            pick
                         }
-                    }
-                    pick
+                    };
+                    actions.push(a as f32);
+                    logps.push(row[a] - lse);
                 }
-            };
-            actions.push(a);
-            logps.push(row[a] - lse);
+            }
+            Head::Gaussian { log_std, .. } => {
+                let ls = log_std.to_vec1::<f32>()?;
+                for row in &out {
+                    let mut lp = 0.0f64;
+                    for (i, &mu) in row.iter().enumerate() {
+                        let z: f64 = match rng.as_deref_mut() {
+                            None => 0.0,
+                            Some(r) => r.sample(rand_distr::StandardNormal),
+                        };
+                        let a = mu as f64 + (ls[i] as f64).exp() * z;
+                        actions.push(a as f32);
+                        lp += -0.5 * z * z - ls[i] as f64 - HALF_LN_2PI;
+                    }
+                    logps.push(lp as f32);
+                }
+            }
         }
         Ok((actions, logps))
     }

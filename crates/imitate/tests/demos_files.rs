@@ -17,7 +17,7 @@ fn sample() -> Demonstrations {
             let o = vec![k as f32, t as f32, 0.5, -0.5];
             ep.push(Transition {
                 obs: o.clone(),
-                action: t % 2,
+                action: vec![(t % 2) as f32],
                 reward: 1.0,
                 next_obs: o.iter().map(|x| x + 1.0).collect(),
                 terminated: k == 0 && t + 1 == len,
@@ -82,8 +82,8 @@ fn write_variant(path: &Path, drop: &[&str], edit: impl FnOnce(&mut NpzWriter<st
         .expect("w");
     }
     if keep("actions") {
-        w.add_array("actions", &Array1::from(good.actions.clone()))
-            .expect("w");
+        let idx: Vec<i64> = good.actions.iter().map(|&a| a as i64).collect();
+        w.add_array("actions", &Array1::from(idx)).expect("w");
     }
     if keep("rewards") {
         w.add_array("rewards", &Array1::from(good.rewards.clone()))

@@ -164,6 +164,7 @@ fn attention_disc(activation: Activation, k: usize, seed: u64) -> Discriminator 
     let spec = DiscriminatorSpec {
         obs_dim: 3,
         n_actions: 2,
+        discrete: true,
         hidden: vec![5],
         activation,
         kind: DiscKind::Attention,
@@ -179,7 +180,7 @@ fn random_batch(b: usize, k: usize, rng: &mut ChaCha8Rng) -> Batch {
         batch
             .obs
             .extend((0..3).map(|_| rng.random_range(-1.0..1.0f32)));
-        batch.actions.push(rng.random_range(0..2));
+        batch.actions.push(rng.random_range(0..2) as f32);
         let len = i % (k + 1); // 0 ..= k real slots
         for slot in 0..k {
             let real = slot >= k - len;
@@ -190,9 +191,11 @@ fn random_batch(b: usize, k: usize, rng: &mut ChaCha8Rng) -> Batch {
                     0.0
                 }
             }));
-            batch
-                .hist_actions
-                .push(if real { rng.random_range(0..2) } else { 0 });
+            batch.hist_actions.push(if real {
+                rng.random_range(0..2) as f32
+            } else {
+                0.0
+            });
         }
         batch.hist_len.push(len);
     }
@@ -230,8 +233,8 @@ fn lin(w: &HashMap<String, Vec<Vec<f64>>>, name: &str, x: &[f64]) -> Vec<f64> {
 fn naive(d: &Discriminator, batch: &Batch, k: usize) -> (Vec<f64>, Vec<Vec<f64>>) {
     let w = weights(d);
     let (mut logits, mut all_w) = (vec![], vec![]);
-    let oh = |a: usize| {
-        if a == 0 {
+    let oh = |a: f32| {
+        if a == 0.0 {
             vec![1.0, 0.0]
         } else {
             vec![0.0, 1.0]
@@ -341,7 +344,7 @@ fn masked_slots_get_exactly_zero_weight_and_cannot_matter_and_t0_is_defined() {
             for c in 0..3 {
                 changed.hist_obs[(i * k + slot) * 3 + c] = 1e3;
             }
-            changed.hist_actions[i * k + slot] = 1;
+            changed.hist_actions[i * k + slot] = 1.0;
         }
     }
     let (l2, _) = d.forward(&changed).expect("forward");
@@ -435,6 +438,7 @@ fn invalid_method_combinations_are_rejected() {
     let spec = DiscriminatorSpec {
         obs_dim: 3,
         n_actions: 2,
+        discrete: true,
         hidden: vec![5],
         activation: Activation::Relu,
         kind: DiscKind::Attention,

@@ -19,7 +19,7 @@ fn gae_matches_hand_computation_with_terminated_and_truncated_episodes() {
     // Two environments, four steps, time-major rows (t * 2 + env).
     // env 0: terminates after t=1, is truncated after t=3 with V(final_obs) = 0.7.
     // env 1: never ends; bootstraps from last_values = 2.0.
-    let mut ro = Rollout::new(4, 2, 1);
+    let mut ro = Rollout::new(4, 2, 1, 1);
     let v0 = [0.5f32, 0.4, 0.3, 0.2];
     for t in 0..4 {
         ro.values.extend([v0[t], 0.0]);
@@ -27,7 +27,8 @@ fn gae_matches_hand_computation_with_terminated_and_truncated_episodes() {
         ro.truncated.extend([t == 3, false]);
         ro.final_values
             .extend([if t == 3 { 0.7 } else { 0.0 }, 0.0]);
-        ro.actions.extend([0, 0]);
+        ro.actions.extend([0.0, 0.0]);
+        ro.log_probs.extend([0.0, 0.0]);
     }
     ro.last_values = vec![9.0, 2.0]; // env 0's 9.0 must be ignored: its last step was truncated
     let rewards = [1.0f32, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 1.0];
@@ -193,7 +194,7 @@ fn adam_clips_the_global_gradient_norm_and_refuses_nan_gradients() {
 fn pairs(obs: &[f32], actions: &[usize]) -> Batch {
     Batch {
         obs: obs.to_vec(),
-        actions: actions.to_vec(),
+        actions: actions.iter().map(|&a| a as f32).collect(),
         hist_len: vec![0; actions.len()],
         ..Default::default()
     }
@@ -201,26 +202,30 @@ fn pairs(obs: &[f32], actions: &[usize]) -> Batch {
 
 #[test]
 fn replay_buffer_is_fifo_with_capacity() {
-    let mut r = ReplayBuffer::new(3, 2, 0);
+    let mut r = ReplayBuffer::new(3, 2, 0, 1);
     r.push(&pairs(&[0.0, 0.0, 1.0, 1.0], &[0, 1]));
     assert_eq!(r.len(), 2);
     r.push(&pairs(&[2.0, 2.0, 3.0, 3.0, 4.0, 4.0], &[2, 3, 4]));
     assert_eq!(r.len(), 3);
     let o = r.ordered();
-    assert_eq!(o.actions, vec![2, 3, 4], "the two oldest were evicted");
+    assert_eq!(
+        o.actions,
+        vec![2.0, 3.0, 4.0],
+        "the two oldest were evicted"
+    );
     assert_eq!(o.obs, vec![2.0, 2.0, 3.0, 3.0, 4.0, 4.0]);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let s = r.sample(50, &mut rng);
     assert_eq!(s.obs.len(), 100);
-    assert!(s.actions.iter().all(|a| (2..=4).contains(a)));
+    assert!(s.actions.iter().all(|a| (2.0..=4.0).contains(a)));
     for (i, a) in s.actions.iter().enumerate() {
-        assert_eq!(s.obs[2 * i], *a as f32, "pairs stay together");
+        assert_eq!(s.obs[2 * i], *a, "pairs stay together");
     }
     let (raw, head) = r.raw();
-    let back = ReplayBuffer::from_raw(3, 2, 0, raw.clone(), head).expect("fits");
+    let back = ReplayBuffer::from_raw(3, 2, 0, 1, raw.clone(), head).expect("fits");
     assert_eq!(back.ordered(), r.ordered());
     assert!(
-        ReplayBuffer::from_raw(2, 2, 0, raw.clone(), head).is_none(),
+        ReplayBuffer::from_raw(2, 2, 0, 1, raw.clone(), head).is_none(),
         "over capacity"
     );
 }
@@ -228,19 +233,19 @@ fn replay_buffer_is_fifo_with_capacity() {
 #[test]
 fn replay_buffer_keeps_windows_with_their_pairs() {
     // history 2, obs width 1: pair value v has window [v-2, v-1] and hist_len v.min(2).
-    let mut r = ReplayBuffer::new(4, 1, 2);
+    let mut r = ReplayBuffer::new(4, 1, 2, 1);
     let mut b = Batch::default();
     for v in 0..6usize {
         b.obs.push(v as f32);
-        b.actions.push(v);
+        b.actions.push(v as f32);
         b.hist_obs.extend([v as f32 - 2.0, v as f32 - 1.0]);
         b.hist_actions
-            .extend([v.saturating_sub(2), v.saturating_sub(1)]);
+            .extend([v.saturating_sub(2) as f32, v.saturating_sub(1) as f32]);
         b.hist_len.push(v.min(2));
     }
     r.push(&b);
     let o = r.ordered();
-    assert_eq!(o.actions, vec![2, 3, 4, 5]);
+    assert_eq!(o.actions, vec![2.0, 3.0, 4.0, 5.0]);
     assert_eq!(o.hist_obs, vec![0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0]);
     assert_eq!(o.hist_len, vec![2, 2, 2, 2]);
 }

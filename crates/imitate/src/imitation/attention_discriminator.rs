@@ -132,7 +132,7 @@ impl AttentionNet {
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct History {
     k: usize,
-    per_env: Vec<VecDeque<(Vec<f32>, usize)>>,
+    per_env: Vec<VecDeque<(Vec<f32>, Vec<f32>)>>,
 }
 
 impl History {
@@ -149,22 +149,29 @@ impl History {
         self.k
     }
 
-    /// Appends environment `env`'s window (`k * d` obs, `k` actions, oldest first, zeros where
-    /// masked) to `obs`/`acts`, and returns how many slots are real.
-    pub fn window(&self, env: usize, d: usize, obs: &mut Vec<f32>, acts: &mut Vec<usize>) -> usize {
+    /// Appends environment `env`'s window (`k * d` obs, `k * w` action floats, oldest first,
+    /// zeros where masked) to `obs`/`acts`, and returns how many slots are real.
+    pub fn window(
+        &self,
+        env: usize,
+        d: usize,
+        w: usize,
+        obs: &mut Vec<f32>,
+        acts: &mut Vec<f32>,
+    ) -> usize {
         let h = &self.per_env[env];
         let pad = self.k - h.len();
         obs.extend(std::iter::repeat_n(0.0, pad * d));
-        acts.extend(std::iter::repeat_n(0, pad));
+        acts.extend(std::iter::repeat_n(0.0, pad * w));
         for (o, a) in h {
             obs.extend_from_slice(o);
-            acts.push(*a);
+            acts.extend_from_slice(a);
         }
         h.len()
     }
 
     /// Records that environment `env` took `a` in `s`; `done` ends its episode.
-    pub fn push(&mut self, env: usize, s: &[f32], a: usize, done: bool) {
+    pub fn push(&mut self, env: usize, s: &[f32], a: &[f32], done: bool) {
         let h = &mut self.per_env[env];
         if done {
             h.clear();
@@ -176,6 +183,6 @@ impl History {
         if h.len() == self.k {
             h.pop_front();
         }
-        h.push_back((s.to_vec(), a));
+        h.push_back((s.to_vec(), a.to_vec()));
     }
 }

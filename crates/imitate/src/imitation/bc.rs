@@ -1,7 +1,9 @@
 //! Behaviour cloning as in the paper's baseline (Section 5.1): the demonstrations are split by
 //! episode into 70% training and 30% validation data, the policy is fit by maximum likelihood
 //! with Adam on minibatches, and training stops once the validation loss has not improved for
-//! `patience` epochs, restoring the best weights.
+//! `patience` epochs, restoring the best weights. The likelihood is the policy's: categorical
+//! for discrete actions, the diagonal Gaussian (mean and state-independent log-std) for
+//! continuous ones.
 
 use super::Demonstrations;
 use crate::nn::{self, Activation, Adam, AdamConfig};
@@ -72,7 +74,8 @@ fn rows_of(demos: &Demonstrations, episodes: &[usize]) -> Vec<u32> {
 }
 
 /// Fits a policy to `demos`; calls `on_epoch` with each epoch's metrics
-/// (`epoch`, `train_loss`, `val_loss`, `val_accuracy`).
+/// (`epoch`, `train_loss`, `val_loss`, and `val_accuracy` or, for continuous actions,
+/// `val_action_mse`).
 pub fn train_bc(
     demos: &Demonstrations,
     config: &BcConfig,
@@ -113,8 +116,7 @@ pub fn train_bc(
     let dev = nn::device();
     let n = demos.len();
     let obs = Tensor::from_slice(&demos.obs, (n, demos.obs_dim()), &dev)?;
-    let acts: Vec<u32> = demos.actions.iter().map(|&a| a as u32).collect();
-    let acts = Tensor::from_vec(acts, n, &dev)?;
+    let acts = actor.action_tensor(&demos.actions)?;
     let val_idx = Tensor::from_slice(&val_rows, val_rows.len(), &dev)?;
     let (val_obs, val_acts) = (
         obs.index_select(&val_idx, 0)?,
@@ -141,22 +143,32 @@ pub fn train_bc(
             train_loss += l;
             batches += 1;
         }
-        let logits = actor.logits(&val_obs)?;
         let val_loss = actor
             .evaluate(&val_obs, &val_acts)?
             .log_prob
             .mean_all()?
             .neg()?;
         let val_loss = val_loss.to_scalar::<f32>()? as f64;
-        let pred = logits.argmax(1)?.to_vec1::<u32>()?;
-        let truth = val_acts.to_vec1::<u32>()?;
-        let acc =
-            pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64;
+        // Accuracy of the greedy action for discrete spaces; mean squared error of the mean
+        // action for boxes.
+        let out = actor.logits(&val_obs)?;
+        let acc = if demos.meta.action_space.discrete_n().is_some() {
+            let pred = out.argmax(1)?.to_vec1::<u32>()?;
+            let truth = val_acts.to_vec1::<u32>()?;
+            pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64
+        } else {
+            (out - &val_acts)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64
+        };
         let mut row = Row::default();
         row.push("epoch", epoch as f64);
         row.push("train_loss", train_loss / batches.max(1) as f64);
         row.push("val_loss", val_loss);
-        row.push("val_accuracy", acc);
+        let metric = if demos.meta.action_space.discrete_n().is_some() {
+            "val_accuracy"
+        } else {
+            "val_action_mse"
+        };
+        row.push(metric, acc);
         on_epoch(&row)?;
         if val_loss < best.0 {
             best = (val_loss, epoch, actor.params.snapshot()?);

@@ -3,7 +3,7 @@
 //! | array | dtype | shape | meaning |
 //! |---|---|---|---|
 //! | `obs` | float32 | (N, obs_dim) | observation before each step |
-//! | `actions` | int64 | (N,) | discrete action taken |
+//! | `actions` | int64 / float32 | (N,) / (N, act_dim) | action taken: an index for a discrete space, a vector (as stepped, inside the bounds) for a box |
 //! | `rewards` | float32 | (N,) | environment reward |
 //! | `next_obs` | float32 | (N, obs_dim) | observation after the step (the final one at an episode's end) |
 //! | `terminated` | bool | (N,) | the episode reached a terminal state at this step |
@@ -57,8 +57,9 @@ pub struct Demonstrations {
     pub meta: DemoMeta,
     /// `(N, obs_dim)` row-major.
     pub obs: Vec<f32>,
-    /// `(N,)`.
-    pub actions: Vec<i64>,
+    /// Flat action rows, `(N * width)`: the index for a discrete space (exact as `f32`), the
+    /// vector for a box.
+    pub actions: Vec<f32>,
     /// `(N,)`.
     pub rewards: Vec<f32>,
     /// `(N, obs_dim)` row-major.
@@ -110,7 +111,7 @@ impl Demonstrations {
         for ep in &eps.transitions {
             for t in ep {
                 d.obs.extend_from_slice(&t.obs);
-                d.actions.push(t.action as i64);
+                d.actions.extend_from_slice(&t.action);
                 d.rewards.push(t.reward as f32);
                 d.next_obs.extend_from_slice(&t.next_obs);
                 d.terminated.push(t.terminated);
@@ -125,12 +126,17 @@ impl Demonstrations {
 
     /// Number of transitions.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.rewards.len()
     }
 
     /// Whether there are no transitions.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.rewards.is_empty()
+    }
+
+    /// Floats per action row (1 for a discrete index).
+    pub fn act_width(&self) -> usize {
+        self.meta.action_space.flat_dim()
     }
 
     /// Observation width.
@@ -164,8 +170,18 @@ impl Demonstrations {
             let next =
                 Array2::from_shape_vec((n, d), self.next_obs.clone()).map_err(|e| err(&e))?;
             w.add_array("obs", &obs).map_err(|e| err(&e))?;
-            w.add_array("actions", &Array1::from(self.actions.clone()))
-                .map_err(|e| err(&e))?;
+            match self.meta.action_space {
+                Space::Discrete { .. } => {
+                    let idx: Vec<i64> = self.actions.iter().map(|&a| a as i64).collect();
+                    w.add_array("actions", &Array1::from(idx))
+                        .map_err(|e| err(&e))?;
+                }
+                Space::Box { .. } => {
+                    let a = Array2::from_shape_vec((n, self.act_width()), self.actions.clone())
+                        .map_err(|e| err(&e))?;
+                    w.add_array("actions", &a).map_err(|e| err(&e))?;
+                }
+            }
             w.add_array("rewards", &Array1::from(self.rewards.clone()))
                 .map_err(|e| err(&e))?;
             w.add_array("next_obs", &next).map_err(|e| err(&e))?;
@@ -247,8 +263,55 @@ impl Demonstrations {
             ndarray::Ix2,
             "float32 of shape (N, obs_dim)"
         );
-        let actions = read!("actions", i64, ndarray::Ix1, "int64 of shape (N,)");
         let rewards = read!("rewards", f32, ndarray::Ix1, "float32 of shape (N,)");
+        let n = rewards.len();
+        let actions: Vec<f32> = match &meta.action_space {
+            Space::Discrete { n: k } => {
+                let a = read!(
+                    "actions",
+                    i64,
+                    ndarray::Ix1,
+                    "int64 of shape (N,) for a discrete space"
+                );
+                if a.len() != n {
+                    return Err(bad(format!(
+                        "array `actions` has {} entries, `rewards` has {n}",
+                        a.len()
+                    )));
+                }
+                if let Some((i, v)) = a.iter().enumerate().find(|(_, &v)| v < 0 || v >= *k as i64) {
+                    return Err(bad(format!(
+                        "array `actions` holds {v} at index {i}, outside Discrete({k})"
+                    )));
+                }
+                a.iter().map(|&v| v as f32).collect()
+            }
+            Space::Box { low, high } => {
+                let a = read!(
+                    "actions",
+                    f32,
+                    ndarray::Ix2,
+                    "float32 of shape (N, act_dim) for a Box space"
+                );
+                if a.dim() != (n, low.len()) {
+                    return Err(bad(format!(
+                        "array `actions` has shape {:?}, expected ({n}, {})",
+                        a.shape(),
+                        low.len()
+                    )));
+                }
+                let flat: Vec<f32> = a.iter().copied().collect();
+                if let Some((i, v)) = flat.iter().enumerate().find(|(i, v)| {
+                    let j = i % low.len();
+                    !v.is_finite() || **v < low[j] || **v > high[j]
+                }) {
+                    return Err(bad(format!(
+                        "array `actions` holds {v} at flat index {i}, not finite or outside the action bounds"
+                    )));
+                }
+                flat
+            }
+        };
         let terminated = read!("terminated", bool, ndarray::Ix1, "bool of shape (N,)");
         let truncated = read!("truncated", bool, ndarray::Ix1, "bool of shape (N,)");
         let episode_returns = read!(
@@ -259,7 +322,6 @@ impl Demonstrations {
         );
         let episode_lengths = read!("episode_lengths", i64, ndarray::Ix1, "int64 of shape (E,)");
 
-        let n = actions.len();
         if n == 0 || episode_lengths.is_empty() {
             return Err(bad(
                 "the dataset is empty: no transitions or no episodes".into()
@@ -268,14 +330,13 @@ impl Demonstrations {
         for (name, arr) in [("obs", &obs), ("next_obs", &next_obs)] {
             if arr.dim() != (n, meta.obs_dim) {
                 return Err(bad(format!(
-                    "array `{name}` has shape {:?}, expected ({n}, {}) (N from `actions`, obs_dim from metadata)",
+                    "array `{name}` has shape {:?}, expected ({n}, {}) (N from `rewards`, obs_dim from metadata)",
                     arr.shape(),
                     meta.obs_dim
                 )));
             }
         }
         for (name, len) in [
-            ("rewards", rewards.len()),
             ("terminated", terminated.len()),
             ("truncated", truncated.len()),
         ] {
@@ -313,28 +374,10 @@ impl Demonstrations {
         check_finite("next_obs", &mut next_obs.iter().map(|&x| x as f64))?;
         check_finite("rewards", &mut rewards.iter().map(|&x| x as f64))?;
         check_finite("episode_returns", &mut episode_returns.iter().copied())?;
-        match &meta.action_space {
-            Space::Discrete { n: k } => {
-                if let Some((i, a)) = actions
-                    .iter()
-                    .enumerate()
-                    .find(|(_, &a)| a < 0 || a >= *k as i64)
-                {
-                    return Err(bad(format!(
-                        "array `actions` holds {a} at index {i}, outside Discrete({k})"
-                    )));
-                }
-            }
-            Space::Box { .. } => {
-                return Err(bad(
-                    "metadata field `action_space`: Box actions are not supported yet".into(),
-                ))
-            }
-        }
         let d = Demonstrations {
             meta,
             obs: obs.iter().copied().collect(),
-            actions: actions.to_vec(),
+            actions,
             rewards: rewards.to_vec(),
             next_obs: next_obs.iter().copied().collect(),
             terminated: terminated.to_vec(),

@@ -29,8 +29,12 @@ pub enum DiscKind {
 pub struct DiscriminatorSpec {
     /// Observation width.
     pub obs_dim: usize,
-    /// Number of discrete actions (one-hot encoded).
+    /// Width of the encoded action: the number of actions (one-hot) for a discrete space, the
+    /// dimension (the raw vector) for a box.
     pub n_actions: usize,
+    /// Whether actions are discrete indices (one-hot encoded) or raw vectors.
+    #[serde(default = "yes")]
+    pub discrete: bool,
     /// Hidden widths (the attention network uses the first).
     pub hidden: Vec<usize>,
     /// Hidden non-linearity.
@@ -43,17 +47,33 @@ pub struct DiscriminatorSpec {
     pub attn_dim: usize,
 }
 
-/// Pairs `(s, a)` with their windows of past steps (empty when `history` is 0).
+fn yes() -> bool {
+    true
+}
+
+impl DiscriminatorSpec {
+    /// Floats per action row in a [`Batch`]: 1 (the index) if discrete, else the dimension.
+    pub fn act_width(&self) -> usize {
+        if self.discrete {
+            1
+        } else {
+            self.n_actions
+        }
+    }
+}
+
+/// Pairs `(s, a)` with their windows of past steps (empty when `history` is 0). Actions are
+/// flat rows of `act_width` floats (an index, or a vector).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Batch {
     /// `n * obs_dim`.
     pub obs: Vec<f32>,
-    /// `n`.
-    pub actions: Vec<usize>,
+    /// `n * act_width`.
+    pub actions: Vec<f32>,
     /// `n * history * obs_dim`, oldest slot first, zeros where masked.
     pub hist_obs: Vec<f32>,
-    /// `n * history`.
-    pub hist_actions: Vec<usize>,
+    /// `n * history * act_width`.
+    pub hist_actions: Vec<f32>,
     /// `n`: real (unmasked) slots of each window, the last ones.
     pub hist_len: Vec<usize>,
 }
@@ -61,20 +81,21 @@ pub struct Batch {
 impl Batch {
     /// Number of pairs.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.hist_len.len()
     }
     /// Whether it is empty.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.hist_len.is_empty()
     }
-    /// Appends pair `i` of `other`.
-    pub fn push_from(&mut self, other: &Batch, i: usize, d: usize, k: usize) {
+    /// Appends pair `i` of `other` (observation width `d`, window `k`, action width `w`).
+    pub fn push_from(&mut self, other: &Batch, i: usize, d: usize, k: usize, w: usize) {
         self.obs.extend_from_slice(&other.obs[i * d..(i + 1) * d]);
-        self.actions.push(other.actions[i]);
+        self.actions
+            .extend_from_slice(&other.actions[i * w..(i + 1) * w]);
         self.hist_obs
             .extend_from_slice(&other.hist_obs[i * k * d..(i + 1) * k * d]);
         self.hist_actions
-            .extend_from_slice(&other.hist_actions[i * k..(i + 1) * k]);
+            .extend_from_slice(&other.hist_actions[i * k * w..(i + 1) * k * w]);
         self.hist_len.push(other.hist_len[i]);
     }
     /// Appends all of `other`.
@@ -102,10 +123,10 @@ pub struct Discriminator {
     input: Option<InputTransform>,
 }
 
-fn one_hot(actions: &[usize], k: usize) -> Vec<f32> {
+fn one_hot(actions: &[f32], k: usize) -> Vec<f32> {
     let mut v = vec![0.0f32; actions.len() * k];
     for (i, &a) in actions.iter().enumerate() {
-        v[i * k + a] = 1.0;
+        v[i * k + a as usize] = 1.0;
     }
     v
 }
@@ -175,12 +196,21 @@ impl Discriminator {
         }
     }
 
+    /// Actions as the network sees them: one-hot for a discrete space, raw for a box.
+    fn encode(&self, rows: &[f32]) -> Vec<f32> {
+        if self.spec.discrete {
+            one_hot(rows, self.spec.n_actions)
+        } else {
+            rows.to_vec()
+        }
+    }
+
     /// Logits `(B,)` and, for attention, the weights `(B, history)`.
     pub fn forward(&self, batch: &Batch) -> Result<(Tensor, Option<Tensor>)> {
         let (b, a_n, d) = (batch.len(), self.spec.n_actions, self.spec.obs_dim);
         let dev = nn::device();
         let s = self.states(&batch.obs, b)?;
-        let a = Tensor::from_vec(one_hot(&batch.actions, a_n), (b, a_n), &dev)?;
+        let a = Tensor::from_vec(self.encode(&batch.actions), (b, a_n), &dev)?;
         match &self.net {
             Net::Mlp(mlp) => Ok((mlp.forward(&Tensor::cat(&[&s, &a], 1)?)?.squeeze(1)?, None)),
             Net::Attention(att) => {
@@ -189,7 +219,7 @@ impl Discriminator {
                     return Err(Error::Config("attention batch without its windows".into()));
                 }
                 let hs = self.states(&batch.hist_obs, b * k)?.reshape((b, k, d))?;
-                let ha = Tensor::from_vec(one_hot(&batch.hist_actions, a_n), (b, k, a_n), &dev)?;
+                let ha = Tensor::from_vec(self.encode(&batch.hist_actions), (b, k, a_n), &dev)?;
                 let mut mask = vec![0.0f32; b * k];
                 for (i, &len) in batch.hist_len.iter().enumerate() {
                     for j in k - len.min(k)..k {

@@ -160,7 +160,8 @@ pub struct Gail {
     /// Policy samples R.
     pub replay: ReplayBuffer,
     expert_obs: Vec<f32>,
-    expert_actions: Vec<usize>,
+    /// Flat action rows of the demonstrations.
+    expert_actions: Vec<f32>,
     /// Index of the first transition of each expert transition's episode.
     expert_ep_start: Vec<usize>,
     /// The running episodes' recent steps, for the windows of the next rollout.
@@ -182,7 +183,11 @@ impl Gail {
         let mut ppo = Ppo::new(env_id, config.ppo.clone(), seed, total_steps)?;
         let spec = DiscriminatorSpec {
             obs_dim: ppo.venv.obs_dim(),
-            n_actions: ppo.actor.spec.num_actions()?,
+            n_actions: match ppo.venv.action_space() {
+                imitate_envs::Space::Discrete { n } => *n,
+                imitate_envs::Space::Box { low, .. } => low.len(),
+            },
+            discrete: ppo.venv.action_space().discrete_n().is_some(),
             hidden: config.disc_hidden.clone(),
             activation: config.disc_activation,
             kind: config.disc,
@@ -192,14 +197,19 @@ impl Gail {
         let disc = Discriminator::new(spec, &mut ppo.rng)?;
         let disc_opt = Adam::new(&disc.params, AdamConfig::with_lr(config.disc_lr));
         let k = disc.history();
-        let replay = ReplayBuffer::new(config.replay_capacity, ppo.venv.obs_dim(), k);
+        let replay = ReplayBuffer::new(
+            config.replay_capacity,
+            ppo.venv.obs_dim(),
+            k,
+            disc.spec.act_width(),
+        );
         let mut expert_ep_start = Vec::with_capacity(demos.len());
         for (s, e) in demos.episode_ranges() {
             expert_ep_start.extend(std::iter::repeat_n(s, e - s));
         }
         let mut gail = Self {
             expert_obs: demos.obs.clone(),
-            expert_actions: demos.actions.iter().map(|&a| a as usize).collect(),
+            expert_actions: demos.actions.clone(),
             expert_ep_start,
             history: History::new(config.ppo.n_envs, k),
             config,
@@ -217,12 +227,21 @@ impl Gail {
         self.ppo.venv.obs_dim()
     }
 
+    fn act_width(&self) -> usize {
+        self.disc.spec.act_width()
+    }
+
+    fn expert_len(&self) -> usize {
+        self.expert_ep_start.len()
+    }
+
     /// Expert pair `i` with its window, appended to `out`.
     fn push_expert(&self, i: usize, out: &mut Batch) {
-        let (d, k) = (self.obs_dim(), self.disc.history());
+        let (d, k, w) = (self.obs_dim(), self.disc.history(), self.act_width());
         out.obs
             .extend_from_slice(&self.expert_obs[i * d..(i + 1) * d]);
-        out.actions.push(self.expert_actions[i]);
+        out.actions
+            .extend_from_slice(&self.expert_actions[i * w..(i + 1) * w]);
         if k == 0 {
             out.hist_len.push(0);
             return;
@@ -231,18 +250,19 @@ impl Gail {
         let real = i - first;
         out.hist_obs
             .extend(std::iter::repeat_n(0.0, (k - real) * d));
-        out.hist_actions.extend(std::iter::repeat_n(0, k - real));
+        out.hist_actions
+            .extend(std::iter::repeat_n(0.0, (k - real) * w));
         out.hist_obs
             .extend_from_slice(&self.expert_obs[first * d..i * d]);
         out.hist_actions
-            .extend_from_slice(&self.expert_actions[first..i]);
+            .extend_from_slice(&self.expert_actions[first * w..i * w]);
         out.hist_len.push(real);
     }
 
     /// The first `n` expert pairs (for exporting attention weights).
     pub fn expert_batch(&self, n: usize) -> Batch {
         let mut b = Batch::default();
-        for i in 0..n.min(self.expert_actions.len()) {
+        for i in 0..n.min(self.expert_len()) {
             self.push_expert(i, &mut b);
         }
         b
@@ -252,7 +272,7 @@ impl Gail {
     /// histories across the rollout.
     fn rollout_batch(&mut self) -> Batch {
         let ro = &self.ppo.rollout;
-        let (n, d, k) = (ro.n_envs, ro.obs_dim, self.disc.history());
+        let (n, d, k, w) = (ro.n_envs, ro.obs_dim, self.disc.history(), ro.act_width);
         let mut b = Batch {
             obs: ro.obs.clone(),
             actions: ro.actions.clone(),
@@ -266,11 +286,11 @@ impl Gail {
             }
             let real = self
                 .history
-                .window(e, d, &mut b.hist_obs, &mut b.hist_actions);
+                .window(e, d, w, &mut b.hist_obs, &mut b.hist_actions);
             b.hist_len.push(real);
             let done = ro.terminated[i] || ro.truncated[i];
-            self.history
-                .push(e, &ro.obs[i * d..(i + 1) * d], ro.actions[i], done);
+            let (s, a) = (&ro.obs[i * d..(i + 1) * d], &ro.actions[i * w..(i + 1) * w]);
+            self.history.push(e, s, a, done);
         }
         b
     }
@@ -318,7 +338,7 @@ impl Gail {
         for _ in 0..self.config.disc_updates {
             let mut batch = self.replay.sample(b, &mut self.ppo.rng);
             for _ in 0..b {
-                let i = self.ppo.rng.random_range(0..self.expert_actions.len());
+                let i = self.ppo.rng.random_range(0..self.expert_len());
                 self.push_expert(i, &mut batch);
             }
             let x = self.disc.logits(&batch)?;
@@ -421,9 +441,10 @@ impl Trainer for Gail {
             "replay/obs".into(),
             Tensor::from_slice(&data.obs, (n, d), &dev)?,
         );
+        let w = self.act_width();
         t.insert(
             "replay/actions".into(),
-            Tensor::from_vec(u32s(&data.actions), n, &dev)?,
+            Tensor::from_slice(&data.actions, n * w, &dev)?,
         );
         t.insert(
             "replay/hist_obs".into(),
@@ -431,7 +452,7 @@ impl Trainer for Gail {
         );
         t.insert(
             "replay/hist_actions".into(),
-            Tensor::from_vec(u32s(&data.hist_actions), n * k, &dev)?,
+            Tensor::from_slice(&data.hist_actions, n * k * w, &dev)?,
         );
         t.insert(
             "replay/hist_len".into(),
@@ -475,9 +496,11 @@ impl Trainer for Gail {
         };
         let data = Batch {
             obs: get("replay/obs")?.flatten_all()?.to_vec1::<f32>()?,
-            actions: usizes("replay/actions")?,
+            actions: get("replay/actions")?.flatten_all()?.to_vec1::<f32>()?,
             hist_obs: get("replay/hist_obs")?.flatten_all()?.to_vec1::<f32>()?,
-            hist_actions: usizes("replay/hist_actions")?,
+            hist_actions: get("replay/hist_actions")?
+                .flatten_all()?
+                .to_vec1::<f32>()?,
             hist_len: usizes("replay/hist_len")?,
         };
         let head = state
@@ -488,6 +511,7 @@ impl Trainer for Gail {
             self.config.replay_capacity,
             self.obs_dim(),
             self.disc.history(),
+            self.act_width(),
             data,
             head,
         )

@@ -11,18 +11,21 @@ pub struct ReplayBuffer {
     capacity: usize,
     obs_dim: usize,
     history: usize,
+    act_width: usize,
     data: Batch,
     /// Slot the next push overwrites once full.
     head: usize,
 }
 
 impl ReplayBuffer {
-    /// An empty buffer for pairs of width `obs_dim` with windows of `history` steps.
-    pub fn new(capacity: usize, obs_dim: usize, history: usize) -> Self {
+    /// An empty buffer for pairs of observation width `obs_dim` and action width `act_width`,
+    /// with windows of `history` steps.
+    pub fn new(capacity: usize, obs_dim: usize, history: usize, act_width: usize) -> Self {
         Self {
             capacity: capacity.max(1),
             obs_dim,
             history,
+            act_width,
             data: Batch::default(),
             head: 0,
         }
@@ -44,14 +47,14 @@ impl ReplayBuffer {
     }
 
     fn overwrite(&mut self, slot: usize, src: &Batch, i: usize) {
-        let (d, k) = (self.obs_dim, self.history);
+        let (d, k, w) = (self.obs_dim, self.history, self.act_width);
         let b = &mut self.data;
         b.obs[slot * d..(slot + 1) * d].copy_from_slice(&src.obs[i * d..(i + 1) * d]);
-        b.actions[slot] = src.actions[i];
+        b.actions[slot * w..(slot + 1) * w].copy_from_slice(&src.actions[i * w..(i + 1) * w]);
         b.hist_obs[slot * k * d..(slot + 1) * k * d]
             .copy_from_slice(&src.hist_obs[i * k * d..(i + 1) * k * d]);
-        b.hist_actions[slot * k..(slot + 1) * k]
-            .copy_from_slice(&src.hist_actions[i * k..(i + 1) * k]);
+        b.hist_actions[slot * k * w..(slot + 1) * k * w]
+            .copy_from_slice(&src.hist_actions[i * k * w..(i + 1) * k * w]);
         b.hist_len[slot] = src.hist_len[i];
     }
 
@@ -59,7 +62,8 @@ impl ReplayBuffer {
     pub fn push(&mut self, batch: &Batch) {
         for i in 0..batch.len() {
             if self.data.len() < self.capacity {
-                self.data.push_from(batch, i, self.obs_dim, self.history);
+                self.data
+                    .push_from(batch, i, self.obs_dim, self.history, self.act_width);
             } else {
                 self.overwrite(self.head, batch, i);
                 self.head = (self.head + 1) % self.capacity;
@@ -73,7 +77,13 @@ impl ReplayBuffer {
         let start = if n < self.capacity { 0 } else { self.head };
         let mut out = Batch::default();
         for j in 0..n {
-            out.push_from(&self.data, (start + j) % n, self.obs_dim, self.history);
+            out.push_from(
+                &self.data,
+                (start + j) % n,
+                self.obs_dim,
+                self.history,
+                self.act_width,
+            );
         }
         out
     }
@@ -88,7 +98,7 @@ impl ReplayBuffer {
         let mut out = Batch::default();
         for _ in 0..batch {
             let i = rng.random_range(0..self.len());
-            out.push_from(&self.data, i, self.obs_dim, self.history);
+            out.push_from(&self.data, i, self.obs_dim, self.history, self.act_width);
         }
         out
     }
@@ -103,13 +113,15 @@ impl ReplayBuffer {
         capacity: usize,
         obs_dim: usize,
         history: usize,
+        act_width: usize,
         data: Batch,
         head: usize,
     ) -> Option<Self> {
         let n = data.len();
         let ok = data.obs.len() == n * obs_dim
+            && data.actions.len() == n * act_width
             && data.hist_obs.len() == n * history * obs_dim
-            && data.hist_actions.len() == n * history
+            && data.hist_actions.len() == n * history * act_width
             && data.hist_len.len() == n
             && n <= capacity
             && (head == 0 || (n == capacity && head < capacity));
@@ -117,6 +129,7 @@ impl ReplayBuffer {
             capacity,
             obs_dim,
             history,
+            act_width,
             data,
             head,
         })

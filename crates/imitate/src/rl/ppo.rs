@@ -6,11 +6,12 @@
 
 use super::{gae, Rollout};
 use crate::nn::{self, Activation, Adam, AdamConfig};
+use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
 use crate::run::{Row, Trainer};
 use crate::{Error, Result};
 use candle_core::Tensor;
-use imitate_envs::{VecActions, VecEnv};
+use imitate_envs::VecEnv;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -262,7 +263,12 @@ impl Ppo {
         let actor_opt = Adam::new(&actor.params, adam(config.actor_lr));
         let critic_opt = Adam::new(&critic.params, adam(config.critic_lr));
         venv.reset(rng.random());
-        let rollout = Rollout::new(config.n_steps, config.n_envs, venv.obs_dim());
+        let rollout = Rollout::new(
+            config.n_steps,
+            config.n_envs,
+            venv.obs_dim(),
+            actor.spec.action_width(),
+        );
         Ok(Self {
             config,
             actor,
@@ -289,7 +295,8 @@ impl Ppo {
             let obs = self.venv.obs().to_vec();
             let (actions, log_probs) = self.actor.act(&obs, Some(&mut self.rng))?;
             let values = self.critic.values(&obs, d)?;
-            self.venv.step(VecActions::Discrete(&actions))?;
+            let env_actions = EnvActions::from_rows(self.venv.action_space(), &actions);
+            self.venv.step(env_actions.as_vec())?;
             ro.obs.extend_from_slice(&obs);
             ro.actions.extend_from_slice(&actions);
             ro.log_probs.extend_from_slice(&log_probs);
@@ -362,8 +369,7 @@ impl Ppo {
         let len = ro.len();
         let dev = nn::device();
         let obs = Tensor::from_slice(&ro.obs, (len, ro.obs_dim), &dev)?;
-        let acts: Vec<u32> = ro.actions.iter().map(|&a| a as u32).collect();
-        let acts = Tensor::from_vec(acts, len, &dev)?;
+        let acts = self.actor.action_tensor(&ro.actions)?;
         let old_logp = Tensor::from_slice(&ro.log_probs, len, &dev)?;
         let adv_t = Tensor::from_slice(&adv, len, &dev)?;
         let ret_t = Tensor::from_slice(&ret, len, &dev)?;
@@ -514,7 +520,9 @@ impl Ppo {
             .map_err(|e| bad("recent_returns", e))?;
         self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
             .map_err(|e| bad("recent_lengths", e))?;
-        let fallback = self.rng.random();
+        // Seeds for environments that cannot be restored; drawn without touching the restored
+        // generator, so exact restorations stay exact.
+        let fallback = self.env_steps.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         let exact = self
             .venv
             .load_state(&field("venv")?, fallback)

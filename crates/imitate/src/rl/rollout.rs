@@ -9,10 +9,12 @@ pub struct Rollout {
     pub n_envs: usize,
     /// Observation width.
     pub obs_dim: usize,
+    /// Floats per action (1 for a discrete index).
+    pub act_width: usize,
     /// Observations `s_t`, `len * obs_dim`.
     pub obs: Vec<f32>,
-    /// Actions `a_t`.
-    pub actions: Vec<usize>,
+    /// Actions `a_t` as flat rows, `len * act_width` (for a box: the unclipped samples).
+    pub actions: Vec<f32>,
     /// `log pi_old(a_t|s_t)`.
     pub log_probs: Vec<f32>,
     /// `V_old(s_t)`.
@@ -34,15 +36,16 @@ pub struct Rollout {
 
 impl Rollout {
     /// An empty buffer for the given sizes.
-    pub fn new(n_steps: usize, n_envs: usize, obs_dim: usize) -> Self {
+    pub fn new(n_steps: usize, n_envs: usize, obs_dim: usize, act_width: usize) -> Self {
         let len = n_steps * n_envs;
         Self {
             n_steps,
             n_envs,
             obs_dim,
+            act_width,
             obs: Vec::with_capacity(len * obs_dim),
             next_obs: Vec::with_capacity(len * obs_dim),
-            actions: Vec::with_capacity(len),
+            actions: Vec::with_capacity(len * act_width),
             log_probs: Vec::with_capacity(len),
             values: Vec::with_capacity(len),
             env_rewards: Vec::with_capacity(len),
@@ -55,12 +58,12 @@ impl Rollout {
 
     /// Number of transitions.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.log_probs.len()
     }
 
     /// Whether it holds no transition.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.log_probs.is_empty()
     }
 
     /// Empties the buffer, keeping its allocations.

@@ -26,6 +26,8 @@ pub enum Item {
     GailToScore,
     /// Residual-normalization statistics (paper mode) of 10^6 states x 400 features.
     NormStats,
+    /// LunarLander-v3: raw stepping (discrete and continuous), PPO and GAIL training.
+    Lunar,
 }
 
 /// Options of `imitate bench`.
@@ -46,6 +48,9 @@ pub struct BenchArgs {
     /// Scratch directory for the expert and demonstrations (default: a temporary directory).
     #[arg(long)]
     work_dir: Option<PathBuf>,
+    /// The LunarLander-v3 expert whose demonstrations GAIL learns from in the `lunar` item.
+    #[arg(long, default_value = "experts/LunarLander-v3")]
+    lunar_expert: PathBuf,
 }
 
 /// Peak resident memory of this process (VmHWM), in MiB.
@@ -97,6 +102,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .args(["bench", "--item", &name, "--steps", &a.steps.to_string()])
                 .args(["--seed", &a.seed.to_string(), "--demos"])
                 .arg(&demos)
+                .arg("--lunar-expert")
+                .arg(&a.lunar_expert)
                 .status()
                 .context("running a bench item")?;
             if !status.success() {
@@ -111,6 +118,76 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .context("--demos is required with --item gail/gail-to-score")
     };
     match item {
+        Item::Lunar => {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+            for id in ["LunarLander-v3", "LunarLanderContinuous-v3"] {
+                let mut env = imitate_envs::make(id)?;
+                env.reset(Some(a.seed));
+                let n = 300_000u64;
+                let t = Instant::now();
+                for _ in 0..n {
+                    let a2 = [
+                        rng.random_range(-1.0..=1.0f32),
+                        rng.random_range(-1.0..=1.0f32),
+                    ];
+                    let action = match env.action_space() {
+                        imitate_envs::Space::Discrete { n } => {
+                            Action::Discrete(rng.random_range(0..*n))
+                        }
+                        imitate_envs::Space::Box { .. } => Action::Continuous(&a2),
+                    };
+                    let s = env.step(action)?;
+                    if s.terminated || s.truncated {
+                        env.reset(None);
+                    }
+                }
+                report(
+                    &format!("raw {id} (1 env)"),
+                    n,
+                    t.elapsed().as_secs_f64(),
+                    "random actions",
+                );
+            }
+            let steps = 200_000;
+            let mut ppo = Ppo::new("LunarLander-v3", PpoConfig::lunar(), a.seed, steps)?;
+            let t = Instant::now();
+            while ppo.env_steps < steps {
+                Trainer::iterate(&mut ppo)?;
+            }
+            report(
+                "PPO LunarLander-v3 (lunar)",
+                ppo.env_steps,
+                t.elapsed().as_secs_f64(),
+                "",
+            );
+            let tmp = tempfile::tempdir()?;
+            let demos_path = tmp.path().join("lunar.npz");
+            pipeline::record_demos(&a.lunar_expert, 50, a.seed, false, &demos_path, true)
+                .with_context(|| {
+                    format!("recording demonstrations from {}", a.lunar_expert.display())
+                })?;
+            let demos = pipeline::load_demos_for(&demos_path, "LunarLander-v3")?;
+            for (name, cfg) in [
+                ("GAIL", GailConfig::default()),
+                ("GAIL-norm", GailConfig::gail_norm()),
+            ] {
+                let cfg = GailConfig {
+                    ppo: PpoConfig::lunar(),
+                    ..cfg
+                };
+                let mut gail = Gail::new("LunarLander-v3", &demos, cfg, a.seed, steps)?;
+                let t = Instant::now();
+                while gail.env_steps() < steps {
+                    gail.iterate()?;
+                }
+                report(
+                    &format!("{name} LunarLander-v3 (lunar)"),
+                    gail.env_steps(),
+                    t.elapsed().as_secs_f64(),
+                    "",
+                );
+            }
+        }
         Item::NormStats => {
             use imitate::imitation::residual_state_norm::{compute_stats, StateNormConfig};
             let (n, d) = (1_000_000usize, 400usize);

@@ -63,7 +63,8 @@ struct OutputArgs {
     /// Overwrite a run already in the output directory.
     #[arg(long, conflicts_with = "resume")]
     force: bool,
-    /// Continue the run in the output directory from its last checkpoint.
+    /// Continue the run in the output directory from its last checkpoint, with its saved
+    /// configuration (a larger --steps extends an expert's budget).
     #[arg(long)]
     resume: bool,
     /// Iterations between checkpoints.

@@ -283,6 +283,85 @@ fn invalid_method_flags_are_rejected_with_a_clear_message() {
     assert!(!tmp.path().join("x").exists(), "nothing written");
 }
 
+#[test]
+fn the_same_commands_work_on_lunar_lander_discrete_and_continuous() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    for env in ["LunarLander-v3", "LunarLanderContinuous-v3"] {
+        let (e, d, b, g) = (
+            p(&format!("{env}-e")),
+            p(&format!("{env}.npz")),
+            p(&format!("{env}-bc")),
+            p(&format!("{env}-g")),
+        );
+        ok(&imitate(
+            &[
+                "expert",
+                "--env",
+                env,
+                "--preset",
+                "lunar",
+                "--steps",
+                "16384",
+                "--out",
+                &e,
+                "--eval-episodes",
+                "2",
+            ],
+            &cache,
+        ));
+        ok(&imitate(
+            &["demos", "--expert", &e, "--episodes", "2", "--out", &d],
+            &cache,
+        ));
+        ok(&imitate(
+            &[
+                "train",
+                "--algo",
+                "bc",
+                "--env",
+                env,
+                "--demos",
+                &d,
+                "--out",
+                &b,
+                "--eval-episodes",
+                "1",
+            ],
+            &cache,
+        ));
+        ok(&imitate(
+            &[
+                "train",
+                "--algo",
+                "gail-norm",
+                "--env",
+                env,
+                "--demos",
+                &d,
+                "--preset",
+                "lunar",
+                "--steps",
+                "16384",
+                "--out",
+                &g,
+                "--eval-episodes",
+                "1",
+            ],
+            &cache,
+        ));
+        let json = ok(&imitate(
+            &["eval", "--policy", &g, "--episodes", "2", "--json"],
+            &cache,
+        ));
+        let v: serde_json::Value = serde_json::from_str(json.trim()).expect("json");
+        assert_eq!(v["env"], env);
+        assert_eq!(v["algo"], "gail-norm");
+        assert!(v["normalized_score"].as_f64().expect("score").is_finite());
+    }
+}
+
 /// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,
 /// which it exports as IMITATE_PYTHON).
 #[test]

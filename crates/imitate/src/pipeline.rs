@@ -90,8 +90,11 @@ pub fn train_expert(
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     let run = RunDir::open(out, mode.force, mode.resume)?;
+    // Resuming keeps the saved configuration; a larger budget extends it.
     let config = if mode.resume {
-        run.read_config()?
+        let mut saved: ExpertConfig = run.read_config()?;
+        saved.total_steps = saved.total_steps.max(config.total_steps);
+        saved
     } else {
         config
     };

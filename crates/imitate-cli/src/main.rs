@@ -36,6 +36,62 @@ enum Command {
     Pipeline(PipelineArgs),
     /// Measure throughput: raw env steps/s, PPO and GAIL training, time to 0.95 normalized.
     Bench(bench::BenchArgs),
+    /// Reproduce the paper's Figures 6, 7 and 8 over several seeds (resumable), then report.
+    Reproduce(ReproduceArgs),
+    /// Rebuild REPORT.md, runs.csv and the plots of a results directory from its finished runs.
+    Report(ReportArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum FigArg {
+    /// GAIL against GAIL-norm on LunarLander-v3.
+    Fig6,
+    /// BC, GAIL and GAIL-norm on CartPole-v1, HalfCheetah-v5, Humanoid-v5.
+    Fig7,
+    /// GAIL-1, GAIL-2 and GAIL-norm (and GAIL) on the same tasks.
+    Fig8,
+    /// All three.
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BudgetArg {
+    /// The budgets of the config file's `full` entries.
+    Full,
+    /// Scaled down, for a smoke test in minutes.
+    Quick,
+}
+
+#[derive(clap::Args)]
+struct ReproduceArgs {
+    /// Which figure.
+    #[arg(value_enum)]
+    figure: FigArg,
+    /// Seeds per method and task (0..N).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Budget.
+    #[arg(long, value_enum, default_value = "full")]
+    budget: BudgetArg,
+    /// Runs in parallel (default: the number of cores), each single-threaded.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Results directory.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Budgets per task.
+    #[arg(long, default_value = "experiments/budgets.toml")]
+    config: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct ReportArgs {
+    /// Results directory.
+    #[arg(default_value = "results")]
+    out: PathBuf,
+    /// Budgets per task.
+    #[arg(long, default_value = "experiments/budgets.toml")]
+    config: PathBuf,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -546,6 +602,64 @@ fn run(cli: Cli) -> Result<()> {
             println!("learning curves: {}", s.plot.display());
         }
         Command::Bench(a) => bench::run(a)?,
+        Command::Reproduce(a) => {
+            use imitate::reproduce::{self, Budget, Event, Figure};
+            let budgets = reproduce::Budgets::load(&a.config)?;
+            let figures: Vec<Figure> = match a.figure {
+                FigArg::Fig6 => vec![Figure::Fig6],
+                FigArg::Fig7 => vec![Figure::Fig7],
+                FigArg::Fig8 => vec![Figure::Fig8],
+                FigArg::All => Figure::ALL.to_vec(),
+            };
+            if a.seeds == 0 {
+                bail!("--seeds must be at least 1");
+            }
+            let budget = match a.budget {
+                BudgetArg::Full => Budget::Full,
+                BudgetArg::Quick => Budget::Quick,
+            };
+            let jobs = a.jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            let on_event = |e: Event| {
+                match e {
+                Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
+                Event::Planned { done, todo } => eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time"),
+                Event::Finished { key, done, total, running, eta_seconds } => eprintln!(
+                    "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {} {} seed {}",
+                    total - done - running,
+                    eta_seconds,
+                    key.task,
+                    key.method.name(),
+                    key.seed
+                ),
+            }
+            };
+            reproduce::reproduce(&figures, a.seeds, budget, jobs, &a.out, &budgets, &on_event)
+                .with_context(|| format!("reproducing into {}", a.out.display()))?;
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            let r = imitate::report::report(&a.out, &budgets, &command)?;
+            println!(
+                "{} runs; report: {}; raw numbers: {}",
+                r.runs,
+                r.report.display(),
+                r.csv.display()
+            );
+        }
+        Command::Report(a) => {
+            let budgets = imitate::reproduce::Budgets::load(&a.config)?;
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            let r = imitate::report::report(&a.out, &budgets, &command)
+                .with_context(|| format!("reporting on {}", a.out.display()))?;
+            println!(
+                "{} runs; report: {}; raw numbers: {}",
+                r.runs,
+                r.report.display(),
+                r.csv.display()
+            );
+        }
     }
     Ok(())
 }

@@ -19,6 +19,20 @@ pub enum EnvError {
         /// The registered ids, comma separated.
         known: String,
     },
+    /// The id is known but this build leaves it out (a cargo feature is off).
+    #[error(
+        "environment `{id}` needs imitate-envs built with `--features {feature}`; \
+         run scripts/setup_mujoco.sh first and use the exports it prints"
+    )]
+    FeatureDisabled {
+        /// The id asked for.
+        id: String,
+        /// The cargo feature of imitate-envs that provides it.
+        feature: &'static str,
+    },
+    /// A native dependency (MuJoCo, its model files) is missing or the wrong version.
+    #[error("{0}")]
+    Setup(String),
     /// A saved environment state could not be restored.
     #[error("cannot restore environment state: {0}")]
     BadState(String),
@@ -53,6 +67,11 @@ pub trait Env: Send {
     /// Time limit after which episodes are truncated, if any.
     fn max_episode_steps(&self) -> Option<usize> {
         None
+    }
+    /// The last step's named reward terms and diagnostics, as Gymnasium's `info` dict holds
+    /// them (e.g. `reward_forward`, `reward_ctrl`); empty for environments without any.
+    fn reward_terms(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
     }
     /// The complete dynamic state (physics and generator), for checkpoints that resume exactly.
     fn save_state(&self) -> serde_json::Value;

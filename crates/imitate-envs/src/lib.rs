@@ -7,7 +7,8 @@
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset, so a policy can be
 //!   evaluated on a whole batch at once.
 //! * [`make`]: the registry, by Gymnasium id (`"CartPole-v1"`, `"LunarLander-v3"`,
-//!   `"LunarLanderContinuous-v3"`).
+//!   `"LunarLanderContinuous-v3"`; with the cargo feature `mujoco`, `"HalfCheetah-v5"` and
+//!   `"Humanoid-v5"`).
 
 mod env;
 mod registry;
@@ -17,6 +18,8 @@ mod vector;
 
 pub mod box2d;
 pub mod classic_control;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 
 pub use env::{Env, EnvError, Step};
 pub use registry::{make, registered_ids, spec, EnvSpec};

@@ -34,21 +34,49 @@ const SPECS: &[EnvSpec] = &[
     },
 ];
 
+/// MuJoCo environments, registered only when built with the cargo feature `mujoco`.
+const MUJOCO_SPECS: &[EnvSpec] = &[
+    EnvSpec {
+        id: "HalfCheetah-v5",
+        max_episode_steps: 1000,
+        reward_threshold: Some(4800.0),
+    },
+    EnvSpec {
+        id: "Humanoid-v5",
+        max_episode_steps: 1000,
+        reward_threshold: None,
+    },
+];
+
+fn specs() -> impl Iterator<Item = &'static EnvSpec> {
+    let mujoco: &[EnvSpec] = if cfg!(feature = "mujoco") {
+        MUJOCO_SPECS
+    } else {
+        &[]
+    };
+    SPECS.iter().chain(mujoco)
+}
+
 /// The ids [`make`] accepts.
 pub fn registered_ids() -> Vec<&'static str> {
-    SPECS.iter().map(|s| s.id).collect()
+    specs().map(|s| s.id).collect()
 }
 
 /// The spec registered under `id`.
 pub fn spec(id: &str) -> Result<EnvSpec, EnvError> {
-    SPECS
-        .iter()
-        .find(|s| s.id == id)
-        .copied()
-        .ok_or_else(|| EnvError::UnknownId {
+    if let Some(spec) = specs().find(|s| s.id == id) {
+        return Ok(*spec);
+    }
+    if MUJOCO_SPECS.iter().any(|s| s.id == id) {
+        return Err(EnvError::FeatureDisabled {
             id: id.to_string(),
-            known: registered_ids().join(", "),
-        })
+            feature: "mujoco",
+        });
+    }
+    Err(EnvError::UnknownId {
+        id: id.to_string(),
+        known: registered_ids().join(", "),
+    })
 }
 
 /// Creates the environment registered as `id`, with its time limit, as `gymnasium.make(id)`.
@@ -67,6 +95,47 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
             LunarLander::continuous(),
             spec.max_episode_steps,
         ))),
+        #[cfg(feature = "mujoco")]
+        "HalfCheetah-v5" => Ok(Box::new(TimeLimit::new(
+            crate::mujoco::HalfCheetah::new()?,
+            spec.max_episode_steps,
+        ))),
+        #[cfg(feature = "mujoco")]
+        "Humanoid-v5" => Ok(Box::new(TimeLimit::new(
+            crate::mujoco::Humanoid::new()?,
+            spec.max_episode_steps,
+        ))),
         _ => unreachable!("every spec has a constructor"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[cfg(not(feature = "mujoco"))]
+    #[test]
+    fn mujoco_ids_say_how_to_enable_them() {
+        for id in ["HalfCheetah-v5", "Humanoid-v5"] {
+            let err = make(id).err().expect("not built in");
+            assert!(matches!(err, EnvError::FeatureDisabled { .. }), "{err}");
+            let msg = err.to_string();
+            assert!(msg.contains("--features mujoco"), "{msg}");
+            assert!(msg.contains("scripts/setup_mujoco.sh"), "{msg}");
+            assert!(!registered_ids().contains(&id));
+        }
+        assert!(matches!(
+            make("Walker2d-v5"),
+            Err(EnvError::UnknownId { .. })
+        ));
+    }
+
+    #[cfg(feature = "mujoco")]
+    #[test]
+    fn mujoco_ids_are_registered() {
+        for id in ["HalfCheetah-v5", "Humanoid-v5"] {
+            assert!(registered_ids().contains(&id));
+            assert_eq!(spec(id).unwrap().max_episode_steps, 1000);
+        }
     }
 }

@@ -56,6 +56,9 @@ impl<E: Env> Env for TimeLimit<E> {
     fn max_episode_steps(&self) -> Option<usize> {
         Some(self.max_episode_steps)
     }
+    fn reward_terms(&self) -> Vec<(&'static str, f64)> {
+        self.inner.reward_terms()
+    }
     fn save_state(&self) -> serde_json::Value {
         serde_json::json!({ "elapsed": self.elapsed, "inner": self.inner.save_state() })
     }

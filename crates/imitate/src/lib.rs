@@ -15,8 +15,11 @@ pub mod nn;
 pub mod pipeline;
 pub mod plot;
 pub mod policy;
+pub mod report;
+pub mod reproduce;
 pub mod rl;
 pub mod run;
+pub mod stats;
 
 pub use error::{Error, Result};
 

@@ -1,0 +1,123 @@
+//! `imitate reproduce all --budget quick --seeds 2` end to end, and resuming a results
+//! directory recomputes nothing that was finished.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn reproduce(out: &Path) -> (String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .current_dir(root())
+        .args([
+            "reproduce",
+            "all",
+            "--budget",
+            "quick",
+            "--seeds",
+            "2",
+            "--out",
+        ])
+        .arg(out)
+        .env("IMITATE_NO_PROGRESS", "1")
+        .output()
+        .expect("run");
+    let (so, se) = (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    );
+    assert!(o.status.success(), "{so}\n{se}");
+    (so, se)
+}
+
+#[test]
+fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("results");
+    let (_, err) = reproduce(&out);
+    // CartPole: bc, gail, gail-1, gail-2, gail-norm; LunarLander: gail, gail-norm; 2 seeds.
+    assert!(err.contains("0 runs already finished, 14 to run"), "{err}");
+    let csv = std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv");
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        rows[0],
+        "task,method,seed,budget,env_steps,eval_return,normalized_score,wall_seconds,commit"
+    );
+    assert_eq!(rows.len(), 15, "{csv}");
+    for (task, method) in [
+        ("CartPole-v1", "bc"),
+        ("CartPole-v1", "gail-norm"),
+        ("CartPole-v1", "gail-2"),
+        ("LunarLander-v3", "gail"),
+    ] {
+        for seed in 0..2 {
+            assert!(
+                rows.iter()
+                    .any(|r| r.starts_with(&format!("{task},{method},{seed},quick,"))),
+                "{task} {method} {seed}"
+            );
+        }
+    }
+    let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
+    for needle in [
+        "## fig6",
+        "## fig7",
+        "## fig8",
+        "| gail-norm |",
+        "IQM",
+        "The paper's claims",
+        "HalfCheetah-v5",
+        "Quick budget",
+    ] {
+        assert!(report.contains(needle), "REPORT.md lacks {needle}");
+    }
+    for plot in [
+        "fig6_scores",
+        "fig7_scores",
+        "fig8_scores",
+        "fig6_LunarLander-v3_curves",
+        "fig7_CartPole-v1_curves",
+        "diag_CartPole-v1_grad_norm_actor",
+    ] {
+        for ext in ["png", "svg"] {
+            let p = out.join(format!("{plot}.{ext}"));
+            assert!(
+                std::fs::metadata(&p)
+                    .map(|m| m.len() > 1000)
+                    .unwrap_or(false),
+                "{}",
+                p.display()
+            );
+        }
+    }
+
+    // Everything finished: nothing is recomputed.
+    let metrics = out.join("runs/CartPole-v1/gail/quick-seed0/metrics.csv");
+    let before = std::fs::metadata(&metrics)
+        .and_then(|m| m.modified())
+        .expect("mtime");
+    let (_, err) = reproduce(&out);
+    assert!(err.contains("14 runs already finished, 0 to run"), "{err}");
+    assert_eq!(
+        std::fs::metadata(&metrics)
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        before
+    );
+
+    // A half-finished directory: only the unfinished run is redone.
+    std::fs::remove_file(out.join("runs/CartPole-v1/gail-1/quick-seed1/policy.json")).expect("rm");
+    let (_, err) = reproduce(&out);
+    assert!(err.contains("13 runs already finished, 1 to run"), "{err}");
+    assert!(out
+        .join("runs/CartPole-v1/gail-1/quick-seed1/policy.json")
+        .exists());
+    assert_eq!(
+        std::fs::metadata(&metrics)
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        before
+    );
+}

@@ -1,0 +1,386 @@
+//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable.
+//!
+//! ```text
+//! OUT/demos/<task>.npz                       50 episodes of the committed expert, seed 0
+//! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
+//! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
+//! ```
+//! A run whose `policy.json` exists is finished and never recomputed; one with only a
+//! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
+
+use crate::imitation::bc::BcConfig;
+use crate::imitation::discriminator::DiscKind;
+use crate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use crate::imitation::residual_state_norm::StateNormConfig;
+use crate::pipeline::{self, Algo, OutputMode, TrainConfig};
+use crate::rl::PpoConfig;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// One task's budget (`experiments/budgets.toml`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskBudget {
+    /// Directory of the committed expert.
+    pub expert: PathBuf,
+    /// PPO preset of the GAIL learner.
+    pub preset: String,
+    /// Environment steps per run, full budget.
+    pub full: u64,
+    /// Environment steps per run, quick budget.
+    pub quick: u64,
+    /// Evaluation episodes at the end of each run.
+    pub eval_episodes: usize,
+}
+
+/// The budgets file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budgets {
+    /// By Gymnasium id.
+    pub tasks: BTreeMap<String, TaskBudget>,
+}
+
+impl Budgets {
+    /// Reads and checks the budgets file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let b: Budgets = toml::from_str(&text)
+            .map_err(|e| Error::bad_file(path, format!("invalid budgets: {e}")))?;
+        for (task, t) in &b.tasks {
+            if t.full == 0 || t.quick == 0 || t.eval_episodes == 0 {
+                return Err(Error::bad_file(
+                    path,
+                    format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
+                ));
+            }
+            PpoConfig::preset(&t.preset)
+                .map_err(|e| Error::bad_file(path, format!("tasks.\"{task}\".preset: {e}")))?;
+        }
+        Ok(b)
+    }
+}
+
+/// A method of the paper's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Method {
+    /// Behaviour cloning.
+    Bc,
+    /// Plain GAIL.
+    Gail,
+    /// GAIL-1: attention only.
+    Gail1,
+    /// GAIL-2: residual normalization only.
+    Gail2,
+    /// GAIL-norm: both.
+    GailNorm,
+}
+
+impl Method {
+    /// Its name in paths, tables and plots.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Bc => "bc",
+            Method::Gail => "gail",
+            Method::Gail1 => "gail-1",
+            Method::Gail2 => "gail-2",
+            Method::GailNorm => "gail-norm",
+        }
+    }
+
+    /// Parses [`Method::name`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        [
+            Method::Bc,
+            Method::Gail,
+            Method::Gail1,
+            Method::Gail2,
+            Method::GailNorm,
+        ]
+        .into_iter()
+        .find(|m| m.name() == s)
+    }
+
+    fn gail(self, ppo: PpoConfig) -> Option<GailConfig> {
+        let attention = GailConfig {
+            disc: DiscKind::Attention,
+            history: DEFAULT_HISTORY,
+            ..GailConfig::default()
+        };
+        let g = match self {
+            Method::Bc => return None,
+            Method::Gail => GailConfig::default(),
+            Method::Gail1 => attention,
+            Method::Gail2 => GailConfig {
+                state_norm: StateNormConfig::paper(),
+                ..GailConfig::default()
+            },
+            Method::GailNorm => GailConfig::gail_norm(),
+        };
+        Some(GailConfig { ppo, ..g })
+    }
+}
+
+/// A figure of the paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Figure {
+    /// GAIL against GAIL-norm learning curves on LunarLander.
+    Fig6,
+    /// BC, GAIL and GAIL-norm on CartPole, HalfCheetah and Humanoid.
+    Fig7,
+    /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
+    Fig8,
+}
+
+impl Figure {
+    /// All three.
+    pub const ALL: [Figure; 3] = [Figure::Fig6, Figure::Fig7, Figure::Fig8];
+
+    /// `fig6`, `fig7`, `fig8`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Figure::Fig6 => "fig6",
+            Figure::Fig7 => "fig7",
+            Figure::Fig8 => "fig8",
+        }
+    }
+
+    /// The tasks it covers.
+    pub fn tasks(self) -> &'static [&'static str] {
+        match self {
+            Figure::Fig6 => &["LunarLander-v3"],
+            Figure::Fig7 | Figure::Fig8 => &["CartPole-v1", "HalfCheetah-v5", "Humanoid-v5"],
+        }
+    }
+
+    /// The methods it compares (GAIL appears in Fig. 8 as the reference of the ablation).
+    pub fn methods(self) -> &'static [Method] {
+        match self {
+            Figure::Fig6 => &[Method::Gail, Method::GailNorm],
+            Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
+            Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
+        }
+    }
+}
+
+/// Which budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Budget {
+    /// The full budgets.
+    Full,
+    /// The scaled-down budgets.
+    Quick,
+}
+
+impl Budget {
+    /// `full` or `quick`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Budget::Full => "full",
+            Budget::Quick => "quick",
+        }
+    }
+}
+
+/// One run.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct RunKey {
+    /// Gymnasium id.
+    pub task: String,
+    /// Method.
+    pub method: Method,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// Where a run lives.
+pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
+    out.join("runs")
+        .join(&key.task)
+        .join(key.method.name())
+        .join(format!("{}-seed{}", budget.name(), key.seed))
+}
+
+/// What `reproduce` reports as it goes.
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// A task cannot run here, and why.
+    Skipped(String, String),
+    /// The plan: runs already finished, and runs to do.
+    Planned {
+        /// Finished earlier.
+        done: usize,
+        /// To run (new or resumed).
+        todo: usize,
+    },
+    /// A run finished (`done` of `total` now finished, `running` still going, an ETA).
+    Finished {
+        /// The run.
+        key: RunKey,
+        /// Runs finished so far, including earlier ones.
+        done: usize,
+        /// All runs of the plan.
+        total: usize,
+        /// Running now.
+        running: usize,
+        /// Estimated seconds until the plan is done.
+        eta_seconds: f64,
+    },
+}
+
+/// Why a task cannot run here, if it cannot.
+pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
+    let Some(b) = budgets.tasks.get(task) else {
+        return Some("no budget in the budgets file".into());
+    };
+    if let Err(e) = imitate_envs::make(task) {
+        return Some(e.to_string());
+    }
+    if !b.expert.join(crate::policy::POLICY_META).exists() {
+        return Some(format!("no committed expert at {}", b.expert.display()));
+    }
+    None
+}
+
+/// Runs (or resumes) every run of `figures` with `seeds` seeds, `jobs` at a time, into `out`.
+pub fn reproduce(
+    figures: &[Figure],
+    seeds: u64,
+    budget: Budget,
+    jobs: usize,
+    out: &Path,
+    budgets: &Budgets,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<()> {
+    let mut keys = Vec::new();
+    for fig in figures {
+        for task in fig.tasks() {
+            if let Some(why) = unavailable(task, budgets) {
+                on_event(Event::Skipped(task.to_string(), why));
+                continue;
+            }
+            for &method in fig.methods() {
+                for seed in 0..seeds {
+                    keys.push(RunKey {
+                        task: task.to_string(),
+                        method,
+                        seed,
+                    });
+                }
+            }
+        }
+    }
+    keys.sort();
+    keys.dedup();
+    // Demonstrations, once per task.
+    for task in keys
+        .iter()
+        .map(|k| k.task.clone())
+        .collect::<std::collections::BTreeSet<_>>()
+    {
+        let path = demos_path(out, &task);
+        if !path.exists() {
+            pipeline::record_demos(&budgets.tasks[&task].expert, 50, 0, false, &path, false)?;
+        }
+    }
+    let finished = |k: &RunKey| {
+        run_dir(out, k, budget)
+            .join(crate::policy::POLICY_META)
+            .exists()
+    };
+    let total = keys.len();
+    let todo: VecDeque<RunKey> = keys.iter().filter(|k| !finished(k)).cloned().collect();
+    let done0 = total - todo.len();
+    on_event(Event::Planned {
+        done: done0,
+        todo: todo.len(),
+    });
+    let queue = Mutex::new(todo);
+    let state = Mutex::new((done0, 0usize, Vec::<f64>::new())); // done, running, durations
+    let first_error: Mutex<Option<Error>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1) {
+            scope.spawn(|| loop {
+                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let Some(key) = queue.lock().ok().and_then(|mut q| q.pop_front()) else {
+                    return;
+                };
+                if let Ok(mut s) = state.lock() {
+                    s.1 += 1;
+                }
+                let t = Instant::now();
+                let result = run_one(&key, budget, out, budgets);
+                let secs = t.elapsed().as_secs_f64();
+                if let Err(e) = result {
+                    if let Ok(mut slot) = first_error.lock() {
+                        slot.get_or_insert(e);
+                    }
+                    return;
+                }
+                let remaining = queue.lock().map(|q| q.len()).unwrap_or(0);
+                if let Ok(mut s) = state.lock() {
+                    s.0 += 1;
+                    s.1 -= 1;
+                    s.2.push(secs);
+                    let per_run = s.2.iter().sum::<f64>() / s.2.len() as f64;
+                    let eta = per_run * (remaining + s.1) as f64 / jobs.max(1) as f64;
+                    on_event(Event::Finished {
+                        key: key.clone(),
+                        done: s.0,
+                        total,
+                        running: s.1,
+                        eta_seconds: eta,
+                    });
+                }
+            });
+        }
+    });
+    match first_error.into_inner() {
+        Ok(Some(e)) => Err(e),
+        _ => Ok(()),
+    }
+}
+
+/// The demonstrations of `task` in a results directory.
+pub fn demos_path(out: &Path, task: &str) -> PathBuf {
+    out.join("demos").join(format!("{task}.npz"))
+}
+
+fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Result<()> {
+    let b = &budgets.tasks[&key.task];
+    let dir = run_dir(out, key, budget);
+    let steps = match budget {
+        Budget::Full => b.full,
+        Budget::Quick => b.quick,
+    };
+    let ppo = PpoConfig::preset(&b.preset)?;
+    let cfg = TrainConfig {
+        algo: if key.method == Method::Bc {
+            Algo::Bc
+        } else {
+            Algo::Gail
+        },
+        env_id: key.task.clone(),
+        demos: demos_path(out, &key.task),
+        seed: key.seed,
+        total_steps: steps,
+        eval_episodes: b.eval_episodes,
+        checkpoint_every: 10,
+        bc: (key.method == Method::Bc).then(BcConfig::default),
+        gail: key.method.gail(ppo),
+        imitate_version: crate::VERSION.into(),
+    };
+    let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;
+    let mode = OutputMode {
+        force: !resume,
+        resume,
+    };
+    pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
+    Ok(())
+}

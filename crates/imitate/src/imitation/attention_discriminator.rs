@@ -48,16 +48,7 @@ fn linear(
     fan_out: usize,
     rng: &mut ChaCha8Rng,
 ) -> Result<Linear> {
-    let bound = 1.0 / (fan_in as f64).sqrt();
-    let w = store.uniform(
-        &format!("{name}.weight"),
-        &[fan_out, fan_in],
-        bound,
-        1.0,
-        rng,
-    )?;
-    let b = store.uniform(&format!("{name}.bias"), &[fan_out], bound, 1.0, rng)?;
-    Ok(Linear::new(w, Some(b)))
+    crate::nn::linear(store, name, fan_in, fan_out, 1.0, rng)
 }
 
 /// The layer names, for gradient-norm diagnostics.

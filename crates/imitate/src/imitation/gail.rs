@@ -357,12 +357,7 @@ impl Gail {
             let stats = self.disc_opt.step(&loss.backward()?)?;
             loss_sum += l;
             gn += stats.grad_norm;
-            for (name, v) in stats.layer_norms {
-                match layers.iter_mut().find(|(n, _)| *n == name) {
-                    Some((_, s)) => *s += v,
-                    None => layers.push((name, v)),
-                }
-            }
+            crate::rl::ppo::accumulate(&mut layers, stats.layer_norms.iter());
         }
         let k = self.config.disc_updates as f64;
         layers.iter_mut().for_each(|(_, v)| *v /= k);

@@ -30,6 +30,28 @@ pub struct MlpSpec {
     pub activation: Activation,
 }
 
+/// Creates `name.weight` `(fan_out, fan_in)` and `name.bias` in `store`, initialised as
+/// PyTorch's `nn.Linear` (uniform in `±1/sqrt(fan_in)`), scaled by `gain`.
+pub fn linear(
+    store: &mut ParamStore,
+    name: &str,
+    fan_in: usize,
+    fan_out: usize,
+    gain: f64,
+    rng: &mut ChaCha8Rng,
+) -> Result<Linear> {
+    let bound = 1.0 / (fan_in as f64).sqrt();
+    let w = store.uniform(
+        &format!("{name}.weight"),
+        &[fan_out, fan_in],
+        bound,
+        gain,
+        rng,
+    )?;
+    let b = store.uniform(&format!("{name}.bias"), &[fan_out], bound, gain, rng)?;
+    Ok(Linear::new(w, Some(b)))
+}
+
 /// A fully connected network with `activation` after every hidden layer.
 #[derive(Clone)]
 pub struct Mlp {
@@ -56,19 +78,9 @@ impl Mlp {
         let mut layer_names = Vec::new();
         let last = widths.len() - 2;
         for i in 0..widths.len() - 1 {
-            let (fan_in, fan_out) = (widths[i], widths[i + 1]);
-            let bound = 1.0 / (fan_in as f64).sqrt();
             let gain = if i == last { out_gain } else { 1.0 };
             let name = format!("{prefix}.l{i}");
-            let w = store.uniform(
-                &format!("{name}.weight"),
-                &[fan_out, fan_in],
-                bound,
-                gain,
-                rng,
-            )?;
-            let b = store.uniform(&format!("{name}.bias"), &[fan_out], bound, gain, rng)?;
-            layers.push(Linear::new(w, Some(b)));
+            layers.push(linear(store, &name, widths[i], widths[i + 1], gain, rng)?);
             layer_names.push(name);
         }
         Ok(Self {

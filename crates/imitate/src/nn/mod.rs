@@ -7,7 +7,7 @@ mod params;
 
 pub use adam::{Adam, AdamConfig, StepStats};
 pub use input::InputTransform;
-pub use mlp::{Activation, Mlp, MlpSpec};
+pub use mlp::{linear, Activation, Mlp, MlpSpec};
 pub use params::ParamStore;
 
 use candle_core::Device;

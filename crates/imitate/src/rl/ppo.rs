@@ -592,7 +592,11 @@ impl Trainer for Ppo {
     }
 }
 
-fn accumulate<'a>(sums: &mut Vec<(String, f64)>, items: impl Iterator<Item = &'a (String, f64)>) {
+/// Adds per-layer values into running sums, keeping first-seen order.
+pub(crate) fn accumulate<'a>(
+    sums: &mut Vec<(String, f64)>,
+    items: impl Iterator<Item = &'a (String, f64)>,
+) {
     for (name, v) in items {
         match sums.iter_mut().find(|(n, _)| n == name) {
             Some((_, s)) => *s += v,

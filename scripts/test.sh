@@ -33,3 +33,12 @@ echo "== cargo clippy"
 cargo clippy --locked --workspace --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --locked --workspace
+
+# MuJoCo (HalfCheetah-v5, Humanoid-v5) is an opt-in feature while its experts are pending:
+# tested here when scripts/setup_mujoco.sh has been run (or IMITATE_MUJOCO=1 asks for it).
+if [ -x .venv-mujoco/bin/python ] || [ -n "${IMITATE_MUJOCO:-}" ]; then
+  echo "== MuJoCo environments (--features mujoco)"
+  eval "$(scripts/setup_mujoco.sh --print-env)"
+  cargo clippy --locked -p imitate-envs --all-targets --features mujoco -- -D warnings
+  cargo test --locked -p imitate-envs --features mujoco
+fi

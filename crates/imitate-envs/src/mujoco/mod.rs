@@ -56,10 +56,11 @@ pub fn check_mujoco_version() -> Result<(), EnvError> {
     Ok(())
 }
 
-/// The directory holding Gymnasium's MuJoCo model XMLs: `$IMITATE_MUJOCO_ASSETS`, else the
+/// The directory holding Gymnasium's MuJoCo model XMLs: `$IMITATE_MUJOCO_ASSETS` (if set and not
+/// empty), else the
 /// one inside this workspace's `.venv-mujoco` (as made by `scripts/setup_mujoco.sh`).
 pub fn assets_dir() -> Result<PathBuf, EnvError> {
-    if let Some(dir) = std::env::var_os("IMITATE_MUJOCO_ASSETS") {
+    if let Some(dir) = std::env::var_os("IMITATE_MUJOCO_ASSETS").filter(|d| !d.is_empty()) {
         let dir = PathBuf::from(dir);
         if dir.is_dir() {
             return Ok(dir);

@@ -637,9 +637,21 @@ fn run(cli: Cli) -> Result<()> {
                 ),
             }
             };
+            let command = format!(
+                "imitate reproduce {} --seeds {} --budget {} --jobs {jobs} --out {}",
+                match a.figure {
+                    FigArg::Fig6 => "fig6",
+                    FigArg::Fig7 => "fig7",
+                    FigArg::Fig8 => "fig8",
+                    FigArg::All => "all",
+                },
+                a.seeds,
+                budget.name(),
+                a.out.display()
+            );
             reproduce::reproduce(&figures, a.seeds, budget, jobs, &a.out, &budgets, &on_event)
                 .with_context(|| format!("reproducing into {}", a.out.display()))?;
-            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            imitate::io::write_atomic(&a.out.join("COMMAND"), format!("{command}\n").as_bytes())?;
             let r = imitate::report::report(&a.out, &budgets, &command)?;
             println!(
                 "{} runs; report: {}; raw numbers: {}",
@@ -650,7 +662,10 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Report(a) => {
             let budgets = imitate::reproduce::Budgets::load(&a.config)?;
-            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            // The command that made the runs, as `reproduce` recorded it.
+            let command = std::fs::read_to_string(a.out.join("COMMAND"))
+                .map(|c| c.trim().to_string())
+                .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
             let r = imitate::report::report(&a.out, &budgets, &command)
                 .with_context(|| format!("reporting on {}", a.out.display()))?;
             println!(

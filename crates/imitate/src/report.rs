@@ -70,13 +70,18 @@ fn scan(out: &Path) -> Result<(Vec<RunResult>, BTreeMap<String, Scale>)> {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let demos = Demonstrations::load(&demos_path(out, &task), Some(&task))?;
         let random =
             eval::random_baseline(&task, 100, FINAL_EVAL_SEED, &out.join("cache"))?.mean_return;
-        let scale = Scale {
-            expert: demos.meta.expert_return,
-            random,
+        // The expert's return as every run of the task recorded it (from the demonstrations).
+        let expert = match expert_return_of(&task_dir)? {
+            Some(e) => e,
+            None => {
+                Demonstrations::load(&demos_path(out, &task), Some(&task))?
+                    .meta
+                    .expert_return
+            }
         };
+        let scale = Scale { expert, random };
         scales.insert(task.clone(), scale);
         for method_dir in list(&task_dir) {
             let mname = method_dir
@@ -122,6 +127,25 @@ fn scan(out: &Path) -> Result<(Vec<RunResult>, BTreeMap<String, Scale>)> {
         }
     }
     Ok((runs, scales))
+}
+
+/// The `expert_return` in the first finished run's `policy.json` below a task directory.
+fn expert_return_of(task_dir: &Path) -> Result<Option<f64>> {
+    for m in std::fs::read_dir(task_dir)
+        .map_err(|e| Error::io(task_dir, e))?
+        .flatten()
+    {
+        for r in std::fs::read_dir(m.path()).into_iter().flatten().flatten() {
+            let p = r.path().join(crate::policy::POLICY_META);
+            if p.exists() {
+                let meta: PolicyMeta = crate::io::read_json(&p)?;
+                if meta.expert_return.is_some() {
+                    return Ok(meta.expert_return);
+                }
+            }
+        }
+    }
+    Ok(None)
 }
 
 /// Values of `column` at evenly spaced steps (the last logged value at or before each), one
@@ -514,6 +538,16 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
                 })
                 .collect()
         };
+        claim(
+            &mut md,
+            "GAIL-norm better than GAIL on LunarLander at the end of training (Fig. 6)",
+            verdict_better(
+                &scores(t, Method::GailNorm),
+                &scores(t, Method::Gail),
+                "GAIL-norm minus GAIL, final score",
+                299,
+            ),
+        );
         claim(
             &mut md,
             "GAIL-norm better from early training on LunarLander (Fig. 6)",

@@ -276,6 +276,7 @@ pub fn reproduce(
     }
     keys.sort();
     keys.dedup();
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     // Demonstrations, once per task.
     for task in keys
         .iter()

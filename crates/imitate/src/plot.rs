@@ -26,16 +26,17 @@ pub fn learning_curves(
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.0))
         .fold(1.0f64, f64::max);
-    let mut bands: Vec<Band> = series
+    // Reference lines first, so that the curves are drawn over them.
+    let mut bands: Vec<Band> = references
         .iter()
-        .map(|s| Band {
-            label: s.label.clone(),
-            points: s.points.iter().map(|&(x, y)| (x, y, y, y)).collect(),
+        .map(|(label, y)| Band {
+            label: format!("{label} ({y:.1})"),
+            points: vec![(0.0, *y, *y, *y), (x_max, *y, *y, *y)],
         })
         .collect();
-    bands.extend(references.iter().map(|(label, y)| Band {
-        label: format!("{label} ({y:.1})"),
-        points: vec![(0.0, *y, *y, *y), (x_max, *y, *y, *y)],
+    bands.extend(series.iter().map(|s| Band {
+        label: s.label.clone(),
+        points: s.points.iter().map(|&(x, y)| (x, y, y, y)).collect(),
     }));
     band_curves(&path.with_extension(""), title, x_label, y_label, &bands)
 }

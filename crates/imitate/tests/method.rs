@@ -87,6 +87,23 @@ fn statistics_match_hand_computations_in_every_mode() {
 }
 
 #[test]
+fn statistics_of_several_parts_equal_those_of_their_concatenation() {
+    use imitate::imitation::residual_state_norm::compute_stats_of;
+    let a: Vec<f32> = vec![1.0, 5.0, -4.0, 2.0, 5.0, -2.0];
+    let b: Vec<f32> = vec![3.0, 5.0, -1.0, 4.0, 6.0, -1.0, 0.5, 2.0, 7.0];
+    let all: Vec<f32> = a.iter().chain(&b).copied().collect();
+    for mode in [NormMode::Zscore, NormMode::Robust, NormMode::Paper] {
+        let whole = compute_stats(&all, 3, &cfg(mode)).expect("whole");
+        let parts = compute_stats_of(&[&a, &b], 3, &cfg(mode)).expect("parts");
+        assert_eq!(whole, parts, "{mode:?}");
+    }
+    let mut bad = b.clone();
+    bad[4] = f32::NAN;
+    let err = compute_stats_of(&[&a, &bad], 3, &cfg(NormMode::Paper)).expect_err("NaN");
+    assert!(err.to_string().contains("state 3 feature 1"), "{err}");
+}
+
+#[test]
 fn the_guard_replaces_tiny_divisors_by_one_and_counts_them() {
     // Feature 0 centred on 0 (mid-range 0), feature 1 mid-range 1e-9 (< eps), feature 2 fine.
     let s: Vec<f32> = vec![-1.0, -1e-9, 1.0, 1.0, 3e-9, 3.0];

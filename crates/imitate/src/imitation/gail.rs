@@ -17,7 +17,7 @@ use super::discriminator::{
     bce_with_logits, reward_from_logits, Batch, DiscKind, Discriminator, DiscriminatorSpec,
 };
 use super::replay::ReplayBuffer;
-use super::residual_state_norm::{compute_stats, NormStats, StateNormConfig};
+use super::residual_state_norm::{compute_stats_of, NormStats, StateNormConfig};
 use super::Demonstrations;
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::rl::{Ppo, PpoConfig};
@@ -302,9 +302,8 @@ impl Gail {
         if !cfg.enabled() {
             return Ok(());
         }
-        let mut states = self.expert_obs.clone();
-        states.extend_from_slice(self.replay.states());
-        let stats = compute_stats(&states, self.obs_dim(), &cfg)?;
+        let parts = [self.expert_obs.as_slice(), self.replay.states()];
+        let stats = compute_stats_of(&parts, self.obs_dim(), &cfg)?;
         self.apply_normalization(stats)
     }
 

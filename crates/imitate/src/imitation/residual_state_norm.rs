@@ -179,20 +179,32 @@ pub fn quantile(values: &mut [f64], q: f64) -> f64 {
 
 /// Computes the statistics of `states` (`n * dim`, row-major) for `config`.
 pub fn compute_stats(states: &[f32], dim: usize, config: &StateNormConfig) -> Result<NormStats> {
-    if dim == 0 || states.is_empty() || states.len() % dim != 0 {
+    compute_stats_of(&[states], dim, config)
+}
+
+/// [`compute_stats`] of the union of several state sets (the expert's and the replay buffer's),
+/// without concatenating them.
+pub fn compute_stats_of(
+    parts: &[&[f32]],
+    dim: usize,
+    config: &StateNormConfig,
+) -> Result<NormStats> {
+    let len: usize = parts.iter().map(|p| p.len()).sum();
+    if dim == 0 || len == 0 || parts.iter().any(|p| p.len() % dim != 0) {
         return Err(Error::Config(format!(
-            "state normalization needs at least one state of width {dim}, got {} numbers",
-            states.len()
+            "state normalization needs at least one state of width {dim}, got {len} numbers"
         )));
     }
-    if let Some(i) = states.iter().position(|v| !v.is_finite()) {
+    let rows = || parts.iter().flat_map(|p| p.chunks_exact(dim));
+    if let Some((r, i)) = rows()
+        .enumerate()
+        .find_map(|(r, row)| row.iter().position(|v| !v.is_finite()).map(|i| (r, i)))
+    {
         return Err(Error::NonFinite(format!(
-            "state {} feature {} in the replay buffer",
-            i / dim,
-            i % dim
+            "state {r} feature {i} in the replay buffer"
         )));
     }
-    let n = states.len() / dim;
+    let n = len / dim;
     let mut stats = NormStats {
         center: vec![0.0; dim],
         scale: vec![1.0; dim],
@@ -207,8 +219,8 @@ pub fn compute_stats(states: &[f32], dim: usize, config: &StateNormConfig) -> Re
     let mut column = vec![0.0f64; n];
     let (mut all_min, mut all_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for i in 0..dim {
-        for (r, c) in column.iter_mut().enumerate() {
-            *c = states[r * dim + i] as f64;
+        for (c, row) in column.iter_mut().zip(rows()) {
+            *c = row[i] as f64;
         }
         let (lo, hi) = column
             .iter()

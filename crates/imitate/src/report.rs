@@ -431,6 +431,41 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
         }
     }
     // Diagnostics of the gradient claim: per-iteration gradient norms and discriminator accuracy.
+    // The hyperparameters every GAIL run of a task used (the same for all its methods but the
+    // discriminator and normalization), so that untuned settings are visible next to the numbers.
+    let _ = writeln!(md, "\n## GAIL settings\n");
+    for t in scales.keys() {
+        let Some(r) = runs
+            .iter()
+            .find(|r| &r.key.task == t && r.key.method != Method::Bc)
+        else {
+            continue;
+        };
+        let cfg: serde_json::Value = crate::io::read_json(&r.dir.join(crate::run::CONFIG))?;
+        let g = &cfg["gail"];
+        let p = &g["ppo"];
+        let _ = writeln!(
+            md,
+            "- {t}: PPO preset `{}` ({} envs x {} steps, {} epochs, minibatch {}, gamma {}, lambda {}); \
+             discriminator hidden {}, lr {}, {} minibatch step(s) of {}+{} pairs per iteration, replay capacity {}; \
+             attention window {} (GAIL-1, GAIL-norm); the discriminator settings are GAIL's defaults, not tuned for this task",
+            p["preset"].as_str().unwrap_or("?"),
+            p["n_envs"],
+            p["n_steps"],
+            p["n_epochs"],
+            p["minibatch_size"],
+            p["gamma"],
+            p["gae_lambda"],
+            g["disc_hidden"],
+            g["disc_lr"],
+            g["disc_updates"],
+            g["disc_batch_size"],
+            g["disc_batch_size"],
+            g["replay_capacity"],
+            crate::imitation::gail::DEFAULT_HISTORY,
+        );
+    }
+
     let _ = writeln!(md, "\n## Gradients and the discriminator\n");
     for t in scales.keys() {
         for (col, what) in [

@@ -60,7 +60,11 @@ impl<E: Env> Env for TimeLimit<E> {
         self.inner.reward_terms()
     }
     fn save_state(&self) -> serde_json::Value {
-        serde_json::json!({ "elapsed": self.elapsed, "inner": self.inner.save_state() })
+        match self.inner.save_state() {
+            // An inner environment without snapshots makes the wrapper one too.
+            serde_json::Value::Null => serde_json::Value::Null,
+            inner => serde_json::json!({ "elapsed": self.elapsed, "inner": inner }),
+        }
     }
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), EnvError> {
         let elapsed = state

@@ -210,9 +210,7 @@ impl VecEnv {
                 self.envs.len()
             )));
         }
-        let snapshot_less =
-            |s: &serde_json::Value| s.is_null() || s.get("inner").is_some_and(|i| i.is_null());
-        if envs.iter().any(snapshot_less) {
+        if envs.iter().any(|s| s.is_null()) {
             self.reset(fallback_seed);
             return Ok(false);
         }

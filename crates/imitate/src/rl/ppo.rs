@@ -457,12 +457,14 @@ impl Ppo {
 
     /// Mean return over the most recent finished episodes, if any finished.
     pub fn recent_return(&self) -> Option<f64> {
-        mean(self.recent_returns.iter().copied())
+        let v: Vec<f64> = self.recent_returns.iter().copied().collect();
+        (!v.is_empty()).then(|| crate::stats::mean(&v))
     }
 
     /// Mean length over the most recent finished episodes, if any finished.
     pub fn recent_length(&self) -> Option<f64> {
-        mean(self.recent_lengths.iter().map(|&l| l as f64))
+        let v: Vec<f64> = self.recent_lengths.iter().map(|&l| l as f64).collect();
+        (!v.is_empty()).then(|| crate::stats::mean(&v))
     }
 
     /// Everything needed to resume exactly: tensors (weights and optimiser moments) and a JSON
@@ -611,15 +613,6 @@ pub(crate) fn shuffle<T>(v: &mut [T], rng: &mut ChaCha8Rng) {
         let j = rng.random_range(0..=i);
         v.swap(i, j);
     }
-}
-
-pub(crate) fn mean(it: impl Iterator<Item = f64>) -> Option<f64> {
-    let (mut s, mut n) = (0.0, 0usize);
-    for x in it {
-        s += x;
-        n += 1;
-    }
-    (n > 0).then(|| s / n as f64)
 }
 
 fn explained_variance(pred: &[f32], target: &[f32]) -> f64 {

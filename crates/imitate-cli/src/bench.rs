@@ -315,13 +315,9 @@ fn make_demos(dir: &std::path::Path, seed: u64) -> Result<PathBuf> {
         return Ok(demos);
     }
     let cfg = ExpertConfig {
-        env_id: "CartPole-v1".into(),
-        seed,
-        total_steps: 150_000,
         eval_episodes: 20,
         checkpoint_every: 0,
-        ppo: PpoConfig::default(),
-        imitate_version: imitate::VERSION.into(),
+        ..ExpertConfig::ppo("CartPole-v1", seed, 150_000, PpoConfig::default())
     };
     let out = pipeline::train_expert(
         cfg,

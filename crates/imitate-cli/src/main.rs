@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use imitate::imitation::bc::BcConfig;
 use imitate::imitation::gail::GailConfig;
 use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, Tick, TrainConfig};
-use imitate::rl::PpoConfig;
+use imitate::rl::{PpoConfig, SacConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -114,15 +114,23 @@ impl Preset {
     }
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ExpertAlgo {
+    /// Proximal policy optimisation.
+    Ppo,
+    /// Soft actor-critic (CleanRL's settings).
+    Sac,
+}
+
 #[derive(clap::Args)]
 struct OutputArgs {
     /// Overwrite a run already in the output directory.
     #[arg(long, conflicts_with = "resume")]
     force: bool,
-    /// Continue the run in the output directory from its last checkpoint, with its saved
+    /// Continue the run in DIR (default: --out) from its last checkpoint, with its saved
     /// configuration (a larger --steps extends an expert's budget).
-    #[arg(long)]
-    resume: bool,
+    #[arg(long, value_name = "DIR", num_args = 0..=1)]
+    resume: Option<Option<PathBuf>>,
     /// Iterations between checkpoints.
     #[arg(long, default_value_t = 50)]
     checkpoint_every: u64,
@@ -133,18 +141,24 @@ struct ExpertArgs {
     /// Gymnasium environment id.
     #[arg(long, default_value = "CartPole-v1")]
     env: String,
+    /// Learner: PPO, or SAC (continuous actions; the MuJoCo experts).
+    #[arg(long, value_enum, default_value = "ppo")]
+    algo: ExpertAlgo,
     /// Output directory (policy, config, metrics, checkpoint).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Environment-step budget.
     #[arg(long, default_value_t = 150_000)]
     steps: u64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// PPO hyperparameters.
+    /// PPO hyperparameters (with --algo ppo).
     #[arg(long, value_enum, default_value = "default")]
     preset: Preset,
+    /// PPO: normalise observations with running statistics (saved with the policy).
+    #[arg(long)]
+    normalize_obs: bool,
     /// Episodes of the final evaluation.
     #[arg(long, default_value_t = 50)]
     eval_episodes: usize,
@@ -317,7 +331,7 @@ struct TrainArgs {
     seed: u64,
     /// Output directory.
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// PPO hyperparameters of GAIL's learner.
     #[arg(long, value_enum, default_value = "default")]
     preset: Preset,
@@ -398,7 +412,21 @@ fn ticker<'a>(pb: &'a ProgressBar, what: &'static str) -> impl FnMut(Tick) + 'a 
 fn output_mode(o: &OutputArgs) -> OutputMode {
     OutputMode {
         force: o.force,
-        resume: o.resume,
+        resume: o.resume.is_some(),
+    }
+}
+
+/// The run directory: `--out`, or the directory given to `--resume`.
+fn out_dir(out: &Option<PathBuf>, o: &OutputArgs) -> Result<PathBuf> {
+    match (out, &o.resume) {
+        (Some(a), Some(Some(b))) if a != b => bail!(
+            "--out {} and --resume {} name different directories; give one",
+            a.display(),
+            b.display()
+        ),
+        (Some(a), _) => Ok(a.clone()),
+        (None, Some(Some(b))) => Ok(b.clone()),
+        (None, _) => bail!("--out DIR is required (or --resume DIR to continue a run)"),
     }
 }
 
@@ -424,23 +452,30 @@ fn main() {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Expert(a) => {
-            let config = ExpertConfig {
-                env_id: a.env.clone(),
-                seed: a.seed,
-                total_steps: a.steps,
-                eval_episodes: a.eval_episodes,
-                checkpoint_every: a.output.checkpoint_every,
-                ppo: a.preset.ppo(),
-                imitate_version: imitate::VERSION.into(),
+            let dir = out_dir(&a.out, &a.output)?;
+            let mut config = match a.algo {
+                ExpertAlgo::Ppo => {
+                    let mut ppo = a.preset.ppo();
+                    ppo.normalize_obs |= a.normalize_obs;
+                    ExpertConfig::ppo(&a.env, a.seed, a.steps, ppo)
+                }
+                ExpertAlgo::Sac => {
+                    if a.normalize_obs {
+                        bail!("--normalize-obs is a PPO option; SAC learns from raw observations");
+                    }
+                    ExpertConfig::sac(&a.env, a.seed, a.steps, SacConfig::default())
+                }
             };
-            let pb = bar("expert (PPO)");
+            config.eval_episodes = a.eval_episodes;
+            config.checkpoint_every = a.output.checkpoint_every;
+            let pb = bar(&format!("expert ({})", config.algo().to_uppercase()));
             let out = pipeline::train_expert(
                 config,
-                &a.out,
+                &dir,
                 output_mode(&a.output),
                 &mut ticker(&pb, "return"),
             )
-            .with_context(|| format!("training an expert in {}", a.out.display()))?;
+            .with_context(|| format!("training an expert in {}", dir.display()))?;
             pb.finish_and_clear();
             println!(
                 "expert saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
@@ -473,6 +508,7 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::Train(a) => {
+            let dir = out_dir(&a.out, &a.output)?;
             let ppo = a.preset.ppo();
             let (algo, bc, gail) = match a.algo {
                 AlgoArg::Bc => (Algo::Bc, Some(BcConfig::default()), None),
@@ -501,11 +537,11 @@ fn run(cli: Cli) -> Result<()> {
             let pb = bar(label);
             let out = pipeline::train_imitation(
                 config,
-                &a.out,
+                &dir,
                 output_mode(&a.output),
                 &mut ticker(&pb, what),
             )
-            .with_context(|| format!("training in {}", a.out.display()))?;
+            .with_context(|| format!("training in {}", dir.display()))?;
             pb.finish_and_clear();
             println!(
                 "policy saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",

@@ -6,7 +6,7 @@ use crate::imitation::bc::{train_bc, BcConfig, BcReport};
 use crate::imitation::gail::{Gail, GailConfig};
 use crate::imitation::Demonstrations;
 use crate::policy::{Actor, PolicyMeta};
-use crate::rl::{Ppo, PpoConfig};
+use crate::rl::{Ppo, PpoConfig, Sac, SacConfig};
 use crate::run::{self, Row, RunDir, Trainer};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -50,10 +50,49 @@ pub struct ExpertConfig {
     pub eval_episodes: usize,
     /// Iterations between checkpoints.
     pub checkpoint_every: u64,
-    /// The learner.
-    pub ppo: PpoConfig,
+    /// The learner when it is PPO (exactly one of `ppo` and `sac` is set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ppo: Option<PpoConfig>,
+    /// The learner when it is SAC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sac: Option<SacConfig>,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
+}
+
+impl ExpertConfig {
+    /// A PPO expert's configuration, with 50 evaluation episodes and a checkpoint every 50
+    /// iterations.
+    pub fn ppo(env_id: &str, seed: u64, total_steps: u64, ppo: PpoConfig) -> Self {
+        Self {
+            env_id: env_id.into(),
+            seed,
+            total_steps,
+            eval_episodes: 50,
+            checkpoint_every: 50,
+            ppo: Some(ppo),
+            sac: None,
+            imitate_version: crate::VERSION.into(),
+        }
+    }
+
+    /// A SAC expert's configuration, as [`ExpertConfig::ppo`].
+    pub fn sac(env_id: &str, seed: u64, total_steps: u64, sac: SacConfig) -> Self {
+        Self {
+            ppo: None,
+            sac: Some(sac),
+            ..Self::ppo(env_id, seed, total_steps, PpoConfig::default())
+        }
+    }
+
+    /// The learner's name, `ppo` or `sac`.
+    pub fn algo(&self) -> &'static str {
+        if self.sac.is_some() {
+            "sac"
+        } else {
+            "ppo"
+        }
+    }
 }
 
 /// Seed offset of evaluations made at the end of training, so they never reuse training seeds.
@@ -82,7 +121,8 @@ fn env_steps_tick(on_tick: OnTick<'_>) -> impl FnMut(&run::Progress<'_>) + '_ {
     }
 }
 
-/// Trains a PPO expert on the environment's reward and saves it (with its evaluation) in `out`.
+/// Trains an expert (PPO or SAC) on the environment's reward and saves it (with its
+/// evaluation) in `out`.
 pub fn train_expert(
     config: ExpertConfig,
     out: &Path,
@@ -98,23 +138,49 @@ pub fn train_expert(
     } else {
         config
     };
+    let (preset, what) = match (&config.ppo, &config.sac) {
+        (Some(p), None) => (p.preset.clone(), "ppo"),
+        (None, Some(s)) => (s.preset.clone(), "sac"),
+        _ => {
+            return Err(Error::Config(format!(
+                "{}: an expert configuration names exactly one learner, `ppo` or `sac`",
+                run.path().join(run::CONFIG).display()
+            )))
+        }
+    };
     run.write_config(&config)?;
-    let mut ppo = Ppo::new(
-        &config.env_id,
-        config.ppo.clone(),
-        config.seed,
-        config.total_steps,
-    )?;
-    let (_, wall) = run::train(
-        &mut ppo,
-        &run,
-        config.total_steps,
-        config.checkpoint_every,
-        mode.resume,
-        &mut env_steps_tick(on_tick),
-    )?;
+    let mut tick = env_steps_tick(on_tick);
+    let (actor, env_steps, wall) = if let Some(ppo_cfg) = &config.ppo {
+        let mut ppo = Ppo::new(
+            &config.env_id,
+            ppo_cfg.clone(),
+            config.seed,
+            config.total_steps,
+        )?;
+        let (_, wall) = run::train(
+            &mut ppo,
+            &run,
+            config.total_steps,
+            config.checkpoint_every,
+            mode.resume,
+            &mut tick,
+        )?;
+        (ppo.actor, ppo.env_steps, wall)
+    } else {
+        let sac_cfg = config.sac.clone().unwrap_or_default();
+        let mut sac = Sac::new(&config.env_id, sac_cfg, config.seed)?;
+        let (_, wall) = run::train(
+            &mut sac,
+            &run,
+            config.total_steps,
+            config.checkpoint_every,
+            mode.resume,
+            &mut tick,
+        )?;
+        (sac.actor, sac.env_steps, wall)
+    };
     let summary = eval::evaluate(
-        &ppo.actor,
+        &actor,
         &config.env_id,
         config.eval_episodes,
         FINAL_EVAL_SEED,
@@ -122,21 +188,21 @@ pub fn train_expert(
     )?;
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
-        spec: ppo.actor.spec.clone(),
-        algo: "ppo".into(),
-        preset: Some(config.ppo.preset.clone()),
+        spec: actor.spec.clone(),
+        algo: what.into(),
+        preset: Some(preset),
         seed: config.seed,
-        env_steps: ppo.env_steps,
+        env_steps,
         wall_seconds: wall,
         expert_return: Some(summary.mean_return),
         eval_return: Some(summary.mean_return),
         imitate_version: crate::VERSION.into(),
         source: Some(out.to_path_buf()),
     };
-    ppo.actor.save(out, &meta)?;
+    actor.save(out, &meta)?;
     Ok(TrainOutcome {
         dir: out.to_path_buf(),
-        env_steps: ppo.env_steps,
+        env_steps,
         wall_seconds: wall,
         eval: summary,
     })
@@ -479,15 +545,12 @@ pub fn run_pipeline(
 
     on_stage("expert (PPO)");
     let t = Instant::now();
-    let expert_cfg = ExpertConfig {
-        env_id: config.env_id.clone(),
-        seed: config.seed,
-        total_steps: config.expert_steps,
-        eval_episodes: 50,
-        checkpoint_every: 50,
-        ppo: PpoConfig::default(),
-        imitate_version: crate::VERSION.into(),
-    };
+    let expert_cfg = ExpertConfig::ppo(
+        &config.env_id,
+        config.seed,
+        config.expert_steps,
+        PpoConfig::default(),
+    );
     train_expert(expert_cfg, &expert_dir, mode, &mut *on_tick)?;
     timed("expert", &mut stages, t);
 

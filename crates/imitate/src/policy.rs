@@ -23,6 +23,10 @@ pub struct ActorSpec {
     /// Whether observations pass through a saved [`InputTransform`] (state normalization).
     #[serde(default)]
     pub input_transform: bool,
+    /// For a `Box` space: a tanh-squashed Gaussian with state-dependent standard deviation
+    /// (SAC's policy) instead of PPO's Gaussian with a state-independent one.
+    #[serde(default)]
+    pub squashed: bool,
 }
 
 impl ActorSpec {
@@ -95,7 +99,26 @@ enum Head {
     /// `pi(a|s) = N(MLP(s), diag(exp(log_std))^2)` with a state-independent `log_std`
     /// (parameter `actor.log_std`, initialised to 0), as SB3's and CleanRL's PPO.
     Gaussian { dim: usize, log_std: Tensor },
+    /// `a = scale * tanh(u) + bias`, `u ~ N(mu(s), diag(sigma(s))^2)`, where the network outputs
+    /// `mu` and a raw log-std mapped into `[LOG_STD_MIN, LOG_STD_MAX]` by a tanh (CleanRL's SAC).
+    Squashed(Squash),
 }
+
+/// The affine map of a squashed Gaussian from `(-1, 1)` onto the action box.
+struct Squash {
+    dim: usize,
+    scale: Vec<f32>,
+    bias: Vec<f32>,
+    scale_t: Tensor,
+    bias_t: Tensor,
+    /// `sum_i ln(scale_i)`, the affine part of the change of variables.
+    log_scale_sum: f64,
+}
+
+/// Bounds of a squashed policy's log-std (CleanRL's SAC).
+pub const LOG_STD_MIN: f64 = -5.0;
+/// See [`LOG_STD_MIN`].
+pub const LOG_STD_MAX: f64 = 2.0;
 
 /// A policy: categorical for discrete actions, diagonal Gaussian for continuous ones.
 pub struct Actor {
@@ -128,6 +151,46 @@ impl Actor {
         };
         if out == 0 {
             return Err(Error::Config("the action space is empty".into()));
+        }
+        if spec.squashed {
+            let Space::Box { low, high } = &spec.action_space else {
+                return Err(Error::Config(
+                    "a squashed (SAC) policy needs a continuous (Box) action space".into(),
+                ));
+            };
+            if low.iter().chain(high).any(|v| !v.is_finite())
+                || low.iter().zip(high).any(|(l, h)| l >= h)
+            {
+                return Err(Error::Config(
+                    "a squashed (SAC) policy needs finite action bounds with low < high".into(),
+                ));
+            }
+            let mlp_spec = MlpSpec {
+                input: spec.obs_dim,
+                hidden: spec.hidden.clone(),
+                output: 2 * out,
+                activation: spec.activation,
+            };
+            // PyTorch's default initialisation of every layer, as CleanRL's SAC actor.
+            let mlp = Mlp::new(&mut params, "actor", &mlp_spec, 1.0, rng)?;
+            let scale: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h - l) / 2.0).collect();
+            let bias: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h + l) / 2.0).collect();
+            let dev = nn::device();
+            let squash = Squash {
+                dim: out,
+                scale_t: Tensor::from_slice(&scale, (1, out), &dev)?,
+                bias_t: Tensor::from_slice(&bias, (1, out), &dev)?,
+                log_scale_sum: scale.iter().map(|&s| (s as f64).ln()).sum(),
+                scale,
+                bias,
+            };
+            return Ok(Self {
+                spec,
+                params,
+                mlp,
+                head: Head::Squashed(squash),
+                input: None,
+            });
         }
         let mlp_spec = MlpSpec {
             input: spec.obs_dim,
@@ -185,8 +248,48 @@ impl Actor {
                 let n = idx.len();
                 Tensor::from_vec(idx, n, &dev)?
             }
-            Head::Gaussian { dim, .. } => Tensor::from_slice(rows, (rows.len() / dim, dim), &dev)?,
+            Head::Gaussian { dim, .. } | Head::Squashed(Squash { dim, .. }) => {
+                Tensor::from_slice(rows, (rows.len() / dim, dim), &dev)?
+            }
         })
+    }
+
+    /// A squashed policy's mean and log-std of `u`, each `(batch, dim)`, from the network's
+    /// output: the raw log-std passes through `tanh` into `[LOG_STD_MIN, LOG_STD_MAX]`.
+    fn squashed_parts(out: &Tensor, dim: usize) -> Result<(Tensor, Tensor)> {
+        let mu = out.narrow(1, 0, dim)?;
+        let raw = out.narrow(1, dim, dim)?.tanh()?;
+        let log_std = ((raw + 1.0)? * (0.5 * (LOG_STD_MAX - LOG_STD_MIN)))? + LOG_STD_MIN;
+        Ok((mu, log_std?))
+    }
+
+    /// `log pi(a|s)` of a squashed Gaussian at `u` with `z = (u - mu) / sigma`:
+    /// `log N(u) - sum_i ln(scale_i (1 - tanh(u_i)^2))` (SAC, Haarnoja et al. 2018, Eq. 21,
+    /// with the affine rescaling), where `ln(1 - tanh(u)^2) = 2 (ln 2 - u - softplus(-2u))`
+    /// is the stable form.
+    fn squashed_log_prob(sq: &Squash, u: &Tensor, z: &Tensor, log_std: &Tensor) -> Result<Tensor> {
+        let log_n = ((z.sqr()? * -0.5)? - log_std)? - HALF_LN_2PI;
+        let log_jac = ((nn::softplus(&(u * -2.0)?)? + u)?.neg()? + std::f64::consts::LN_2)? * 2.0;
+        Ok(((log_n? - log_jac?)?.sum(1)? - sq.log_scale_sum)?)
+    }
+
+    /// A reparameterised sample `a = scale * tanh(mu + sigma * noise) + bias` of a squashed
+    /// policy and its `log pi(a|s)`, both differentiable in the parameters (SAC's actor loss).
+    /// `noise` is standard normal, `(batch, dim)`.
+    pub fn rsample(&self, obs: &Tensor, noise: &Tensor) -> Result<(Tensor, Tensor)> {
+        let Head::Squashed(sq) = &self.head else {
+            return Err(Error::Config(
+                "rsample needs a squashed (SAC) policy".into(),
+            ));
+        };
+        let (mu, log_std) = Self::squashed_parts(&self.logits(obs)?, sq.dim)?;
+        let u = (&mu + (log_std.exp()? * noise)?)?;
+        let a = u
+            .tanh()?
+            .broadcast_mul(&sq.scale_t)?
+            .broadcast_add(&sq.bias_t)?;
+        let log_prob = Self::squashed_log_prob(sq, &u, noise, &log_std)?;
+        Ok((a, log_prob))
     }
 
     /// Log-probabilities of `actions` (from [`Actor::action_tensor`]) and entropies,
@@ -209,6 +312,20 @@ impl Actor {
                 // H = sum_i 1/2 + log(2 pi)/2 + log sigma_i, the same for every state.
                 let h = (log_std + (0.5 + HALF_LN_2PI))?.sum_all()?;
                 let entropy = h.broadcast_as(log_prob.dims())?.contiguous()?;
+                Ok(Evaluated { log_prob, entropy })
+            }
+            Head::Squashed(sq) => {
+                // u = atanh((a - bias) / scale), kept strictly inside (-1, 1).
+                let (mu, log_std) = Self::squashed_parts(&out, sq.dim)?;
+                let y = actions
+                    .broadcast_sub(&sq.bias_t)?
+                    .broadcast_div(&sq.scale_t)?
+                    .clamp(-1.0 + 1e-6, 1.0 - 1e-6)?;
+                let u = ((((&y + 1.0)? / (1.0 - &y)?)?.log()?) * 0.5)?;
+                let z = ((&u - &mu)? / log_std.exp()?)?;
+                let log_prob = Self::squashed_log_prob(sq, &u, &z, &log_std)?;
+                // No closed form: the single-sample estimate -log pi(a|s).
+                let entropy = log_prob.neg()?;
                 Ok(Evaluated { log_prob, entropy })
             }
         }
@@ -268,6 +385,27 @@ impl Actor {
                     logps.push(lp as f32);
                 }
             }
+            Head::Squashed(sq) => {
+                let d = sq.dim;
+                let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
+                for row in &out {
+                    let mut lp = -sq.log_scale_sum;
+                    for i in 0..d {
+                        let mu = row[i] as f64;
+                        let log_std = LOG_STD_MIN + half * ((row[d + i] as f64).tanh() + 1.0);
+                        let z: f64 = match rng.as_deref_mut() {
+                            None => 0.0,
+                            Some(r) => r.sample(rand_distr::StandardNormal),
+                        };
+                        let u = mu + log_std.exp() * z;
+                        let a = sq.scale[i] as f64 * u.tanh() + sq.bias[i] as f64;
+                        actions.push(a as f32);
+                        let log_jac = 2.0 * (std::f64::consts::LN_2 - u - softplus64(-2.0 * u));
+                        lp += -0.5 * z * z - log_std - HALF_LN_2PI - log_jac;
+                    }
+                    logps.push(lp as f32);
+                }
+            }
         }
         Ok((actions, logps))
     }
@@ -316,6 +454,10 @@ impl Actor {
         }
         Ok((actor, meta))
     }
+}
+
+fn softplus64(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
 }
 
 fn argmax(row: &[f32]) -> usize {

@@ -24,6 +24,7 @@ fn gaussian_actor() -> Actor {
         hidden: vec![8],
         activation: Activation::Tanh,
         input_transform: false,
+        squashed: false,
     };
     let actor = Actor::new(spec, &mut ChaCha8Rng::seed_from_u64(4)).expect("actor");
     let (_, log_std) = actor

@@ -16,7 +16,8 @@ fn ppo_expert_then_bc_and_gail_from_50_demonstrations() {
         total_steps: 150_000,
         eval_episodes: 50,
         checkpoint_every: 100,
-        ppo: PpoConfig::default(),
+        ppo: Some(PpoConfig::default()),
+        sac: None,
         imitate_version: imitate::VERSION.into(),
     };
     let out = pipeline::train_expert(cfg, &expert_dir, OutputMode::default(), &mut |_| {})

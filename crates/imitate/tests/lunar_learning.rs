@@ -13,7 +13,8 @@ fn ppo_improves_on_random_on_lunar_lander() {
         total_steps: 400_000,
         eval_episodes: 20,
         checkpoint_every: 0,
-        ppo: PpoConfig::lunar(),
+        ppo: Some(PpoConfig::lunar()),
+        sac: None,
         imitate_version: imitate::VERSION.into(),
     };
     let out =

@@ -25,7 +25,8 @@ fn small_demos(dir: &Path) -> std::path::PathBuf {
         total_steps: 4096,
         eval_episodes: 2,
         checkpoint_every: 0,
-        ppo: PpoConfig::default(),
+        ppo: Some(PpoConfig::default()),
+        sac: None,
         imitate_version: imitate::VERSION.into(),
     };
     pipeline::train_expert(cfg, &dir.join("expert"), OutputMode::default(), &mut |_| {})

@@ -110,6 +110,7 @@ pub fn train_bc(
         hidden: config.hidden.clone(),
         activation: config.activation,
         input_transform: false,
+        squashed: false,
     };
     let actor = Actor::new(spec, &mut rng)?;
     let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));

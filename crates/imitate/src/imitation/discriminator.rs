@@ -262,16 +262,11 @@ impl Discriminator {
 /// Binary cross-entropy of `sigmoid(x)` against labels `y`, elementwise, in the stable form
 /// `max(x, 0) - x*y + log(1 + exp(-|x|))` (never `log(sigmoid(x))`, which underflows).
 pub fn bce_with_logits(x: &Tensor, y: &Tensor) -> Result<Tensor> {
-    Ok(((x.relu()? - (x * y)?)? + softplus_neg_abs(x)?)?)
+    Ok((crate::nn::softplus(x)? - (x * y)?)?)
 }
 
 /// The GAIL reward `-log D(s, a) = -log sigmoid(x) = softplus(-x)`, computed stably as
 /// `max(-x, 0) + log(1 + exp(-|x|))`; always positive.
 pub fn reward_from_logits(x: &Tensor) -> Result<Tensor> {
-    Ok((x.neg()?.relu()? + softplus_neg_abs(x)?)?)
-}
-
-/// `log(1 + exp(-|x|))`, the bounded part of both stable forms above.
-fn softplus_neg_abs(x: &Tensor) -> Result<Tensor> {
-    Ok((x.abs()?.neg()?.exp()? + 1.0)?.log()?)
+    crate::nn::softplus(&x.neg()?)
 }

@@ -107,6 +107,16 @@ impl GailConfig {
         self.ppo.validate()?;
         self.state_norm.validate()?;
         let bad = |f: &str, why: &str| Err(Error::Config(format!("gail.{f}: {why}")));
+        if self.ppo.normalize_obs
+            && self.state_norm.enabled()
+            && (self.state_norm.inputs.policy || self.state_norm.inputs.value)
+        {
+            return bad(
+                "ppo.normalize_obs",
+                "the learner's running observation normalization and the state normalization of \
+                 its inputs (--norm-inputs policy/value) cannot both map the same inputs",
+            );
+        }
         if !(self.disc_lr > 0.0 && self.disc_lr.is_finite()) {
             return bad("disc_lr", "must be a positive number");
         }
@@ -310,12 +320,12 @@ impl Gail {
     fn apply_normalization(&mut self, stats: NormStats) -> Result<()> {
         let cfg = self.config.state_norm;
         let t = stats.transform(cfg.residual)?;
-        self.ppo
-            .actor
-            .set_input_transform(cfg.inputs.policy.then(|| t.clone()));
-        self.ppo
-            .critic
-            .set_input_transform(cfg.inputs.value.then(|| t.clone()));
+        if cfg.inputs.policy {
+            self.ppo.actor.set_input_transform(Some(t.clone()));
+        }
+        if cfg.inputs.value {
+            self.ppo.critic.set_input_transform(Some(t.clone()));
+        }
         self.disc.set_input_transform(cfg.inputs.disc.then_some(t));
         self.norm = Some(stats);
         Ok(())

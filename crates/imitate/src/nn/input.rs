@@ -1,4 +1,5 @@
-//! A per-feature affine map applied to observations before a network, `y = x * mul + add`.
+//! A per-feature affine map applied to observations before a network, `y = x * mul + add`,
+//! optionally clipped to `[-clip, clip]` (PPO's running observation normalization).
 //! State normalization (with or without its residual connection) is such a map once its
 //! statistics are fixed; keeping the networks ignorant of how it was computed keeps them small.
 
@@ -14,11 +15,13 @@ pub struct InputTransform {
     add: Vec<f32>,
     mul_t: Tensor,
     add_t: Tensor,
+    clip: Option<f32>,
+    clip_t: Option<Tensor>,
 }
 
 impl PartialEq for InputTransform {
     fn eq(&self, other: &Self) -> bool {
-        self.mul == other.mul && self.add == other.add
+        self.mul == other.mul && self.add == other.add && self.clip == other.clip
     }
 }
 
@@ -40,7 +43,26 @@ impl InputTransform {
             add_t: Tensor::from_slice(&add, (1, d), &dev)?,
             mul,
             add,
+            clip: None,
+            clip_t: None,
         })
+    }
+
+    /// The same map followed by clipping to `[-clip, clip]`; `clip` must be positive.
+    pub fn with_clip(mut self, clip: f32) -> Result<Self> {
+        if !(clip > 0.0 && clip.is_finite()) {
+            return Err(Error::Config(format!(
+                "input transform: clip must be a positive number, not {clip}"
+            )));
+        }
+        self.clip = Some(clip);
+        self.clip_t = Some(Tensor::new(&[clip], &super::device())?);
+        Ok(self)
+    }
+
+    /// The clipping bound, if any.
+    pub fn clip(&self) -> Option<f32> {
+        self.clip
     }
 
     /// Input width.
@@ -60,15 +82,23 @@ impl InputTransform {
 
     /// Applies the map to a `(batch, dim)` tensor.
     pub fn apply(&self, x: &Tensor) -> Result<Tensor> {
-        Ok(x.broadcast_mul(&self.mul_t)?.broadcast_add(&self.add_t)?)
+        let y = x.broadcast_mul(&self.mul_t)?.broadcast_add(&self.add_t)?;
+        Ok(match self.clip {
+            Some(c) => y.clamp(-c, c)?,
+            None => y,
+        })
     }
 
-    /// As tensors `{prefix}mul`, `{prefix}add`, for saving.
+    /// As tensors `{prefix}mul`, `{prefix}add` (and `{prefix}clip`), for saving.
     pub fn tensors(&self, prefix: &str) -> HashMap<String, Tensor> {
-        HashMap::from([
+        let mut t = HashMap::from([
             (format!("{prefix}mul"), self.mul_t.clone()),
             (format!("{prefix}add"), self.add_t.clone()),
-        ])
+        ]);
+        if let Some(c) = &self.clip_t {
+            t.insert(format!("{prefix}clip"), c.clone());
+        }
+        t
     }
 
     /// Reads the map saved by [`InputTransform::tensors`], checking it has width `dim`.
@@ -95,7 +125,21 @@ impl InputTransform {
                 ),
             ));
         }
-        InputTransform::new(mul, add)
-            .map_err(|e| Error::bad_file(file, format!("`{prefix}*`: {e}")))
+        let t = InputTransform::new(mul, add)
+            .map_err(|e| Error::bad_file(file, format!("`{prefix}*`: {e}")))?;
+        match map.get(&format!("{prefix}clip")) {
+            None => Ok(t),
+            Some(c) => {
+                let c = c.flatten_all()?.to_vec1::<f32>()?;
+                let &[c] = c.as_slice() else {
+                    return Err(Error::bad_file(
+                        file,
+                        format!("tensor `{prefix}clip` must hold one number"),
+                    ));
+                };
+                t.with_clip(c)
+                    .map_err(|e| Error::bad_file(file, format!("`{prefix}clip`: {e}")))
+            }
+        }
     }
 }

@@ -92,10 +92,25 @@ impl Mlp {
 
     /// Applies the network to a `(batch, input)` tensor.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_impl(x, false)
+    }
+
+    /// As [`Mlp::forward`], with the parameters held constant: gradients flow to `x` but are
+    /// not computed for the weights (e.g. SAC's policy loss through the Q-networks).
+    pub fn forward_frozen(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_impl(x, true)
+    }
+
+    fn forward_impl(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
         let mut h = x.clone();
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter().enumerate() {
-            h = layer.forward(&h)?;
+            h = if frozen {
+                Linear::new(layer.weight().detach(), layer.bias().map(|b| b.detach()))
+                    .forward(&h)?
+            } else {
+                layer.forward(&h)?
+            };
             if i < last {
                 h = match self.activation {
                     Activation::Tanh => h.tanh()?,

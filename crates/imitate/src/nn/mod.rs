@@ -10,9 +10,14 @@ pub use input::InputTransform;
 pub use mlp::{linear, Activation, Mlp, MlpSpec};
 pub use params::ParamStore;
 
-use candle_core::Device;
+use candle_core::{Device, Tensor};
 
 /// All networks run on the CPU; candle's per-op overhead is amortised by batching.
 pub fn device() -> Device {
     Device::Cpu
+}
+
+/// `softplus(x) = log(1 + exp(x))`, computed stably as `max(x, 0) + log(1 + exp(-|x|))`.
+pub fn softplus(x: &Tensor) -> crate::Result<Tensor> {
+    Ok((x.relu()? + (x.abs()?.neg()?.exp()? + 1.0)?.log()?)?)
 }

@@ -106,6 +106,20 @@ impl ParamStore {
         Ok(())
     }
 
+    /// Moves every variable towards the same-named one of `src`:
+    /// `self = tau * src + (1 - tau) * self` (the Polyak update of target networks).
+    pub fn polyak_from(&self, src: &ParamStore, tau: f64) -> Result<()> {
+        for (k, var) in &self.vars {
+            let s = src
+                .vars
+                .get(k)
+                .ok_or_else(|| Error::Config(format!("polyak update: the source lacks `{k}`")))?;
+            let mixed = ((s.as_tensor() * tau)? + (var.as_tensor() * (1.0 - tau))?)?;
+            var.set(&mixed)?;
+        }
+        Ok(())
+    }
+
     /// A deep copy with independent storage.
     pub fn snapshot(&self) -> Result<ParamStore> {
         let mut out = ParamStore::new();

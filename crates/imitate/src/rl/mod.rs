@@ -1,9 +1,16 @@
-//! Reinforcement learning: rollouts, generalised advantage estimation, PPO.
+//! Reinforcement learning: rollouts, generalised advantage estimation, PPO, and SAC with its
+//! replay buffer.
 
 mod gae;
 pub mod ppo;
+pub mod replay_buffer;
 mod rollout;
+pub mod running_norm;
+pub mod sac;
 
 pub use gae::gae;
 pub use ppo::{Ppo, PpoConfig, UpdateStats};
+pub use replay_buffer::ReplayBuffer;
 pub use rollout::Rollout;
+pub use running_norm::RunningMeanStd;
+pub use sac::{Sac, SacConfig};

@@ -4,6 +4,7 @@
 //! The reward is pluggable: [`Ppo::collect`] records the environment's rewards and
 //! [`Ppo::update`] takes the rewards to learn from, so GAIL can relabel them in between.
 
+use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::policy::EnvActions;
@@ -55,6 +56,10 @@ pub struct PpoConfig {
     pub hidden: Vec<usize>,
     /// Hidden non-linearity.
     pub activation: Activation,
+    /// Normalise the policy's and value function's inputs with running observation statistics
+    /// (SB3's `VecNormalize(norm_obs=True)`), saved with the policy.
+    #[serde(default)]
+    pub normalize_obs: bool,
 }
 
 impl Default for PpoConfig {
@@ -80,6 +85,7 @@ impl Default for PpoConfig {
             normalize_advantage: true,
             hidden: vec![64, 64],
             activation: Activation::Tanh,
+            normalize_obs: false,
         }
     }
 }
@@ -109,6 +115,7 @@ impl PpoConfig {
             normalize_advantage: false,
             hidden: vec![128],
             activation: Activation::Relu,
+            normalize_obs: false,
         }
     }
 
@@ -133,6 +140,7 @@ impl PpoConfig {
             normalize_advantage: true,
             hidden: vec![64, 64],
             activation: Activation::Tanh,
+            normalize_obs: false,
         }
     }
 
@@ -235,6 +243,8 @@ pub struct Ppo {
     pub recent_returns: VecDeque<f64>,
     /// Lengths of the most recent finished episodes.
     pub recent_lengths: VecDeque<usize>,
+    /// Running observation statistics, with `config.normalize_obs`.
+    pub obs_rms: Option<RunningMeanStd>,
 }
 
 const RECENT: usize = 20;
@@ -252,6 +262,7 @@ impl Ppo {
             hidden: config.hidden.clone(),
             activation: config.activation,
             input_transform: false,
+            squashed: false,
         };
         let actor = Actor::new(spec, &mut rng)?;
         let critic = Critic::new(venv.obs_dim(), &config.hidden, config.activation, &mut rng)?;
@@ -269,7 +280,10 @@ impl Ppo {
             venv.obs_dim(),
             actor.spec.action_width(),
         );
-        Ok(Self {
+        let obs_rms = config
+            .normalize_obs
+            .then(|| RunningMeanStd::new(venv.obs_dim()));
+        let mut ppo = Self {
             config,
             actor,
             critic,
@@ -283,7 +297,20 @@ impl Ppo {
             total_steps,
             recent_returns: VecDeque::new(),
             recent_lengths: VecDeque::new(),
-        })
+            obs_rms,
+        };
+        ppo.apply_obs_rms()?;
+        Ok(ppo)
+    }
+
+    /// Gives the policy and the value function the map of the current observation statistics.
+    fn apply_obs_rms(&mut self) -> Result<()> {
+        if let Some(rms) = &self.obs_rms {
+            let t = rms.transform()?;
+            self.actor.set_input_transform(Some(t.clone()));
+            self.critic.set_input_transform(Some(t));
+        }
+        Ok(())
     }
 
     /// Runs the policy for `n_steps` in every environment, filling [`Ppo::rollout`].
@@ -340,6 +367,10 @@ impl Ppo {
         }
         ro.last_values = self.critic.values(self.venv.obs(), d)?;
         self.env_steps += (n * self.config.n_steps) as u64;
+        // The statistics take in this rollout now; the networks see them after the update.
+        if let Some(rms) = &mut self.obs_rms {
+            rms.update(&ro.obs);
+        }
         self.rollout = ro;
         Ok(())
     }
@@ -452,6 +483,7 @@ impl Ppo {
         }
         stats.layer_grad_norms = layer_sums.into_iter().map(|(n, s)| (n, s / k)).collect();
         self.iteration += 1;
+        self.apply_obs_rms()?;
         Ok(stats)
     }
 
@@ -483,6 +515,7 @@ impl Ppo {
             "venv": self.venv.save_state(),
             "recent_returns": self.recent_returns,
             "recent_lengths": self.recent_lengths,
+            "obs_rms": self.obs_rms,
         });
         Ok((t, state))
     }
@@ -522,6 +555,18 @@ impl Ppo {
             .map_err(|e| bad("recent_returns", e))?;
         self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
             .map_err(|e| bad("recent_lengths", e))?;
+        if self.obs_rms.is_some() {
+            let rms: RunningMeanStd =
+                serde_json::from_value(field("obs_rms")?).map_err(|e| bad("obs_rms", e))?;
+            if rms.mean.len() != self.venv.obs_dim() || rms.var.len() != self.venv.obs_dim() {
+                return Err(Error::bad_file(
+                    file,
+                    "checkpoint field `obs_rms` does not match the observation width",
+                ));
+            }
+            self.obs_rms = Some(rms);
+            self.apply_obs_rms()?;
+        }
         // Seeds for environments that cannot be restored; drawn without touching the restored
         // generator, so exact restorations stay exact.
         let fallback = self.env_steps.wrapping_mul(0x9E37_79B9_7F4A_7C15);

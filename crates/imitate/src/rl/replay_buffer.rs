@@ -1,0 +1,230 @@
+//! The transition buffer of off-policy learners (SAC): a ring of `(s, a, r, s', done)` that
+//! overwrites its oldest transition once full, as SB3's `ReplayBuffer`. Storage grows with use,
+//! so a large capacity costs memory only once it is filled.
+
+use crate::nn;
+use crate::{Error, Result};
+use candle_core::Tensor;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// A ring buffer of transitions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    next_obs: Vec<f32>,
+    /// 1.0 where the episode terminated (no bootstrap); truncations are 0.0.
+    dones: Vec<f32>,
+    /// Where the next transition goes once the buffer is full.
+    pos: usize,
+}
+
+/// A sampled minibatch as tensors: `obs (b, obs_dim)`, `actions (b, act_dim)`, `rewards (b,)`,
+/// `next_obs (b, obs_dim)`, `dones (b,)`.
+pub struct Sample {
+    /// Observations.
+    pub obs: Tensor,
+    /// Actions, as stepped.
+    pub actions: Tensor,
+    /// Rewards.
+    pub rewards: Tensor,
+    /// Next observations (the final observation where the episode ended).
+    pub next_obs: Tensor,
+    /// 1 where the episode terminated.
+    pub dones: Tensor,
+}
+
+impl ReplayBuffer {
+    /// An empty buffer of `capacity` transitions.
+    pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Result<Self> {
+        if capacity == 0 {
+            return Err(Error::Config("sac.buffer_size: must be at least 1".into()));
+        }
+        Ok(Self {
+            capacity,
+            obs_dim,
+            act_dim,
+            obs: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            next_obs: Vec::new(),
+            dones: Vec::new(),
+            pos: 0,
+        })
+    }
+
+    /// Transitions held.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether it holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Adds a transition, overwriting the oldest once full.
+    pub fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], done: bool) {
+        debug_assert_eq!(obs.len(), self.obs_dim);
+        debug_assert_eq!(action.len(), self.act_dim);
+        let d = if done { 1.0 } else { 0.0 };
+        if self.len() < self.capacity {
+            self.obs.extend_from_slice(obs);
+            self.actions.extend_from_slice(action);
+            self.rewards.push(reward);
+            self.next_obs.extend_from_slice(next_obs);
+            self.dones.push(d);
+        } else {
+            let (i, od, ad) = (self.pos, self.obs_dim, self.act_dim);
+            self.obs[i * od..(i + 1) * od].copy_from_slice(obs);
+            self.actions[i * ad..(i + 1) * ad].copy_from_slice(action);
+            self.rewards[i] = reward;
+            self.next_obs[i * od..(i + 1) * od].copy_from_slice(next_obs);
+            self.dones[i] = d;
+            self.pos = (self.pos + 1) % self.capacity;
+        }
+    }
+
+    /// `batch` transitions drawn uniformly with replacement.
+    pub fn sample(&self, batch: usize, rng: &mut ChaCha8Rng) -> Result<Sample> {
+        if self.is_empty() {
+            return Err(Error::Config("sampling from an empty replay buffer".into()));
+        }
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        let mut o = Vec::with_capacity(batch * od);
+        let mut a = Vec::with_capacity(batch * ad);
+        let mut r = Vec::with_capacity(batch);
+        let mut no = Vec::with_capacity(batch * od);
+        let mut d = Vec::with_capacity(batch);
+        for _ in 0..batch {
+            let i = rng.random_range(0..self.len());
+            o.extend_from_slice(&self.obs[i * od..(i + 1) * od]);
+            a.extend_from_slice(&self.actions[i * ad..(i + 1) * ad]);
+            r.push(self.rewards[i]);
+            no.extend_from_slice(&self.next_obs[i * od..(i + 1) * od]);
+            d.push(self.dones[i]);
+        }
+        let dev = nn::device();
+        Ok(Sample {
+            obs: Tensor::from_vec(o, (batch, od), &dev)?,
+            actions: Tensor::from_vec(a, (batch, ad), &dev)?,
+            rewards: Tensor::from_vec(r, batch, &dev)?,
+            next_obs: Tensor::from_vec(no, (batch, od), &dev)?,
+            dones: Tensor::from_vec(d, batch, &dev)?,
+        })
+    }
+
+    /// The contents as tensors keyed `prefix{obs,actions,rewards,next_obs,dones}`, and the
+    /// write position, for checkpoints.
+    pub fn state_tensors(&self, prefix: &str) -> Result<(HashMap<String, Tensor>, usize)> {
+        let (n, dev) = (self.len(), nn::device());
+        let t = HashMap::from([
+            (
+                format!("{prefix}obs"),
+                Tensor::from_slice(&self.obs, (n, self.obs_dim), &dev)?,
+            ),
+            (
+                format!("{prefix}actions"),
+                Tensor::from_slice(&self.actions, (n, self.act_dim), &dev)?,
+            ),
+            (
+                format!("{prefix}rewards"),
+                Tensor::from_slice(&self.rewards, n, &dev)?,
+            ),
+            (
+                format!("{prefix}next_obs"),
+                Tensor::from_slice(&self.next_obs, (n, self.obs_dim), &dev)?,
+            ),
+            (
+                format!("{prefix}dones"),
+                Tensor::from_slice(&self.dones, n, &dev)?,
+            ),
+        ]);
+        Ok((t, self.pos))
+    }
+
+    /// Restores what [`ReplayBuffer::state_tensors`] saved, checking every shape.
+    pub fn load_state(
+        &mut self,
+        map: &HashMap<String, Tensor>,
+        prefix: &str,
+        pos: usize,
+        file: &Path,
+    ) -> Result<()> {
+        let get = |k: &str, width: usize| -> Result<Vec<f32>> {
+            let key = format!("{prefix}{k}");
+            let t = map
+                .get(&key)
+                .ok_or_else(|| Error::bad_file(file, format!("missing tensor `{key}`")))?;
+            let v = t.flatten_all()?.to_vec1::<f32>()?;
+            if width == 0 || v.len() % width != 0 {
+                return Err(Error::bad_file(
+                    file,
+                    format!("tensor `{key}` does not hold rows of {width}"),
+                ));
+            }
+            Ok(v)
+        };
+        let rewards = get("rewards", 1)?;
+        let n = rewards.len();
+        let obs = get("obs", self.obs_dim)?;
+        let actions = get("actions", self.act_dim)?;
+        let next_obs = get("next_obs", self.obs_dim)?;
+        let dones = get("dones", 1)?;
+        if obs.len() != n * self.obs_dim
+            || next_obs.len() != n * self.obs_dim
+            || actions.len() != n * self.act_dim
+            || dones.len() != n
+            || n > self.capacity
+            || (pos != 0 && pos >= n)
+        {
+            return Err(Error::bad_file(
+                file,
+                format!("replay buffer `{prefix}*` tensors disagree in length"),
+            ));
+        }
+        if obs
+            .iter()
+            .chain(&actions)
+            .chain(&rewards)
+            .chain(&next_obs)
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::bad_file(
+                file,
+                format!("replay buffer `{prefix}*` holds NaN or infinite values"),
+            ));
+        }
+        *self = Self {
+            obs,
+            actions,
+            rewards,
+            next_obs,
+            dones,
+            pos,
+            ..self.clone_empty()
+        };
+        Ok(())
+    }
+
+    fn clone_empty(&self) -> Self {
+        Self {
+            capacity: self.capacity,
+            obs_dim: self.obs_dim,
+            act_dim: self.act_dim,
+            obs: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            next_obs: Vec::new(),
+            dones: Vec::new(),
+            pos: 0,
+        }
+    }
+}

@@ -1,0 +1,533 @@
+//! Soft actor-critic (Haarnoja et al., 2018) for continuous actions, following CleanRL's
+//! `sac_continuous_action.py`: twin Q-networks with Polyak-averaged targets, a tanh-squashed
+//! Gaussian policy, automatic entropy tuning, delayed policy updates. Every hyperparameter is in
+//! [`SacConfig`]; one [`Sac::iterate`] is `steps_per_iteration` environment steps, each followed
+//! by one gradient step once `learning_starts` steps have been collected.
+//!
+//! This is how the MuJoCo experts are trained: PPO experts on Humanoid are weak.
+
+use super::replay_buffer::ReplayBuffer;
+use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
+use crate::policy::{Actor, ActorSpec};
+use crate::run::{Row, Trainer};
+use crate::{Error, Result};
+use candle_core::{Tensor, D};
+use imitate_envs::{Space, VecActions, VecEnv};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, VecDeque};
+use std::path::Path;
+
+/// SAC's hyperparameters (defaults: CleanRL's `sac_continuous_action.py`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SacConfig {
+    /// Name of the preset these values started from.
+    pub preset: String,
+    /// Replay capacity in transitions.
+    pub buffer_size: usize,
+    /// Minibatch size of every gradient step.
+    pub batch_size: usize,
+    /// Environment steps of uniformly random actions before learning starts.
+    pub learning_starts: u64,
+    /// Discount factor.
+    pub gamma: f64,
+    /// Polyak coefficient of the target networks.
+    pub tau: f64,
+    /// Adam learning rate of the policy.
+    pub policy_lr: f64,
+    /// Adam learning rate of the Q-networks (and of the entropy temperature).
+    pub q_lr: f64,
+    /// The policy is updated `policy_frequency` times every `policy_frequency` steps
+    /// (delayed updates, TD3-style).
+    pub policy_frequency: u64,
+    /// Steps between target-network updates.
+    pub target_network_frequency: u64,
+    /// Initial entropy temperature (the fixed one when `autotune` is off).
+    pub alpha: f64,
+    /// Tune the temperature so that the policy's entropy tracks `target_entropy`.
+    pub autotune: bool,
+    /// Target entropy; `None` means `-dim(A)`.
+    pub target_entropy: Option<f64>,
+    /// Hidden widths of the policy and of each Q-network.
+    pub hidden: Vec<usize>,
+    /// Environment steps per iteration (one metrics row each).
+    pub steps_per_iteration: usize,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            preset: "default".into(),
+            buffer_size: 1_000_000,
+            batch_size: 256,
+            learning_starts: 5_000,
+            gamma: 0.99,
+            tau: 0.005,
+            policy_lr: 3e-4,
+            q_lr: 1e-3,
+            policy_frequency: 2,
+            target_network_frequency: 1,
+            alpha: 0.2,
+            autotune: true,
+            target_entropy: None,
+            hidden: vec![256, 256],
+            steps_per_iteration: 1_000,
+        }
+    }
+}
+
+impl SacConfig {
+    /// Checks every value, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |f: &str, why: &str| Err(Error::Config(format!("sac.{f}: {why}")));
+        if self.buffer_size == 0 || self.batch_size == 0 || self.steps_per_iteration == 0 {
+            return bad(
+                "buffer_size/batch_size/steps_per_iteration",
+                "must be at least 1",
+            );
+        }
+        if self.policy_frequency == 0 || self.target_network_frequency == 0 {
+            return bad(
+                "policy_frequency/target_network_frequency",
+                "must be at least 1",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma", "must be in [0, 1]");
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return bad("tau", "must be in (0, 1]");
+        }
+        for (f, v) in [
+            ("policy_lr", self.policy_lr),
+            ("q_lr", self.q_lr),
+            ("alpha", self.alpha),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(f, "must be a positive number");
+            }
+        }
+        if self.target_entropy.is_some_and(|t| !t.is_finite()) {
+            return bad("target_entropy", "must be finite");
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden", "needs at least one layer, each of width >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// Twin Q-functions `Q_k(s, a) = MLP_k([s, a])`, in one parameter store.
+struct TwinQ {
+    params: ParamStore,
+    q1: Mlp,
+    q2: Mlp,
+}
+
+impl TwinQ {
+    fn new(input: usize, hidden: &[usize], rng: &mut ChaCha8Rng) -> Result<Self> {
+        let mut params = ParamStore::new();
+        let spec = MlpSpec {
+            input,
+            hidden: hidden.to_vec(),
+            output: 1,
+            activation: Activation::Relu,
+        };
+        let q1 = Mlp::new(&mut params, "q1", &spec, 1.0, rng)?;
+        let q2 = Mlp::new(&mut params, "q2", &spec, 1.0, rng)?;
+        Ok(Self { params, q1, q2 })
+    }
+
+    /// `(Q1(s, a), Q2(s, a))`, each `(batch,)`; with `frozen`, no gradients for the weights.
+    fn forward(&self, obs: &Tensor, actions: &Tensor, frozen: bool) -> Result<(Tensor, Tensor)> {
+        let x = Tensor::cat(&[obs, actions], D::Minus1)?;
+        let f = |m: &Mlp| {
+            if frozen {
+                m.forward_frozen(&x)
+            } else {
+                m.forward(&x)
+            }
+        };
+        Ok((f(&self.q1)?.squeeze(1)?, f(&self.q2)?.squeeze(1)?))
+    }
+}
+
+/// Averages over one iteration's gradient steps.
+#[derive(Debug, Clone, Default)]
+struct StepSums {
+    q_loss: f64,
+    q_value: f64,
+    actor_loss: f64,
+    alpha_loss: f64,
+    entropy: f64,
+    q_grad_norm: f64,
+    actor_grad_norm: f64,
+    q_steps: u64,
+    actor_steps: u64,
+}
+
+/// A SAC learner: networks, optimisers, replay buffer, one environment, generator, counters.
+pub struct Sac {
+    /// Hyperparameters.
+    pub config: SacConfig,
+    /// The policy (a squashed Gaussian).
+    pub actor: Actor,
+    q: TwinQ,
+    q_target: TwinQ,
+    log_alpha: ParamStore,
+    actor_opt: Adam,
+    q_opt: Adam,
+    alpha_opt: Adam,
+    target_entropy: f64,
+    /// The transitions learned from.
+    pub replay: ReplayBuffer,
+    venv: VecEnv,
+    /// The generator behind exploration, noise and sampling.
+    pub rng: ChaCha8Rng,
+    /// Environment steps taken so far.
+    pub env_steps: u64,
+    /// Gradient steps of the Q-networks so far.
+    pub updates: u64,
+    recent_returns: VecDeque<f64>,
+    recent_lengths: VecDeque<usize>,
+}
+
+const RECENT: usize = 10;
+
+impl Sac {
+    /// A learner on `env_id` (continuous actions), seeded with `seed`.
+    pub fn new(env_id: &str, config: SacConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        let mut venv = VecEnv::new(1, || imitate_envs::make(env_id))?;
+        let Space::Box { low, .. } = venv.action_space() else {
+            return Err(Error::Config(format!(
+                "SAC needs continuous actions, and {env_id} has a discrete action space; use --algo ppo"
+            )));
+        };
+        let act_dim = low.len();
+        let obs_dim = venv.obs_dim();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let spec = ActorSpec {
+            obs_dim,
+            action_space: venv.action_space().clone(),
+            hidden: config.hidden.clone(),
+            activation: Activation::Relu,
+            input_transform: false,
+            squashed: true,
+        };
+        let actor = Actor::new(spec, &mut rng)?;
+        let q = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng)?;
+        let q_target = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng)?;
+        q_target.params.copy_from(&q.params)?;
+        let mut log_alpha = ParamStore::new();
+        log_alpha.insert(
+            "log_alpha",
+            Tensor::new(&[config.alpha.ln() as f32], &nn::device())?,
+        )?;
+        let actor_opt = Adam::new(&actor.params, AdamConfig::with_lr(config.policy_lr));
+        let q_opt = Adam::new(&q.params, AdamConfig::with_lr(config.q_lr));
+        let alpha_opt = Adam::new(&log_alpha, AdamConfig::with_lr(config.q_lr));
+        let target_entropy = config.target_entropy.unwrap_or(-(act_dim as f64));
+        let replay = ReplayBuffer::new(config.buffer_size, obs_dim, act_dim)?;
+        venv.reset(rng.random());
+        Ok(Self {
+            config,
+            actor,
+            q,
+            q_target,
+            log_alpha,
+            actor_opt,
+            q_opt,
+            alpha_opt,
+            target_entropy,
+            replay,
+            venv,
+            rng,
+            env_steps: 0,
+            updates: 0,
+            recent_returns: VecDeque::new(),
+            recent_lengths: VecDeque::new(),
+        })
+    }
+
+    /// The current entropy temperature `alpha = exp(log_alpha)`.
+    pub fn alpha(&self) -> Result<f64> {
+        let (_, v) = self
+            .log_alpha
+            .vars()
+            .next()
+            .ok_or_else(|| Error::Config("SAC lacks log_alpha".into()))?;
+        Ok((v.as_tensor().flatten_all()?.to_vec1::<f32>()?[0] as f64).exp())
+    }
+
+    fn log_alpha_tensor(&self) -> Result<Tensor> {
+        let (_, v) = self
+            .log_alpha
+            .vars()
+            .next()
+            .ok_or_else(|| Error::Config("SAC lacks log_alpha".into()))?;
+        Ok(v.as_tensor().clone())
+    }
+
+    /// Standard normal noise `(batch, dim)` from the learner's generator.
+    fn noise(&mut self, batch: usize) -> Result<Tensor> {
+        let dim = self.actor.spec.action_width();
+        let v: Vec<f32> = (0..batch * dim)
+            .map(|_| self.rng.sample::<f32, _>(rand_distr::StandardNormal))
+            .collect();
+        Ok(Tensor::from_vec(v, (batch, dim), &nn::device())?)
+    }
+
+    /// One environment step: uniform random actions before `learning_starts`, the policy's
+    /// samples after; the transition goes into the replay buffer (truncations bootstrap).
+    fn env_step(&mut self) -> Result<()> {
+        let obs = self.venv.obs().to_vec();
+        let action = if self.env_steps < self.config.learning_starts {
+            let Space::Box { low, high } = self.venv.action_space() else {
+                unreachable!("checked in Sac::new")
+            };
+            let (low, high) = (low.clone(), high.clone());
+            low.iter()
+                .zip(&high)
+                .map(|(&l, &h)| l + (h - l) * self.rng.random::<f32>())
+                .collect::<Vec<f32>>()
+        } else {
+            self.actor.act(&obs, Some(&mut self.rng))?.0
+        };
+        self.venv.step(VecActions::Continuous(&action))?;
+        let done = self.venv.terminated()[0] || self.venv.truncated()[0];
+        let next = if done {
+            self.venv.final_obs(0).to_vec()
+        } else {
+            self.venv.obs().to_vec()
+        };
+        let reward = self.venv.rewards()[0] as f32;
+        if !reward.is_finite() || next.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite(format!(
+                "{} transition at step {}",
+                self.venv.id(),
+                self.env_steps
+            )));
+        }
+        self.replay
+            .push(&obs, &action, reward, &next, self.venv.terminated()[0]);
+        for ep in self.venv.finished() {
+            self.recent_returns.push_back(ep.ret);
+            self.recent_lengths.push_back(ep.len);
+            if self.recent_returns.len() > RECENT {
+                self.recent_returns.pop_front();
+                self.recent_lengths.pop_front();
+            }
+        }
+        self.env_steps += 1;
+        Ok(())
+    }
+
+    /// One gradient step of the Q-networks, the delayed policy and temperature steps, and the
+    /// target update.
+    fn learn(&mut self, sums: &mut StepSums) -> Result<()> {
+        let cfg = self.config.clone();
+        let b = self.replay.sample(cfg.batch_size, &mut self.rng)?;
+        let alpha = self.alpha()?;
+        // y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s')), a' ~ pi(.|s')
+        let noise = self.noise(cfg.batch_size)?;
+        let (next_a, next_logp) = self.actor.rsample(&b.next_obs, &noise)?;
+        let (t1, t2) = self.q_target.forward(&b.next_obs, &next_a.detach(), true)?;
+        let soft = (t1.minimum(&t2)? - (next_logp.detach() * alpha)?)?;
+        let not_done = (1.0 - &b.dones)?;
+        let y = (&b.rewards + ((soft * not_done)? * cfg.gamma)?)?.detach();
+        let (q1, q2) = self.q.forward(&b.obs, &b.actions, false)?;
+        let q_loss = ((&q1 - &y)?.sqr()?.mean_all()? + (&q2 - &y)?.sqr()?.mean_all()?)?;
+        let ql = q_loss.to_scalar::<f32>()? as f64;
+        if !ql.is_finite() {
+            return Err(Error::NonFinite(format!(
+                "SAC Q loss at gradient step {}",
+                self.updates
+            )));
+        }
+        let st = self.q_opt.step(&q_loss.backward()?)?;
+        sums.q_loss += ql;
+        sums.q_value += q1.mean_all()?.to_scalar::<f32>()? as f64;
+        sums.q_grad_norm += st.grad_norm;
+        sums.q_steps += 1;
+        self.updates += 1;
+
+        if self.updates % cfg.policy_frequency == 0 {
+            for _ in 0..cfg.policy_frequency {
+                let alpha = self.alpha()?;
+                let noise = self.noise(cfg.batch_size)?;
+                let (pi, logp) = self.actor.rsample(&b.obs, &noise)?;
+                let (q1, q2) = self.q.forward(&b.obs, &pi, true)?;
+                let actor_loss = ((&logp * alpha)? - q1.minimum(&q2)?)?.mean_all()?;
+                let al = actor_loss.to_scalar::<f32>()? as f64;
+                if !al.is_finite() {
+                    return Err(Error::NonFinite(format!(
+                        "SAC policy loss at gradient step {}",
+                        self.updates
+                    )));
+                }
+                let st = self.actor_opt.step(&actor_loss.backward()?)?;
+                sums.actor_loss += al;
+                sums.actor_grad_norm += st.grad_norm;
+                sums.actor_steps += 1;
+                let logp = logp.detach();
+                sums.entropy -= logp.mean_all()?.to_scalar::<f32>()? as f64;
+                if cfg.autotune {
+                    // J(alpha) = E[-alpha (log pi(a|s) + target_entropy)] (Haarnoja et al.
+                    // 2018b, Eq. 18), on the policy step's sample (as SB3; CleanRL draws anew).
+                    let la = self.log_alpha_tensor()?;
+                    let alpha_loss = (la
+                        .exp()?
+                        .broadcast_mul(&(&logp + self.target_entropy)?)?
+                        .mean_all()?
+                        .neg())?;
+                    sums.alpha_loss += alpha_loss.to_scalar::<f32>()? as f64;
+                    self.alpha_opt.step(&alpha_loss.backward()?)?;
+                }
+            }
+        }
+        if self.updates % cfg.target_network_frequency == 0 {
+            self.q_target.params.polyak_from(&self.q.params, cfg.tau)?;
+        }
+        Ok(())
+    }
+
+    /// Mean return over the most recent finished episodes, if any finished.
+    pub fn recent_return(&self) -> Option<f64> {
+        let v: Vec<f64> = self.recent_returns.iter().copied().collect();
+        (!v.is_empty()).then(|| crate::stats::mean(&v))
+    }
+
+    /// Everything needed to resume exactly: weights of all networks, optimiser moments and the
+    /// replay buffer as tensors; counters, generator and environment state as JSON.
+    pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        let mut t = self.actor.params.tensors("actor/");
+        t.extend(self.q.params.tensors("q/"));
+        t.extend(self.q_target.params.tensors("q_target/"));
+        t.extend(self.log_alpha.tensors("alpha/"));
+        t.extend(self.actor_opt.state_tensors("actor_opt/")?);
+        t.extend(self.q_opt.state_tensors("q_opt/")?);
+        t.extend(self.alpha_opt.state_tensors("alpha_opt/")?);
+        let (rt, pos) = self.replay.state_tensors("replay/")?;
+        t.extend(rt);
+        let state = serde_json::json!({
+            "env_steps": self.env_steps,
+            "updates": self.updates,
+            "actor_opt_t": self.actor_opt.steps(),
+            "q_opt_t": self.q_opt.steps(),
+            "alpha_opt_t": self.alpha_opt.steps(),
+            "replay_pos": pos,
+            "rng": self.rng,
+            "venv": self.venv.save_state(),
+            "recent_returns": self.recent_returns,
+            "recent_lengths": self.recent_lengths,
+        });
+        Ok((t, state))
+    }
+
+    /// Restores what [`Sac::checkpoint`] produced; `file` names the source in errors.
+    pub fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()> {
+        let field = |k: &str| {
+            state
+                .get(k)
+                .cloned()
+                .ok_or_else(|| Error::bad_file(file, format!("checkpoint lacks `{k}`")))
+        };
+        let u = |k: &str| -> Result<u64> {
+            field(k)?.as_u64().ok_or_else(|| {
+                Error::bad_file(file, format!("checkpoint field `{k}` is not an integer"))
+            })
+        };
+        let bad = |k: &str, e: serde_json::Error| {
+            Error::bad_file(file, format!("checkpoint field `{k}`: {e}"))
+        };
+        self.actor.params.load(tensors, "actor/", file)?;
+        self.q.params.load(tensors, "q/", file)?;
+        self.q_target.params.load(tensors, "q_target/", file)?;
+        self.log_alpha.load(tensors, "alpha/", file)?;
+        self.actor_opt
+            .load_state(tensors, "actor_opt/", u("actor_opt_t")?, file)?;
+        self.q_opt
+            .load_state(tensors, "q_opt/", u("q_opt_t")?, file)?;
+        self.alpha_opt
+            .load_state(tensors, "alpha_opt/", u("alpha_opt_t")?, file)?;
+        self.replay
+            .load_state(tensors, "replay/", u("replay_pos")? as usize, file)?;
+        self.env_steps = u("env_steps")?;
+        self.updates = u("updates")?;
+        self.rng = serde_json::from_value(field("rng")?).map_err(|e| bad("rng", e))?;
+        self.recent_returns = serde_json::from_value(field("recent_returns")?)
+            .map_err(|e| bad("recent_returns", e))?;
+        self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
+            .map_err(|e| bad("recent_lengths", e))?;
+        let fallback = self.env_steps.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let exact = self
+            .venv
+            .load_state(&field("venv")?, fallback)
+            .map_err(|e| Error::bad_file(file, format!("checkpoint field `venv`: {e}")))?;
+        if !exact {
+            tracing::warn!(
+                "{}: {} cannot snapshot its state; its episode was restarted on resume, so this run \
+                 will not match an uninterrupted one exactly",
+                file.display(),
+                self.venv.id()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// SAC on the environment's reward: how the MuJoCo experts are trained.
+impl Trainer for Sac {
+    fn iterate(&mut self) -> Result<Row> {
+        let mut sums = StepSums::default();
+        for _ in 0..self.config.steps_per_iteration {
+            self.env_step()?;
+            if self.env_steps > self.config.learning_starts {
+                self.learn(&mut sums)?;
+            }
+        }
+        let mut row = Row::default();
+        row.push_opt("ep_return_mean", self.recent_return());
+        let lens: Vec<f64> = self.recent_lengths.iter().map(|&l| l as f64).collect();
+        row.push_opt(
+            "ep_length_mean",
+            (!lens.is_empty()).then(|| crate::stats::mean(&lens)),
+        );
+        let per = |s: f64, n: u64| if n == 0 { f64::NAN } else { s / n as f64 };
+        row.push("q_loss", per(sums.q_loss, sums.q_steps));
+        row.push("q_value", per(sums.q_value, sums.q_steps));
+        row.push("actor_loss", per(sums.actor_loss, sums.actor_steps));
+        row.push("alpha_loss", per(sums.alpha_loss, sums.actor_steps));
+        row.push("entropy", per(sums.entropy, sums.actor_steps));
+        row.push("alpha", self.alpha()?);
+        row.push("grad_norm_q", per(sums.q_grad_norm, sums.q_steps));
+        row.push(
+            "grad_norm_actor",
+            per(sums.actor_grad_norm, sums.actor_steps),
+        );
+        row.push("gradient_steps", self.updates as f64);
+        Ok(row)
+    }
+    fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        Sac::checkpoint(self)
+    }
+    fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()> {
+        Sac::restore(self, tensors, state, file)
+    }
+}

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The main job on a fresh machine: check the toolchain, build `imitate` (release), and run the
-# CartPole pipeline (PPO expert -> 50 demonstrations -> BC -> GAIL -> evaluation -> plot).
+# The main job on a fresh machine: check the toolchain, install MuJoCo, build `imitate`
+# (release, every environment), and run the CartPole pipeline (PPO expert -> 50 demonstrations -> BC -> GAIL -> evaluation -> plot).
 # Usage: scripts/quickstart.sh [OUT_DIR]   (default runs/cartpole; an existing result is replaced)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +25,10 @@ if ! command -v cmake >/dev/null 2>&1 || ! command -v c++ >/dev/null 2>&1; then
   exit 1
 fi
 
-echo "== building imitate (release)"
-cargo build --release --locked -p imitate-cli
+echo "== MuJoCo 3.17.0 and the Gymnasium 1.4.0 model files, for HalfCheetah-v5 and Humanoid-v5"
+scripts/setup_mujoco.sh
+eval "$(scripts/setup_mujoco.sh --print-env)"
+echo "== building imitate (release, with MuJoCo)"
+cargo build --release --locked -p imitate-cli --features mujoco
 echo "== running the CartPole pipeline into $out"
 ./target/release/imitate pipeline --out "$out" --force

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it: formatting, lints, then every test (optimised, since the
-# learning tests train real policies). Sets up a Python with numpy (in .venv) for the test that
-# checks numpy reads the demonstrations.
+# learning tests train real policies), with MuJoCo (HalfCheetah-v5, Humanoid-v5) set up by
+# scripts/setup_mujoco.sh. Sets up a Python with numpy (in .venv) for the test that checks numpy
+# reads the demonstrations.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -27,18 +28,16 @@ if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy" 2>/dev/null
 fi
 export IMITATE_PYTHON="$PWD/.venv/bin/python"
 
+echo "== MuJoCo 3.17.0 and the Gymnasium 1.4.0 model files (scripts/setup_mujoco.sh)"
+scripts/setup_mujoco.sh
+eval "$(scripts/setup_mujoco.sh --print-env)"
+
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
-echo "== cargo clippy"
+echo "== cargo clippy (default features, then with mujoco)"
 cargo clippy --locked --workspace --all-targets -- -D warnings
-echo "== cargo test"
-cargo test --locked --workspace
-
-# MuJoCo (HalfCheetah-v5, Humanoid-v5) is an opt-in feature while its experts are pending:
-# tested here when scripts/setup_mujoco.sh has been run (or IMITATE_MUJOCO=1 asks for it).
-if [ -x .venv-mujoco/bin/python ] || [ -n "${IMITATE_MUJOCO:-}" ]; then
-  echo "== MuJoCo environments (--features mujoco)"
-  eval "$(scripts/setup_mujoco.sh --print-env)"
-  cargo clippy --locked -p imitate-envs --all-targets --features mujoco -- -D warnings
-  cargo test --locked -p imitate-envs --features mujoco
-fi
+cargo clippy --locked --workspace --all-targets --features mujoco -- -D warnings
+echo "== cargo test (with mujoco)"
+cargo test --locked --workspace --features mujoco
+echo "== cargo test -p imitate-envs (without mujoco: its absence is a clear error)"
+cargo test --locked -p imitate-envs --lib

@@ -28,6 +28,9 @@ pub enum Item {
     NormStats,
     /// LunarLander-v3: raw stepping (discrete and continuous), PPO and GAIL training.
     Lunar,
+    /// HalfCheetah-v5 and Humanoid-v5 (needs the `mujoco` feature): raw stepping, PPO, GAIL,
+    /// GAIL-norm and SAC training, and GAIL's throughput as a fraction of raw stepping.
+    Mujoco,
 }
 
 /// Options of `imitate bench`.
@@ -118,6 +121,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .context("--demos is required with --item gail/gail-to-score")
     };
     match item {
+        Item::Mujoco => mujoco(a.seed)?,
         Item::Lunar => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
             for id in ["LunarLander-v3", "LunarLanderContinuous-v3"] {
@@ -303,6 +307,112 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 None => println!("GAIL CartPole-v1 did not reach 0.95 normalised within {budget} steps"),
             }
         }
+    }
+    Ok(())
+}
+
+/// Seconds `trainer` takes to run until it has taken `steps` more environment steps, and how many
+/// it took.
+fn time_until(trainer: &mut dyn Trainer, steps: u64) -> Result<(u64, f64)> {
+    let (start, t) = (trainer.env_steps(), Instant::now());
+    while trainer.env_steps() < start + steps {
+        trainer.iterate()?;
+    }
+    Ok((trainer.env_steps() - start, t.elapsed().as_secs_f64()))
+}
+
+/// The `mujoco` item. GAIL learns from 20 demonstrations of a short PPO run (throughput does
+/// not depend on their quality), with the learner settings `imitate reproduce` uses.
+fn mujoco(seed: u64) -> Result<()> {
+    use imitate::rl::{Sac, SacConfig};
+    for (id, raw_steps, steps) in [
+        ("HalfCheetah-v5", 200_000u64, 50_000u64),
+        ("Humanoid-v5", 50_000, 20_000),
+    ] {
+        let mut env = imitate_envs::make(id)?;
+        let dim = env.action_space().flat_dim();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        env.reset(Some(seed));
+        let mut act = vec![0.0f32; dim];
+        let t = Instant::now();
+        for _ in 0..raw_steps {
+            act.iter_mut()
+                .for_each(|x| *x = rng.random_range(-0.4..=0.4f32));
+            let s = env.step(Action::Continuous(&act))?;
+            if s.terminated || s.truncated {
+                env.reset(None);
+            }
+        }
+        let raw_secs = t.elapsed().as_secs_f64();
+        report(
+            &format!("raw {id} (1 env)"),
+            raw_steps,
+            raw_secs,
+            "random actions",
+        );
+        let raw_rate = raw_steps as f64 / raw_secs;
+
+        let mut ppo = Ppo::new(id, PpoConfig::mujoco(), seed, steps)?;
+        let (n, secs) = time_until(&mut ppo, steps)?;
+        report(&format!("PPO {id} (mujoco)"), n, secs, "");
+
+        let tmp = tempfile::tempdir()?;
+        let mut cfg = ExpertConfig::ppo(id, seed, 4096, PpoConfig::mujoco());
+        cfg.eval_episodes = 1;
+        pipeline::train_expert(
+            cfg,
+            &tmp.path().join("policy"),
+            OutputMode::default(),
+            &mut |_| {},
+        )?;
+        let demos_path = tmp.path().join("demos.npz");
+        pipeline::record_demos(
+            &tmp.path().join("policy"),
+            20,
+            seed,
+            false,
+            &demos_path,
+            true,
+        )?;
+        let demos = pipeline::load_demos_for(&demos_path, id)?;
+        let learner = PpoConfig {
+            normalize_obs: false,
+            ..PpoConfig::mujoco()
+        };
+        for (name, g) in [
+            ("GAIL", GailConfig::default()),
+            ("GAIL-norm", GailConfig::gail_norm()),
+        ] {
+            let cfg = GailConfig {
+                ppo: learner.clone(),
+                ..g
+            };
+            let mut gail = Gail::new(id, &demos, cfg, seed, steps)?;
+            let (n, secs) = time_until(&mut gail, steps)?;
+            report(
+                &format!("{name} {id} (mujoco)"),
+                n,
+                secs,
+                &format!("{:.2} x raw stepping", n as f64 / secs / raw_rate),
+            );
+        }
+
+        // SAC: the gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks.
+        let sac_steps = if id == "Humanoid-v5" { 1_000 } else { 3_000 };
+        let cfg = SacConfig {
+            learning_starts: 1_000,
+            steps_per_iteration: 1_000,
+            ..SacConfig::default()
+        };
+        let mut sac = Sac::new(id, cfg, seed)?;
+        sac.iterate()?;
+        let (n, secs) = time_until(&mut sac, sac_steps)?;
+        report(
+            &format!("SAC {id} (default)"),
+            n,
+            secs,
+            "one gradient step per env step, batch 256",
+        );
     }
     Ok(())
 }

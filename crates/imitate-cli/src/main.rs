@@ -102,6 +102,8 @@ enum Preset {
     Paper,
     /// RL-Baselines3-Zoo's LunarLander settings (16 envs x 1024 steps, gamma 0.999, ...).
     Lunar,
+    /// CleanRL's MuJoCo settings (1 env x 2048 steps, 10 epochs, observation normalization).
+    Mujoco,
 }
 
 impl Preset {
@@ -110,6 +112,7 @@ impl Preset {
             Preset::Default => PpoConfig::default(),
             Preset::Paper => PpoConfig::paper(),
             Preset::Lunar => PpoConfig::lunar(),
+            Preset::Mujoco => PpoConfig::mujoco(),
         }
     }
 }

@@ -32,20 +32,35 @@ fn reproduce(out: &Path) -> (String, String) {
     (so, se)
 }
 
+/// MuJoCo tasks that run here: built with the feature and with a committed expert.
+fn mujoco_tasks() -> Vec<&'static str> {
+    ["HalfCheetah-v5", "Humanoid-v5"]
+        .into_iter()
+        .filter(|t| {
+            cfg!(feature = "mujoco") && root().join("experts").join(t).join("policy.json").exists()
+        })
+        .collect()
+}
+
 #[test]
 fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("results");
     let (_, err) = reproduce(&out);
-    // CartPole: bc, gail, gail-1, gail-2, gail-norm; LunarLander: gail, gail-norm; 2 seeds.
-    assert!(err.contains("0 runs already finished, 14 to run"), "{err}");
+    // CartPole: bc, gail, gail-1, gail-2, gail-norm; LunarLander: gail, gail-norm; each MuJoCo
+    // task with an expert: the five of CartPole; 2 seeds.
+    let total = 14 + 10 * mujoco_tasks().len();
+    assert!(
+        err.contains(&format!("0 runs already finished, {total} to run")),
+        "{err}"
+    );
     let csv = std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv");
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(
         rows[0],
         "task,method,seed,budget,env_steps,eval_return,normalized_score,wall_seconds,commit"
     );
-    assert_eq!(rows.len(), 15, "{csv}");
+    assert_eq!(rows.len(), total + 1, "{csv}");
     for (task, method) in [
         ("CartPole-v1", "bc"),
         ("CartPole-v1", "gail-norm"),
@@ -57,6 +72,15 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
                 rows.iter()
                     .any(|r| r.starts_with(&format!("{task},{method},{seed},quick,"))),
                 "{task} {method} {seed}"
+            );
+        }
+    }
+    for task in mujoco_tasks() {
+        for method in ["bc", "gail", "gail-1", "gail-2", "gail-norm"] {
+            assert!(
+                rows.iter()
+                    .any(|r| r.starts_with(&format!("{task},{method},1,quick,"))),
+                "{task} {method}"
             );
         }
     }
@@ -99,7 +123,10 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         .and_then(|m| m.modified())
         .expect("mtime");
     let (_, err) = reproduce(&out);
-    assert!(err.contains("14 runs already finished, 0 to run"), "{err}");
+    assert!(
+        err.contains(&format!("{total} runs already finished, 0 to run")),
+        "{err}"
+    );
     assert_eq!(
         std::fs::metadata(&metrics)
             .and_then(|m| m.modified())
@@ -110,7 +137,10 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     // A half-finished directory: only the unfinished run is redone.
     std::fs::remove_file(out.join("runs/CartPole-v1/gail-1/quick-seed1/policy.json")).expect("rm");
     let (_, err) = reproduce(&out);
-    assert!(err.contains("13 runs already finished, 1 to run"), "{err}");
+    assert!(
+        err.contains(&format!("{} runs already finished, 1 to run", total - 1)),
+        "{err}"
+    );
     assert!(out
         .join("runs/CartPole-v1/gail-1/quick-seed1/policy.json")
         .exists());

@@ -105,7 +105,10 @@ impl Method {
         .find(|m| m.name() == s)
     }
 
-    fn gail(self, ppo: PpoConfig) -> Option<GailConfig> {
+    fn gail(self, mut ppo: PpoConfig) -> Option<GailConfig> {
+        // Every learner sees raw observations, as the paper's GAIL: normalization is the
+        // method under test (GAIL-2, GAIL-norm), not part of the baseline.
+        ppo.normalize_obs = false;
         let attention = GailConfig {
             disc: DiscKind::Attention,
             history: DEFAULT_HISTORY,

@@ -144,14 +144,42 @@ impl PpoConfig {
         }
     }
 
-    /// A preset by name: `default`, `paper` or `lunar`.
+    /// CleanRL's `ppo_continuous_action.py` MuJoCo settings: one environment, 2048 steps per
+    /// rollout, 10 epochs of minibatches of 64, gamma 0.99, lambda 0.95, lr 3e-4 annealed, two
+    /// tanh layers of 64, running observation normalization (CleanRL also normalises rewards;
+    /// this preset does not).
+    pub fn mujoco() -> Self {
+        Self {
+            preset: "mujoco".into(),
+            n_envs: 1,
+            n_steps: 2048,
+            n_epochs: 10,
+            minibatch_size: 64,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip_range: 0.2,
+            ent_coef: 0.0,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            adam_eps: 1e-5,
+            anneal_lr: true,
+            max_grad_norm: Some(0.5),
+            normalize_advantage: true,
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+            normalize_obs: true,
+        }
+    }
+
+    /// A preset by name: `default`, `paper`, `lunar` or `mujoco`.
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "default" => Ok(Self::default()),
             "paper" => Ok(Self::paper()),
             "lunar" => Ok(Self::lunar()),
+            "mujoco" => Ok(Self::mujoco()),
             other => Err(Error::Config(format!(
-                "unknown PPO preset `{other}`; known: default, paper, lunar"
+                "unknown PPO preset `{other}`; known: default, paper, lunar, mujoco"
             ))),
         }
     }

@@ -131,7 +131,7 @@ struct OutputArgs {
     #[arg(long, conflicts_with = "resume")]
     force: bool,
     /// Continue the run in DIR (default: --out) from its last checkpoint, with its saved
-    /// configuration (a larger --steps extends an expert's budget).
+    /// configuration (an expert's --steps, if given, becomes its budget).
     #[arg(long, value_name = "DIR", num_args = 0..=1)]
     resume: Option<Option<PathBuf>>,
     /// Iterations between checkpoints.
@@ -150,9 +150,10 @@ struct ExpertArgs {
     /// Output directory (policy, config, metrics, checkpoint).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Environment-step budget.
-    #[arg(long, default_value_t = 150_000)]
-    steps: u64,
+    /// Environment-step budget [default: 150000]. With --resume it replaces the saved budget
+    /// (larger: train on; smaller than what is done: stop there); without, the saved one holds.
+    #[arg(long)]
+    steps: Option<u64>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -456,17 +457,23 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Expert(a) => {
             let dir = out_dir(&a.out, &a.output)?;
+            // On resume, 0 keeps the saved budget.
+            let steps = match (a.steps, a.output.resume.is_some()) {
+                (Some(n), _) => n,
+                (None, true) => 0,
+                (None, false) => 150_000,
+            };
             let mut config = match a.algo {
                 ExpertAlgo::Ppo => {
                     let mut ppo = a.preset.ppo();
                     ppo.normalize_obs |= a.normalize_obs;
-                    ExpertConfig::ppo(&a.env, a.seed, a.steps, ppo)
+                    ExpertConfig::ppo(&a.env, a.seed, steps, ppo)
                 }
                 ExpertAlgo::Sac => {
                     if a.normalize_obs {
                         bail!("--normalize-obs is a PPO option; SAC learns from raw observations");
                     }
-                    ExpertConfig::sac(&a.env, a.seed, a.steps, SacConfig::default())
+                    ExpertConfig::sac(&a.env, a.seed, steps, SacConfig::default())
                 }
             };
             config.eval_episodes = a.eval_episodes;

@@ -420,3 +420,49 @@ print("ok", n)
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn expert_resume_dir_continues_a_run_to_a_larger_budget() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let dir = tmp.path().join("expert").display().to_string();
+    let common = ["--eval-episodes", "2", "--checkpoint-every", "2"];
+    let mut first = vec!["expert", "--out", &dir, "--steps", "2048"];
+    first.extend(common);
+    ok(&imitate(&first, &cache));
+    let mut more = vec!["expert", "--resume", &dir, "--steps", "4096"];
+    more.extend(common);
+    ok(&imitate(&more, &cache));
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("expert/policy.json")).expect("policy.json"),
+    )
+    .expect("json");
+    assert_eq!(meta["env_steps"], 4096);
+    let rows = std::fs::read_to_string(tmp.path().join("expert/metrics.csv")).expect("metrics");
+    assert_eq!(
+        rows.lines().count(),
+        1 + 4096 / 256,
+        "no iteration lost or repeated"
+    );
+
+    let err = fails(&imitate(&["expert", "--steps", "10"], &cache));
+    assert!(err.contains("--out"), "{err}");
+    let other = tmp.path().join("other").display().to_string();
+    let err = fails(&imitate(
+        &["expert", "--out", &other, "--resume", &dir],
+        &cache,
+    ));
+    assert!(err.contains("different directories"), "{err}");
+    let err = fails(&imitate(&["expert", "--resume", &other], &cache));
+    assert!(err.contains("no checkpoint"), "{err}");
+    // SAC needs continuous actions and says what to use instead.
+    let err = fails(&imitate(
+        &["expert", "--algo", "sac", "--out", &other, "--steps", "10"],
+        &cache,
+    ));
+    assert!(err.contains("--algo ppo"), "{err}");
+    assert!(
+        !tmp.path().join("other").exists(),
+        "a refused run leaves nothing behind"
+    );
+}

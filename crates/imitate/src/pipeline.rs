@@ -122,18 +122,28 @@ fn env_steps_tick(on_tick: OnTick<'_>) -> impl FnMut(&run::Progress<'_>) + '_ {
 }
 
 /// Trains an expert (PPO or SAC) on the environment's reward and saves it (with its
-/// evaluation) in `out`.
+/// evaluation) in `out`. With `mode.resume`, the run in `out` continues with its saved
+/// configuration; `config.total_steps`, unless 0, becomes its budget (SAC's training does not
+/// depend on the budget, so a run resumed to `N` steps equals one run straight to `N`; PPO's
+/// learning-rate annealing follows the new budget from then on).
 pub fn train_expert(
     config: ExpertConfig,
     out: &Path,
     mode: OutputMode,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
-    let run = RunDir::open(out, mode.force, mode.resume)?;
-    // Resuming keeps the saved configuration; a larger budget extends it.
-    let config = if mode.resume {
+    // Resuming keeps the saved configuration; a non-zero budget replaces the saved one (more
+    // trains on; no more than is done ends the run at its checkpoint, policy and evaluation).
+    let resumed = if mode.resume {
+        Some(RunDir::open(out, false, true)?)
+    } else {
+        None
+    };
+    let config = if let Some(run) = &resumed {
         let mut saved: ExpertConfig = run.read_config()?;
-        saved.total_steps = saved.total_steps.max(config.total_steps);
+        if config.total_steps > 0 {
+            saved.total_steps = config.total_steps;
+        }
         saved
     } else {
         config
@@ -144,40 +154,48 @@ pub fn train_expert(
         _ => {
             return Err(Error::Config(format!(
                 "{}: an expert configuration names exactly one learner, `ppo` or `sac`",
-                run.path().join(run::CONFIG).display()
+                out.join(run::CONFIG).display()
             )))
         }
     };
-    run.write_config(&config)?;
-    let mut tick = env_steps_tick(on_tick);
-    let (actor, env_steps, wall) = if let Some(ppo_cfg) = &config.ppo {
-        let mut ppo = Ppo::new(
+    // The learner first: a configuration it refuses leaves no run directory behind.
+    enum Learner {
+        Ppo(Box<Ppo>),
+        Sac(Box<Sac>),
+    }
+    let mut learner = match (&config.ppo, &config.sac) {
+        (Some(p), _) => Learner::Ppo(Box::new(Ppo::new(
             &config.env_id,
-            ppo_cfg.clone(),
+            p.clone(),
             config.seed,
             config.total_steps,
-        )?;
-        let (_, wall) = run::train(
-            &mut ppo,
-            &run,
-            config.total_steps,
-            config.checkpoint_every,
-            mode.resume,
-            &mut tick,
-        )?;
-        (ppo.actor, ppo.env_steps, wall)
-    } else {
-        let sac_cfg = config.sac.clone().unwrap_or_default();
-        let mut sac = Sac::new(&config.env_id, sac_cfg, config.seed)?;
-        let (_, wall) = run::train(
-            &mut sac,
-            &run,
-            config.total_steps,
-            config.checkpoint_every,
-            mode.resume,
-            &mut tick,
-        )?;
-        (sac.actor, sac.env_steps, wall)
+        )?)),
+        (None, s) => Learner::Sac(Box::new(Sac::new(
+            &config.env_id,
+            s.clone().unwrap_or_default(),
+            config.seed,
+        )?)),
+    };
+    let run = match resumed {
+        Some(run) => run,
+        None => RunDir::open(out, mode.force, false)?,
+    };
+    run.write_config(&config)?;
+    let trainer: &mut dyn Trainer = match &mut learner {
+        Learner::Ppo(p) => p.as_mut(),
+        Learner::Sac(s) => s.as_mut(),
+    };
+    let (_, wall) = run::train(
+        trainer,
+        &run,
+        config.total_steps,
+        config.checkpoint_every,
+        mode.resume,
+        &mut env_steps_tick(on_tick),
+    )?;
+    let (actor, env_steps) = match learner {
+        Learner::Ppo(p) => (p.actor, p.env_steps),
+        Learner::Sac(s) => (s.actor, s.env_steps),
     };
     let summary = eval::evaluate(
         &actor,

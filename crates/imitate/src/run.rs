@@ -53,6 +53,42 @@ pub trait Trainer {
     ) -> Result<()>;
 }
 
+/// Reads the fields of a checkpoint's JSON state, naming the file and field in every error.
+pub struct StateReader<'a> {
+    state: &'a serde_json::Value,
+    file: &'a Path,
+}
+
+impl<'a> StateReader<'a> {
+    /// A reader of `state`, which came from `file`.
+    pub fn new(state: &'a serde_json::Value, file: &'a Path) -> Self {
+        Self { state, file }
+    }
+
+    /// Field `k`, which must be present.
+    pub fn field(&self, k: &str) -> Result<&'a serde_json::Value> {
+        self.state
+            .get(k)
+            .ok_or_else(|| Error::bad_file(self.file, format!("checkpoint lacks `{k}`")))
+    }
+
+    /// Field `k` as an unsigned integer.
+    pub fn u64(&self, k: &str) -> Result<u64> {
+        self.field(k)?.as_u64().ok_or_else(|| {
+            Error::bad_file(
+                self.file,
+                format!("checkpoint field `{k}` is not an integer"),
+            )
+        })
+    }
+
+    /// Field `k` deserialised.
+    pub fn parse<T: serde::de::DeserializeOwned>(&self, k: &str) -> Result<T> {
+        T::deserialize(self.field(k)?)
+            .map_err(|e| Error::bad_file(self.file, format!("checkpoint field `{k}`: {e}")))
+    }
+}
+
 /// A run directory.
 pub struct RunDir {
     path: PathBuf,

@@ -9,7 +9,7 @@ use super::{gae, Rollout};
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
-use crate::run::{Row, Trainer};
+use crate::run::{Row, StateReader, Trainer};
 use crate::{Error, Result};
 use candle_core::Tensor;
 use imitate_envs::VecEnv;
@@ -555,37 +555,20 @@ impl Ppo {
         state: &serde_json::Value,
         file: &std::path::Path,
     ) -> Result<()> {
-        let field = |k: &str| {
-            state
-                .get(k)
-                .cloned()
-                .ok_or_else(|| Error::bad_file(file, format!("checkpoint lacks `{k}`")))
-        };
-        let parse = |k: &str| -> Result<serde_json::Value> { field(k) };
-        let u = |k: &str| -> Result<u64> {
-            parse(k)?.as_u64().ok_or_else(|| {
-                Error::bad_file(file, format!("checkpoint field `{k}` is not an integer"))
-            })
-        };
+        let st = StateReader::new(state, file);
         self.actor.params.load(tensors, "actor/", file)?;
         self.critic.params.load(tensors, "critic/", file)?;
         self.actor_opt
-            .load_state(tensors, "actor_opt/", u("actor_opt_t")?, file)?;
+            .load_state(tensors, "actor_opt/", st.u64("actor_opt_t")?, file)?;
         self.critic_opt
-            .load_state(tensors, "critic_opt/", u("critic_opt_t")?, file)?;
-        self.env_steps = u("env_steps")?;
-        self.iteration = u("iteration")?;
-        let bad = |k: &str, e: serde_json::Error| {
-            Error::bad_file(file, format!("checkpoint field `{k}`: {e}"))
-        };
-        self.rng = serde_json::from_value(field("rng")?).map_err(|e| bad("rng", e))?;
-        self.recent_returns = serde_json::from_value(field("recent_returns")?)
-            .map_err(|e| bad("recent_returns", e))?;
-        self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
-            .map_err(|e| bad("recent_lengths", e))?;
+            .load_state(tensors, "critic_opt/", st.u64("critic_opt_t")?, file)?;
+        self.env_steps = st.u64("env_steps")?;
+        self.iteration = st.u64("iteration")?;
+        self.rng = st.parse("rng")?;
+        self.recent_returns = st.parse("recent_returns")?;
+        self.recent_lengths = st.parse("recent_lengths")?;
         if self.obs_rms.is_some() {
-            let rms: RunningMeanStd =
-                serde_json::from_value(field("obs_rms")?).map_err(|e| bad("obs_rms", e))?;
+            let rms: RunningMeanStd = st.parse("obs_rms")?;
             if rms.mean.len() != self.venv.obs_dim() || rms.var.len() != self.venv.obs_dim() {
                 return Err(Error::bad_file(
                     file,
@@ -595,22 +578,7 @@ impl Ppo {
             self.obs_rms = Some(rms);
             self.apply_obs_rms()?;
         }
-        // Seeds for environments that cannot be restored; drawn without touching the restored
-        // generator, so exact restorations stay exact.
-        let fallback = self.env_steps.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let exact = self
-            .venv
-            .load_state(&field("venv")?, fallback)
-            .map_err(|e| Error::bad_file(file, format!("checkpoint field `venv`: {e}")))?;
-        if !exact {
-            tracing::warn!(
-                "{}: {} cannot snapshot its state; its environments were reset on resume, so this run \
-                 will not match an uninterrupted one exactly",
-                file.display(),
-                self.venv.id()
-            );
-        }
-        Ok(())
+        super::restore_venv(&mut self.venv, &st, self.env_steps, file)
     }
 }
 

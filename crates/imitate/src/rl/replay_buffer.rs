@@ -202,29 +202,8 @@ impl ReplayBuffer {
                 format!("replay buffer `{prefix}*` holds NaN or infinite values"),
             ));
         }
-        *self = Self {
-            obs,
-            actions,
-            rewards,
-            next_obs,
-            dones,
-            pos,
-            ..self.clone_empty()
-        };
+        (self.obs, self.actions, self.rewards) = (obs, actions, rewards);
+        (self.next_obs, self.dones, self.pos) = (next_obs, dones, pos);
         Ok(())
-    }
-
-    fn clone_empty(&self) -> Self {
-        Self {
-            capacity: self.capacity,
-            obs_dim: self.obs_dim,
-            act_dim: self.act_dim,
-            obs: Vec::new(),
-            actions: Vec::new(),
-            rewards: Vec::new(),
-            next_obs: Vec::new(),
-            dones: Vec::new(),
-            pos: 0,
-        }
     }
 }

@@ -9,7 +9,7 @@
 use super::replay_buffer::ReplayBuffer;
 use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
 use crate::policy::{Actor, ActorSpec};
-use crate::run::{Row, Trainer};
+use crate::run::{Row, StateReader, Trainer};
 use crate::{Error, Result};
 use candle_core::{Tensor, D};
 use imitate_envs::{Space, VecActions, VecEnv};
@@ -434,53 +434,25 @@ impl Sac {
         state: &serde_json::Value,
         file: &Path,
     ) -> Result<()> {
-        let field = |k: &str| {
-            state
-                .get(k)
-                .cloned()
-                .ok_or_else(|| Error::bad_file(file, format!("checkpoint lacks `{k}`")))
-        };
-        let u = |k: &str| -> Result<u64> {
-            field(k)?.as_u64().ok_or_else(|| {
-                Error::bad_file(file, format!("checkpoint field `{k}` is not an integer"))
-            })
-        };
-        let bad = |k: &str, e: serde_json::Error| {
-            Error::bad_file(file, format!("checkpoint field `{k}`: {e}"))
-        };
+        let st = StateReader::new(state, file);
         self.actor.params.load(tensors, "actor/", file)?;
         self.q.params.load(tensors, "q/", file)?;
         self.q_target.params.load(tensors, "q_target/", file)?;
         self.log_alpha.load(tensors, "alpha/", file)?;
         self.actor_opt
-            .load_state(tensors, "actor_opt/", u("actor_opt_t")?, file)?;
+            .load_state(tensors, "actor_opt/", st.u64("actor_opt_t")?, file)?;
         self.q_opt
-            .load_state(tensors, "q_opt/", u("q_opt_t")?, file)?;
+            .load_state(tensors, "q_opt/", st.u64("q_opt_t")?, file)?;
         self.alpha_opt
-            .load_state(tensors, "alpha_opt/", u("alpha_opt_t")?, file)?;
+            .load_state(tensors, "alpha_opt/", st.u64("alpha_opt_t")?, file)?;
         self.replay
-            .load_state(tensors, "replay/", u("replay_pos")? as usize, file)?;
-        self.env_steps = u("env_steps")?;
-        self.updates = u("updates")?;
-        self.rng = serde_json::from_value(field("rng")?).map_err(|e| bad("rng", e))?;
-        self.recent_returns = serde_json::from_value(field("recent_returns")?)
-            .map_err(|e| bad("recent_returns", e))?;
-        self.recent_lengths = serde_json::from_value(field("recent_lengths")?)
-            .map_err(|e| bad("recent_lengths", e))?;
-        let fallback = self.env_steps.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let exact = self
-            .venv
-            .load_state(&field("venv")?, fallback)
-            .map_err(|e| Error::bad_file(file, format!("checkpoint field `venv`: {e}")))?;
-        if !exact {
-            tracing::warn!(
-                "{}: {} cannot snapshot its state; its episode was restarted on resume, so this run \
-                 will not match an uninterrupted one exactly",
-                file.display(),
-                self.venv.id()
-            );
-        }
-        Ok(())
+            .load_state(tensors, "replay/", st.u64("replay_pos")? as usize, file)?;
+        self.env_steps = st.u64("env_steps")?;
+        self.updates = st.u64("updates")?;
+        self.rng = st.parse("rng")?;
+        self.recent_returns = st.parse("recent_returns")?;
+        self.recent_lengths = st.parse("recent_lengths")?;
+        super::restore_venv(&mut self.venv, &st, self.env_steps, file)
     }
 }
 

@@ -115,6 +115,35 @@ struct Squash {
     log_scale_sum: f64,
 }
 
+impl Squash {
+    /// The map onto `space`, which must be a box with finite bounds, `low < high`.
+    fn new(space: &Space) -> Result<Self> {
+        let Space::Box { low, high } = space else {
+            return Err(Error::Config(
+                "a squashed (SAC) policy needs a continuous (Box) action space".into(),
+            ));
+        };
+        if low.iter().chain(high).any(|v| !v.is_finite())
+            || low.iter().zip(high).any(|(l, h)| l >= h)
+        {
+            return Err(Error::Config(
+                "a squashed (SAC) policy needs finite action bounds with low < high".into(),
+            ));
+        }
+        let scale: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h - l) / 2.0).collect();
+        let bias: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h + l) / 2.0).collect();
+        let (dim, dev) = (low.len(), nn::device());
+        Ok(Self {
+            dim,
+            scale_t: Tensor::from_slice(&scale, (1, dim), &dev)?,
+            bias_t: Tensor::from_slice(&bias, (1, dim), &dev)?,
+            log_scale_sum: scale.iter().map(|&s| (s as f64).ln()).sum(),
+            scale,
+            bias,
+        })
+    }
+}
+
 /// Bounds of a squashed policy's log-std (CleanRL's SAC).
 pub const LOG_STD_MIN: f64 = -5.0;
 /// See [`LOG_STD_MIN`].
@@ -152,61 +181,32 @@ impl Actor {
         if out == 0 {
             return Err(Error::Config("the action space is empty".into()));
         }
-        if spec.squashed {
-            let Space::Box { low, high } = &spec.action_space else {
-                return Err(Error::Config(
-                    "a squashed (SAC) policy needs a continuous (Box) action space".into(),
-                ));
-            };
-            if low.iter().chain(high).any(|v| !v.is_finite())
-                || low.iter().zip(high).any(|(l, h)| l >= h)
-            {
-                return Err(Error::Config(
-                    "a squashed (SAC) policy needs finite action bounds with low < high".into(),
-                ));
-            }
-            let mlp_spec = MlpSpec {
-                input: spec.obs_dim,
-                hidden: spec.hidden.clone(),
-                output: 2 * out,
-                activation: spec.activation,
-            };
-            // PyTorch's default initialisation of every layer, as CleanRL's SAC actor.
-            let mlp = Mlp::new(&mut params, "actor", &mlp_spec, 1.0, rng)?;
-            let scale: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h - l) / 2.0).collect();
-            let bias: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h + l) / 2.0).collect();
-            let dev = nn::device();
-            let squash = Squash {
-                dim: out,
-                scale_t: Tensor::from_slice(&scale, (1, out), &dev)?,
-                bias_t: Tensor::from_slice(&bias, (1, out), &dev)?,
-                log_scale_sum: scale.iter().map(|&s| (s as f64).ln()).sum(),
-                scale,
-                bias,
-            };
-            return Ok(Self {
-                spec,
-                params,
-                mlp,
-                head: Head::Squashed(squash),
-                input: None,
-            });
-        }
+        let squash = if spec.squashed {
+            Some(Squash::new(&spec.action_space)?)
+        } else {
+            None
+        };
         let mlp_spec = MlpSpec {
             input: spec.obs_dim,
             hidden: spec.hidden.clone(),
-            output: out,
+            // A squashed policy outputs a mean and a raw log-std per dimension.
+            output: if squash.is_some() { 2 * out } else { out },
             activation: spec.activation,
         };
-        let mlp = Mlp::new(&mut params, "actor", &mlp_spec, 0.01, rng)?;
-        let head = if gaussian {
-            let log_std = params.insert(
-                "actor.log_std",
-                Tensor::zeros(out, DType::F32, &nn::device())?,
-            )?;
-            Head::Gaussian { dim: out, log_std }
-        } else {
-            Head::Categorical { n: out }
+        // Squashed (SAC): PyTorch's default initialisation of every layer, as CleanRL's SAC
+        // actor; otherwise a small output layer (CleanRL's PPO).
+        let gain = if squash.is_some() { 1.0 } else { 0.01 };
+        let mlp = Mlp::new(&mut params, "actor", &mlp_spec, gain, rng)?;
+        let head = match squash {
+            Some(sq) => Head::Squashed(sq),
+            None if gaussian => {
+                let log_std = params.insert(
+                    "actor.log_std",
+                    Tensor::zeros(out, DType::F32, &nn::device())?,
+                )?;
+                Head::Gaussian { dim: out, log_std }
+            }
+            None => Head::Categorical { n: out },
         };
         Ok(Self {
             spec,

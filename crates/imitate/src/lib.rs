@@ -1,8 +1,9 @@
 //! `imitate`: generative adversarial imitation learning with residual state normalization.
 //!
 //! * [`nn`]: seeded parameters, MLPs and Adam on candle.
-//! * [`policy`]: categorical policies and value functions, saved as safetensors + JSON.
-//! * [`rl`]: rollouts, GAE and PPO.
+//! * [`policy`]: categorical, Gaussian and tanh-squashed Gaussian policies and value functions,
+//!   saved as safetensors + JSON.
+//! * [`rl`]: rollouts, GAE, PPO, and SAC with its replay buffer.
 //! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
 //! * [`eval`]: evaluation and normalised scores.
 //! * [`run`]: run directories, metrics and checkpoints.

@@ -1,5 +1,6 @@
-//! Proximal policy optimisation (Schulman et al., 2017) for discrete actions, CleanRL-style:
-//! every hyperparameter in [`PpoConfig`], the algorithm readable top to bottom in [`Ppo`].
+//! Proximal policy optimisation (Schulman et al., 2017), CleanRL-style, for categorical and
+//! diagonal-Gaussian policies: every hyperparameter in [`PpoConfig`], the algorithm readable top to
+//! bottom in [`Ppo`]; optional running observation normalization ([`super::RunningMeanStd`]).
 //!
 //! The reward is pluggable: [`Ppo::collect`] records the environment's rewards and
 //! [`Ppo::update`] takes the rewards to learn from, so GAIL can relabel them in between.

@@ -26,6 +26,11 @@ pub enum Item {
     GailToScore,
     /// Residual-normalization statistics (paper mode) of 10^6 states x 400 features.
     NormStats,
+    /// SAC training alone: 1000 gradient steps on HalfCheetah-v5 and on Humanoid-v5 (needs the
+    /// `mujoco` feature).
+    Sac,
+    /// One Adam step over SAC's Humanoid-v5 twin Q-networks (2 x 365-256-256-1).
+    Adam,
     /// LunarLander-v3: raw stepping (discrete and continuous), PPO and GAIL training.
     Lunar,
     /// HalfCheetah-v5 and Humanoid-v5 (needs the `mujoco` feature): raw stepping, PPO, GAIL,
@@ -96,6 +101,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             Item::Gail,
             Item::GailToScore,
             Item::NormStats,
+            Item::Adam,
         ] {
             let name = item
                 .to_possible_value()
@@ -122,6 +128,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     };
     match item {
         Item::Mujoco => mujoco(a.seed)?,
+        Item::Sac => {
+            for id in ["HalfCheetah-v5", "Humanoid-v5"] {
+                sac(id, 1_000, a.seed)?;
+            }
+        }
         Item::Lunar => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
             for id in ["LunarLander-v3", "LunarLanderContinuous-v3"] {
@@ -208,6 +219,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 s.guarded_midrange
             );
         }
+        Item::Adam => adam(a.seed)?,
         Item::Raw => {
             let mut env = imitate_envs::make("CartPole-v1")?;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
@@ -324,7 +336,6 @@ fn time_until(trainer: &mut dyn Trainer, steps: u64) -> Result<(u64, f64)> {
 /// The `mujoco` item. GAIL learns from 20 demonstrations of a short PPO run (throughput does
 /// not depend on their quality), with the learner settings `imitate reproduce` uses.
 fn mujoco(seed: u64) -> Result<()> {
-    use imitate::rl::{Sac, SacConfig};
     for (id, raw_steps, steps) in [
         ("HalfCheetah-v5", 200_000u64, 50_000u64),
         ("Humanoid-v5", 50_000, 20_000),
@@ -397,23 +408,66 @@ fn mujoco(seed: u64) -> Result<()> {
             );
         }
 
-        // SAC: the gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks.
         let sac_steps = if id == "Humanoid-v5" { 1_000 } else { 3_000 };
-        let cfg = SacConfig {
-            learning_starts: 1_000,
-            steps_per_iteration: 1_000,
-            ..SacConfig::default()
-        };
-        let mut sac = Sac::new(id, cfg, seed)?;
-        sac.iterate()?;
-        let (n, secs) = time_until(&mut sac, sac_steps)?;
-        report(
-            &format!("SAC {id} (default)"),
-            n,
-            secs,
-            "one gradient step per env step, batch 256",
-        );
+        sac(id, sac_steps, seed)?;
     }
+    Ok(())
+}
+
+/// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks.
+fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
+    use imitate::rl::{Sac, SacConfig};
+    let cfg = SacConfig {
+        learning_starts: 1_000,
+        steps_per_iteration: 1_000,
+        ..SacConfig::default()
+    };
+    let mut sac = Sac::new(id, cfg, seed)?;
+    sac.iterate()?;
+    let (n, secs) = time_until(&mut sac, steps)?;
+    report(
+        &format!("SAC {id} (default)"),
+        n,
+        secs,
+        "one gradient step per env step, batch 256",
+    );
+    Ok(())
+}
+
+/// The `adam` item: the optimiser step alone, on gradients of a fixed batch.
+fn adam(seed: u64) -> Result<()> {
+    use candle_core::Tensor;
+    use imitate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut store = ParamStore::new();
+    let spec = MlpSpec {
+        input: 365,
+        hidden: vec![256, 256],
+        output: 1,
+        activation: Activation::Relu,
+    };
+    let q1 = Mlp::new(&mut store, "q1", &spec, 1.0, &mut rng)?;
+    let q2 = Mlp::new(&mut store, "q2", &spec, 1.0, &mut rng)?;
+    let dev = imitate::nn::device();
+    let x = Tensor::randn(0f32, 1.0, (256, 365), &dev)?;
+    let loss = (q1.forward(&x)?.sqr()?.mean_all()? + q2.forward(&x)?.sqr()?.mean_all()?)?;
+    let grads = loss.backward()?;
+    let mut opt = Adam::new(&store, AdamConfig::with_lr(3e-4));
+    opt.step(&grads)?;
+    let n = 2_000u64;
+    let t = Instant::now();
+    for _ in 0..n {
+        opt.step(&grads)?;
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let params = store.num_params();
+    println!(
+        "{:<32} {:>10.1} M params/s  {params} params  {:>7.3} ms per step  peak {:>6.1} MiB",
+        "Adam step (SAC Humanoid Q)",
+        (params as f64 * n as f64) / secs / 1e6,
+        secs / n as f64 * 1e3,
+        peak_mib().unwrap_or(f64::NAN)
+    );
     Ok(())
 }
 

@@ -146,6 +146,56 @@ fn adam_matches_torch_update_rule() {
 }
 
 #[test]
+fn adam_flushes_subnormal_moments_without_changing_the_parameters() {
+    // w0 gets one tiny gradient, then none (a dead unit); w1 keeps a gradient of 1. Its moments
+    // decay through the subnormal range: m after ~200 steps, v after ~11k.
+    let mut store = ParamStore::new();
+    let w = store
+        .insert("w", Tensor::new(&[0.75f32, -0.5], &Device::Cpu).expect("t"))
+        .expect("insert");
+    let cfg = AdamConfig::with_lr(1e-3);
+    let mut opt = Adam::new(&store, cfg);
+    let first = Tensor::new(&[1e-15f32, 1.0], &Device::Cpu).expect("t");
+    let later = Tensor::new(&[0.0f32, 1.0], &Device::Cpu).expect("t");
+    // The same update in f32 without flushing, written out as the optimiser computes it.
+    let (b1, b2, eps) = (0.9f32, 0.999f32, 1e-8f32);
+    let (mut p, mut m, mut v) = ([0.75f32, -0.5], [0.0f32; 2], [0.0f32; 2]);
+    let mut saw_subnormal_reference = false;
+    for t in 1..=12_000u64 {
+        let c = if t == 1 { &first } else { &later };
+        let loss = (&w * c).expect("mul").sum_all().expect("sum");
+        opt.step(&loss.backward().expect("grad")).expect("step");
+        let g = if t == 1 { [1e-15f32, 1.0] } else { [0.0, 1.0] };
+        let step_size = (1e-3 / (1.0 - 0.9f64.powi(t as i32))) as f32;
+        let bc2_sqrt = (1.0 - 0.999f64.powi(t as i32)).sqrt() as f32;
+        for j in 0..2 {
+            m[j] = b1 * m[j] + (1.0 - b1) * g[j];
+            v[j] = b2 * v[j] + (1.0 - b2) * g[j] * g[j];
+            p[j] -= step_size * m[j] / (v[j].sqrt() / bc2_sqrt + eps);
+            saw_subnormal_reference |= m[j].is_subnormal() || v[j].is_subnormal();
+        }
+        if t % 500 == 0 || t < 300 {
+            let got = w.to_vec1::<f32>().expect("v");
+            assert_eq!(got, p.to_vec(), "parameters at step {t}");
+        }
+    }
+    assert!(
+        saw_subnormal_reference,
+        "the case must reach subnormal moments"
+    );
+    let state = opt.state_tensors("").expect("state");
+    for key in ["m.w", "v.w"] {
+        let vals = state[key].to_vec1::<f32>().expect("v");
+        assert!(
+            vals.iter().all(|x| !x.is_subnormal()),
+            "{key} holds a subnormal: {vals:?}"
+        );
+        assert_eq!(vals[0], 0.0, "{key} of the dead coordinate is flushed to 0");
+        assert!(vals[1] > 0.0);
+    }
+}
+
+#[test]
 fn adam_clips_the_global_gradient_norm_and_refuses_nan_gradients() {
     let mut store = ParamStore::new();
     let w = store

@@ -48,6 +48,23 @@ pub struct StepStats {
     pub layer_norms: Vec<(String, f64)>,
 }
 
+/// `x`, or 0 where `x` is subnormal (below `f32::MIN_POSITIVE` in magnitude).
+///
+/// The moments of a parameter whose gradient stays 0 (a dead ReLU unit) decay geometrically
+/// through the subnormal range, where every x86 multiply takes a microcode assist: after 90k SAC
+/// steps on Humanoid-v5, 5% of the moments were subnormal and Adam took a quarter of the run's
+/// time. Flushing them changes no parameter: a subnormal `m` moves `p` by at most
+/// `lr * 1.2e-38 / eps`, below half an ulp of any `|p| > 1e-25`, and a subnormal `v` is
+/// swamped by `eps` in the denominator.
+#[inline(always)]
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// Adam over the variables of one [`ParamStore`].
 pub struct Adam {
     /// Hyperparameters; `lr` may be changed between steps (annealing).
@@ -123,12 +140,14 @@ impl Adam {
             let var = &self.params[i].1;
             let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
             let (m, v) = (&mut self.m[i], &mut self.v[i]);
-            for j in 0..p.len() {
-                let gj = g[j] * scale;
-                m[j] = b1 * m[j] + (1.0 - b1) * gj;
-                v[j] = b2 * v[j] + (1.0 - b2) * gj * gj;
+            // Zipped iterators (no bounds checks) let this loop vectorize; the arithmetic per
+            // element is the same as an indexed loop's.
+            for (((pj, &gj), mj), vj) in p.iter_mut().zip(&g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                let gj = gj * scale;
+                *mj = flush_subnormal(b1 * *mj + (1.0 - b1) * gj);
+                *vj = flush_subnormal(b2 * *vj + (1.0 - b2) * gj * gj);
                 // torch.optim.Adam: p -= lr/bc1 * m / (sqrt(v)/sqrt(bc2) + eps)
-                p[j] -= step_size * m[j] / (v[j].sqrt() / bc2_sqrt + eps);
+                *pj -= step_size * *mj / (vj.sqrt() / bc2_sqrt + eps);
             }
             var.set(&Tensor::from_vec(p, var.dims(), var.device())?)?;
         }

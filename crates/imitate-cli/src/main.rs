@@ -50,7 +50,9 @@ enum FigArg {
     Fig7,
     /// GAIL-1, GAIL-2 and GAIL-norm (and GAIL) on the same tasks.
     Fig8,
-    /// All three.
+    /// Not in the paper: GAIL-norm with and without its mid-range step, and GAIL, on all four tasks.
+    Midrange,
+    /// The three figures and the mid-range check.
     All,
 }
 
@@ -655,6 +657,7 @@ fn run(cli: Cli) -> Result<()> {
                 FigArg::Fig6 => vec![Figure::Fig6],
                 FigArg::Fig7 => vec![Figure::Fig7],
                 FigArg::Fig8 => vec![Figure::Fig8],
+                FigArg::Midrange => vec![Figure::Midrange],
                 FigArg::All => Figure::ALL.to_vec(),
             };
             if a.seeds == 0 {
@@ -689,6 +692,7 @@ fn run(cli: Cli) -> Result<()> {
                     FigArg::Fig6 => "fig6",
                     FigArg::Fig7 => "fig7",
                     FigArg::Fig8 => "fig8",
+                    FigArg::Midrange => "midrange",
                     FigArg::All => "all",
                 },
                 a.seeds,

@@ -47,9 +47,9 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("results");
     let (_, err) = reproduce(&out);
-    // CartPole: bc, gail, gail-1, gail-2, gail-norm; LunarLander: gail, gail-norm; each MuJoCo
-    // task with an expert: the five of CartPole; 2 seeds.
-    let total = 14 + 10 * mujoco_tasks().len();
+    // CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust; LunarLander: gail,
+    // gail-norm, gail-norm-robust; each MuJoCo task with an expert: the six of CartPole; 2 seeds.
+    let total = 18 + 12 * mujoco_tasks().len();
     assert!(
         err.contains(&format!("0 runs already finished, {total} to run")),
         "{err}"
@@ -66,6 +66,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         ("CartPole-v1", "gail-norm"),
         ("CartPole-v1", "gail-2"),
         ("LunarLander-v3", "gail"),
+        ("LunarLander-v3", "gail-norm-robust"),
     ] {
         for seed in 0..2 {
             assert!(
@@ -76,7 +77,14 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         }
     }
     for task in mujoco_tasks() {
-        for method in ["bc", "gail", "gail-1", "gail-2", "gail-norm"] {
+        for method in [
+            "bc",
+            "gail",
+            "gail-1",
+            "gail-2",
+            "gail-norm",
+            "gail-norm-robust",
+        ] {
             assert!(
                 rows.iter()
                     .any(|r| r.starts_with(&format!("{task},{method},1,quick,"))),
@@ -89,7 +97,11 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "## fig6",
         "## fig7",
         "## fig8",
+        "## midrange",
         "| gail-norm |",
+        "| gail-norm-robust |",
+        "Beyond the paper",
+        "gail-norm-robust beats GAIL on LunarLander-v3",
         "IQM",
         "The paper's claims",
         "HalfCheetah-v5",
@@ -101,6 +113,8 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "fig6_scores",
         "fig7_scores",
         "fig8_scores",
+        "midrange_scores",
+        "midrange_LunarLander-v3_curves",
         "fig6_LunarLander-v3_curves",
         "fig7_CartPole-v1_curves",
         "diag_CartPole-v1_grad_norm_actor",

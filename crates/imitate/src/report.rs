@@ -305,7 +305,10 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
     crate::io::write_atomic(&csv_path, csv.as_bytes())?;
 
     let mut md = String::new();
-    let _ = writeln!(md, "# Reproduction of the paper's Figures 6, 7 and 8\n");
+    let _ = writeln!(
+        md,
+        "# Reproduction of the paper's Figures 6, 7 and 8, and a check of its mid-range step\n"
+    );
     let _ = writeln!(
         md,
         "Made by `{command}` (rebuild with `imitate report {}`), commit `{commit}`, `{budget}` budget. \
@@ -477,7 +480,13 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
             ),
         ] {
             let mut bands = Vec::new();
-            for m in [Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm] {
+            for m in [
+                Method::Gail,
+                Method::Gail1,
+                Method::Gail2,
+                Method::GailNorm,
+                Method::GailNormRobust,
+            ] {
                 let rs = sel(t, m);
                 if rs.is_empty() {
                     continue;
@@ -616,6 +625,33 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
                 &mut md,
                 &format!("{} alone improves on GAIL on {t} (Fig. 8)", m.name()),
                 v,
+            );
+        }
+    }
+    // Not the paper's: does GAIL-norm fail because of its mid-range step?
+    let _ = writeln!(
+        md,
+        "\n## Beyond the paper: the mid-range step\n\n\
+         `gail-norm-robust` is GAIL-norm without Eqs. 4-5 (the division by the mid-range \
+         (min + max) / 2): attention and the residual robust z-score only.\n"
+    );
+    for (i, t) in Figure::Midrange.tasks().iter().enumerate() {
+        if missing(t) || scores(t, Method::GailNormRobust).is_empty() {
+            continue;
+        }
+        for (j, (other, name)) in [(Method::Gail, "GAIL"), (Method::GailNorm, "GAIL-norm")]
+            .into_iter()
+            .enumerate()
+        {
+            claim(
+                &mut md,
+                &format!("gail-norm-robust beats {name} on {t}"),
+                verdict_better(
+                    &scores(t, Method::GailNormRobust),
+                    &scores(t, other),
+                    &format!("gail-norm-robust minus {name}, final score"),
+                    500 + (i * 2 + j) as u64,
+                ),
             );
         }
     }

@@ -11,7 +11,7 @@
 use crate::imitation::bc::BcConfig;
 use crate::imitation::discriminator::DiscKind;
 use crate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
-use crate::imitation::residual_state_norm::StateNormConfig;
+use crate::imitation::residual_state_norm::{NormMode, StateNormConfig};
 use crate::pipeline::{self, Algo, OutputMode, TrainConfig};
 use crate::rl::PpoConfig;
 use crate::{Error, Result};
@@ -78,6 +78,9 @@ pub enum Method {
     Gail2,
     /// GAIL-norm: both.
     GailNorm,
+    /// GAIL-norm without the mid-range step (Eqs. 4-5): attention and the residual robust
+    /// z-score. Not in the paper: the sensitivity check of [`Figure::Midrange`].
+    GailNormRobust,
 }
 
 impl Method {
@@ -89,6 +92,7 @@ impl Method {
             Method::Gail1 => "gail-1",
             Method::Gail2 => "gail-2",
             Method::GailNorm => "gail-norm",
+            Method::GailNormRobust => "gail-norm-robust",
         }
     }
 
@@ -100,6 +104,7 @@ impl Method {
             Method::Gail1,
             Method::Gail2,
             Method::GailNorm,
+            Method::GailNormRobust,
         ]
         .into_iter()
         .find(|m| m.name() == s)
@@ -123,6 +128,16 @@ impl Method {
                 ..GailConfig::default()
             },
             Method::GailNorm => GailConfig::gail_norm(),
+            Method::GailNormRobust => {
+                let g = GailConfig::gail_norm();
+                GailConfig {
+                    state_norm: StateNormConfig {
+                        mode: NormMode::Robust,
+                        ..g.state_norm
+                    },
+                    ..g
+                }
+            }
         };
         Some(GailConfig { ppo, ..g })
     }
@@ -137,18 +152,22 @@ pub enum Figure {
     Fig7,
     /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
     Fig8,
+    /// Not in the paper: GAIL-norm with and without its mid-range step, against GAIL, on every
+    /// task (the step is what breaks GAIL-norm on CartPole; see the README).
+    Midrange,
 }
 
 impl Figure {
-    /// All three.
-    pub const ALL: [Figure; 3] = [Figure::Fig6, Figure::Fig7, Figure::Fig8];
+    /// The paper's three figures and the mid-range check.
+    pub const ALL: [Figure; 4] = [Figure::Fig6, Figure::Fig7, Figure::Fig8, Figure::Midrange];
 
-    /// `fig6`, `fig7`, `fig8`.
+    /// `fig6`, `fig7`, `fig8`, `midrange`.
     pub fn name(self) -> &'static str {
         match self {
             Figure::Fig6 => "fig6",
             Figure::Fig7 => "fig7",
             Figure::Fig8 => "fig8",
+            Figure::Midrange => "midrange",
         }
     }
 
@@ -157,6 +176,12 @@ impl Figure {
         match self {
             Figure::Fig6 => &["LunarLander-v3"],
             Figure::Fig7 | Figure::Fig8 => &["CartPole-v1", "HalfCheetah-v5", "Humanoid-v5"],
+            Figure::Midrange => &[
+                "CartPole-v1",
+                "LunarLander-v3",
+                "HalfCheetah-v5",
+                "Humanoid-v5",
+            ],
         }
     }
 
@@ -166,6 +191,7 @@ impl Figure {
             Figure::Fig6 => &[Method::Gail, Method::GailNorm],
             Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
             Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
+            Figure::Midrange => &[Method::Gail, Method::GailNorm, Method::GailNormRobust],
         }
     }
 }

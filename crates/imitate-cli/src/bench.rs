@@ -434,7 +434,9 @@ fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
     Ok(())
 }
 
-/// The `adam` item: the optimiser step alone, on gradients of a fixed batch.
+/// The `adam` item: the optimiser step alone, on gradients of a fixed batch; first with every
+/// unit alive, then with half the first layer's units dead (their gradients 0), after their
+/// moments have had 1000 steps to decay into the subnormal range, as in a long SAC run.
 fn adam(seed: u64) -> Result<()> {
     use candle_core::Tensor;
     use imitate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
@@ -450,24 +452,42 @@ fn adam(seed: u64) -> Result<()> {
     let q2 = Mlp::new(&mut store, "q2", &spec, 1.0, &mut rng)?;
     let dev = imitate::nn::device();
     let x = Tensor::randn(0f32, 1.0, (256, 365), &dev)?;
-    let loss = (q1.forward(&x)?.sqr()?.mean_all()? + q2.forward(&x)?.sqr()?.mean_all()?)?;
-    let grads = loss.backward()?;
+    let grads = || -> Result<_> {
+        let loss = (q1.forward(&x)?.sqr()?.mean_all()? + q2.forward(&x)?.sqr()?.mean_all()?)?;
+        Ok(loss.backward()?)
+    };
     let mut opt = Adam::new(&store, AdamConfig::with_lr(3e-4));
-    opt.step(&grads)?;
-    let n = 2_000u64;
-    let t = Instant::now();
-    for _ in 0..n {
-        opt.step(&grads)?;
-    }
-    let secs = t.elapsed().as_secs_f64();
     let params = store.num_params();
-    println!(
-        "{:<32} {:>10.1} M params/s  {params} params  {:>7.3} ms per step  peak {:>6.1} MiB",
-        "Adam step (SAC Humanoid Q)",
-        (params as f64 * n as f64) / secs / 1e6,
-        secs / n as f64 * 1e3,
-        peak_mib().unwrap_or(f64::NAN)
-    );
+    let n = 2_000u64;
+    let time = |opt: &mut Adam, what: &str, g: &candle_core::backprop::GradStore| -> Result<()> {
+        let t = Instant::now();
+        for _ in 0..n {
+            opt.step(g)?;
+        }
+        let secs = t.elapsed().as_secs_f64();
+        println!(
+            "{:<32} {:>10.1} M params/s  {params} params  {:>7.3} ms per step  peak {:>6.1} MiB  {what}",
+            "Adam step (SAC Humanoid Q)",
+            (params as f64 * n as f64) / secs / 1e6,
+            secs / n as f64 * 1e3,
+            peak_mib().unwrap_or(f64::NAN)
+        );
+        Ok(())
+    };
+    time(&mut opt, "every unit alive", &grads()?)?;
+    // Kill half of each first layer's units: a bias of -1000 keeps them below 0.
+    for (name, var) in store.vars() {
+        if name.ends_with("l0.bias") {
+            let mut b = var.as_tensor().to_vec1::<f32>()?;
+            b.iter_mut().step_by(2).for_each(|v| *v = -1000.0);
+            var.set(&Tensor::from_vec(b, var.dims(), &dev)?)?;
+        }
+    }
+    let dead = grads()?;
+    for _ in 0..1_000 {
+        opt.step(&dead)?;
+    }
+    time(&mut opt, "half the first layer's units dead", &dead)?;
     Ok(())
 }
 

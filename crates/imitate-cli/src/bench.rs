@@ -212,9 +212,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let s = compute_stats(&states, d, &StateNormConfig::paper())?;
             let secs = t.elapsed().as_secs_f64();
             println!(
-                "{:<32} {:>10.1} M states/s  {n} x {d}  {secs:>7.2} s  peak {:>6.1} MiB  (median, IQR, mid-range per feature; guarded {})",
+                "{:<32} {:>10.0} states/s  {n} x {d}  {secs:>7.2} s  peak {:>6.1} MiB  (median, IQR, mid-range per feature; guarded {})",
                 "normalization statistics",
-                n as f64 / secs / 1e6,
+                n as f64 / secs,
                 peak_mib().unwrap_or(f64::NAN),
                 s.guarded_midrange
             );

@@ -185,6 +185,12 @@ fn curves(
     (grid, values)
 }
 
+/// Per run, the mean normalized training return over the first quarter of the budget.
+fn early_training(runs: &[&RunResult], scale: Scale) -> Vec<f64> {
+    let (_, vals) = curves(runs, "ep_return_mean", &|v| scale.norm(v));
+    vals.iter().map(|v| mean(&v[..CURVE_POINTS / 4])).collect()
+}
+
 fn band(label: &str, grid: &[f64], values: &[Vec<f64>]) -> Band {
     let points = grid
         .iter()
@@ -566,11 +572,7 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
         );
     } else {
         let s = scales[t];
-        let early = |m: Method| -> Vec<f64> {
-            let rs = sel(t, m);
-            let (_, vals) = curves(&rs, "ep_return_mean", &|v| s.norm(v));
-            vals.iter().map(|v| mean(&v[..CURVE_POINTS / 4])).collect()
-        };
+        let early = |m: Method| early_training(&sel(t, m), s);
         let wobble = |m: Method| -> Vec<f64> {
             let rs = sel(t, m);
             let (_, vals) = curves(&rs, "ep_return_mean", &|v| s.norm(v));
@@ -638,6 +640,18 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
     for (i, t) in Figure::Midrange.tasks().iter().enumerate() {
         if missing(t) || scores(t, Method::GailNormRobust).is_empty() {
             continue;
+        }
+        if *t == "LunarLander-v3" {
+            claim(
+                &mut md,
+                &format!("gail-norm-robust better than GAIL from early training on {t}"),
+                verdict_better(
+                    &early_training(&sel(t, Method::GailNormRobust), scales[*t]),
+                    &early_training(&sel(t, Method::Gail), scales[*t]),
+                    "mean normalized training return over the first quarter of the budget",
+                    520,
+                ),
+            );
         }
         for (j, (other, name)) in [(Method::Gail, "GAIL"), (Method::GailNorm, "GAIL-norm")]
             .into_iter()

@@ -486,13 +486,7 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
             ),
         ] {
             let mut bands = Vec::new();
-            for m in [
-                Method::Gail,
-                Method::Gail1,
-                Method::Gail2,
-                Method::GailNorm,
-                Method::GailNormRobust,
-            ] {
+            for m in Method::ALL.into_iter().filter(|&m| m != Method::Bc) {
                 let rs = sel(t, m);
                 if rs.is_empty() {
                     continue;

@@ -96,18 +96,19 @@ impl Method {
         }
     }
 
+    /// Every method, BC first.
+    pub const ALL: [Method; 6] = [
+        Method::Bc,
+        Method::Gail,
+        Method::Gail1,
+        Method::Gail2,
+        Method::GailNorm,
+        Method::GailNormRobust,
+    ];
+
     /// Parses [`Method::name`].
     pub fn from_name(s: &str) -> Option<Self> {
-        [
-            Method::Bc,
-            Method::Gail,
-            Method::Gail1,
-            Method::Gail2,
-            Method::GailNorm,
-            Method::GailNormRobust,
-        ]
-        .into_iter()
-        .find(|m| m.name() == s)
+        Method::ALL.into_iter().find(|m| m.name() == s)
     }
 
     fn gail(self, mut ppo: PpoConfig) -> Option<GailConfig> {

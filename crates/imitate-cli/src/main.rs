@@ -273,6 +273,18 @@ struct MethodArgs {
     /// Past steps the attention discriminator attends to (default 4 with attention).
     #[arg(long)]
     history: Option<usize>,
+    /// Discriminator minibatch steps per iteration (default 1).
+    #[arg(long)]
+    disc_updates: Option<usize>,
+    /// Policy samples, and as many expert samples, per discriminator minibatch (default 256).
+    #[arg(long)]
+    disc_batch: Option<usize>,
+    /// Discriminator learning rate (default 1e-3, the paper's Table 1).
+    #[arg(long)]
+    disc_lr: Option<f64>,
+    /// Capacity of the replay buffer of policy samples (default 4096).
+    #[arg(long)]
+    replay_capacity: Option<usize>,
 }
 
 impl MethodArgs {
@@ -309,6 +321,10 @@ impl MethodArgs {
                 DiscArg::Attention => DiscKind::Attention,
             };
         }
+        g.disc_updates = self.disc_updates.unwrap_or(g.disc_updates);
+        g.disc_batch_size = self.disc_batch.unwrap_or(g.disc_batch_size);
+        g.disc_lr = self.disc_lr.unwrap_or(g.disc_lr);
+        g.replay_capacity = self.replay_capacity.unwrap_or(g.replay_capacity);
         g.history = match (self.history, g.disc) {
             (Some(k), _) => k,
             (None, DiscKind::Attention) => imitate::imitation::gail::DEFAULT_HISTORY,

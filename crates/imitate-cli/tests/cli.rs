@@ -274,6 +274,18 @@ fn invalid_method_flags_are_rejected_with_a_clear_message() {
         tmp.path(),
     ));
     assert!(err.contains("attention"), "{err}");
+    for (flag, value) in [
+        ("--disc-updates", "0"),
+        ("--disc-batch", "0"),
+        ("--replay-capacity", "0"),
+        ("--disc-lr", "0"),
+    ] {
+        let err = fails(&imitate(
+            &[&base[..], &["--algo", "gail", flag, value]].concat(),
+            tmp.path(),
+        ));
+        assert!(err.contains(flag), "{flag}: {err}");
+    }
     let bad_mode = imitate(
         &[&base[..], &["--algo", "gail", "--state-norm", "median"]].concat(),
         tmp.path(),
@@ -348,9 +360,25 @@ fn the_same_commands_work_on_lunar_lander_discrete_and_continuous() {
                 &g,
                 "--eval-episodes",
                 "1",
+                "--disc-updates",
+                "2",
+                "--disc-batch",
+                "128",
+                "--disc-lr",
+                "5e-4",
+                "--replay-capacity",
+                "2048",
             ],
             &cache,
         ));
+        let cfg: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(Path::new(&g).join("config.json")).expect("config"),
+        )
+        .expect("json");
+        assert_eq!(cfg["gail"]["disc_updates"], 2);
+        assert_eq!(cfg["gail"]["disc_batch_size"], 128);
+        assert_eq!(cfg["gail"]["disc_lr"], 5e-4);
+        assert_eq!(cfg["gail"]["replay_capacity"], 2048);
         let json = ok(&imitate(
             &["eval", "--policy", &g, "--episodes", "2", "--json"],
             &cache,

@@ -118,13 +118,16 @@ impl GailConfig {
             );
         }
         if !(self.disc_lr > 0.0 && self.disc_lr.is_finite()) {
-            return bad("disc_lr", "must be a positive number");
+            return bad("disc_lr (--disc-lr)", "must be a positive number");
         }
-        if self.disc_batch_size == 0 || self.disc_updates == 0 || self.replay_capacity == 0 {
-            return bad(
-                "disc_batch_size/disc_updates/replay_capacity",
-                "must be at least 1",
-            );
+        for (field, v) in [
+            ("disc_batch_size (--disc-batch)", self.disc_batch_size),
+            ("disc_updates (--disc-updates)", self.disc_updates),
+            ("replay_capacity (--replay-capacity)", self.replay_capacity),
+        ] {
+            if v == 0 {
+                return bad(field, "must be at least 1");
+            }
         }
         if self.disc_hidden.is_empty() || self.disc_hidden.contains(&0) {
             return bad(

@@ -29,7 +29,8 @@ pub enum Item {
     /// SAC training alone: 1000 gradient steps on HalfCheetah-v5 and on Humanoid-v5 (needs the
     /// `mujoco` feature).
     Sac,
-    /// One Adam step over SAC's Humanoid-v5 twin Q-networks (2 x 365-256-256-1).
+    /// One Adam step over SAC's Humanoid-v5 twin Q-networks (2 x 365-256-256-1), with every
+    /// unit alive and with half the first layer's units dead.
     Adam,
     /// LunarLander-v3: raw stepping (discrete and continuous), PPO and GAIL training.
     Lunar,

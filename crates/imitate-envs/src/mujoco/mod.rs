@@ -42,6 +42,39 @@ fn setup_error(msg: impl std::fmt::Display) -> EnvError {
     EnvError::Setup(format!("{msg}; {SETUP_HINT}"))
 }
 
+/// MuJoCo's warnings already printed by [`on_warning`].
+static WARNED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// MuJoCo's warning callback: prints each distinct warning once to stderr. MuJoCo's default
+/// handler also appends every warning to `MUJOCO_LOG.TXT` in the working directory (one line
+/// per environment made: Gymnasium's half_cheetah.xml uses the deprecated `settotalmass`);
+/// the Python bindings replace it too.
+unsafe extern "C" fn on_warning(msg: *const std::ffi::c_char) {
+    if msg.is_null() {
+        return;
+    }
+    // SAFETY: MuJoCo passes a NUL-terminated message that lives for the call.
+    let text = unsafe { std::ffi::CStr::from_ptr(msg) }
+        .to_string_lossy()
+        .into_owned();
+    if let Ok(mut seen) = WARNED.lock() {
+        if !seen.contains(&text) {
+            eprintln!("MuJoCo warning: {text}");
+            seen.push(text);
+        }
+    }
+}
+
+/// Installs [`on_warning`] as MuJoCo's warning handler (once per process).
+fn install_warning_handler() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // SAFETY: written once, before any model is compiled by this crate; MuJoCo reads it
+        // when it warns.
+        unsafe { mujoco_rs::mujoco_c::mju_user_warning = Some(on_warning) };
+    });
+}
+
 /// Checks that the MuJoCo library loaded at run time is the 3.17.0 that `mujoco-rs` was
 /// generated against (it would panic otherwise).
 pub fn check_mujoco_version() -> Result<(), EnvError> {
@@ -99,6 +132,7 @@ impl Sim {
     /// `MujocoEnv.__init__`: loads `xml` from [`assets_dir`].
     fn load(xml: &str, frame_skip: usize) -> Result<Self, EnvError> {
         check_mujoco_version()?;
+        install_warning_handler();
         let path = assets_dir()?.join(xml);
         if !path.is_file() {
             return Err(setup_error(format!("{} not found", path.display())));

@@ -50,9 +50,10 @@ enum FigArg {
     Fig7,
     /// GAIL-1, GAIL-2 and GAIL-norm (and GAIL) on the same tasks.
     Fig8,
-    /// Not in the paper: GAIL-norm with and without its mid-range step, and GAIL, on all four tasks.
-    Midrange,
-    /// The three figures and the mid-range check.
+    /// Not in the paper: GAIL, GAIL-norm, GAIL-norm without its mid-range step, and GAIL with
+    /// the learner's running observation normalization, on all four tasks.
+    Normalization,
+    /// The three figures and the normalization check.
     All,
 }
 
@@ -673,7 +674,7 @@ fn run(cli: Cli) -> Result<()> {
                 FigArg::Fig6 => vec![Figure::Fig6],
                 FigArg::Fig7 => vec![Figure::Fig7],
                 FigArg::Fig8 => vec![Figure::Fig8],
-                FigArg::Midrange => vec![Figure::Midrange],
+                FigArg::Normalization => vec![Figure::Normalization],
                 FigArg::All => Figure::ALL.to_vec(),
             };
             if a.seeds == 0 {
@@ -708,7 +709,7 @@ fn run(cli: Cli) -> Result<()> {
                     FigArg::Fig6 => "fig6",
                     FigArg::Fig7 => "fig7",
                     FigArg::Fig8 => "fig8",
-                    FigArg::Midrange => "midrange",
+                    FigArg::Normalization => "normalization",
                     FigArg::All => "all",
                 },
                 a.seeds,

@@ -47,9 +47,10 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("results");
     let (_, err) = reproduce(&out);
-    // CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust; LunarLander: gail,
-    // gail-norm, gail-norm-robust; each MuJoCo task with an expert: the six of CartPole; 2 seeds.
-    let total = 18 + 12 * mujoco_tasks().len();
+    // CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust, gail-obsnorm;
+    // LunarLander: gail, gail-norm, gail-norm-robust, gail-obsnorm; each MuJoCo task with an
+    // expert: the seven of CartPole; 2 seeds.
+    let total = 22 + 14 * mujoco_tasks().len();
     assert!(
         err.contains(&format!("0 runs already finished, {total} to run")),
         "{err}"
@@ -67,6 +68,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         ("CartPole-v1", "gail-2"),
         ("LunarLander-v3", "gail"),
         ("LunarLander-v3", "gail-norm-robust"),
+        ("LunarLander-v3", "gail-obsnorm"),
     ] {
         for seed in 0..2 {
             assert!(
@@ -84,6 +86,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
             "gail-2",
             "gail-norm",
             "gail-norm-robust",
+            "gail-obsnorm",
         ] {
             assert!(
                 rows.iter()
@@ -97,11 +100,12 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "## fig6",
         "## fig7",
         "## fig8",
-        "## midrange",
+        "## normalization",
         "| gail-norm |",
         "| gail-norm-robust |",
         "Beyond the paper",
         "gail-norm-robust beats GAIL on LunarLander-v3",
+        "gail-obsnorm beats GAIL on CartPole-v1",
         "IQM",
         "The paper's claims",
         "HalfCheetah-v5",
@@ -113,8 +117,8 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "fig6_scores",
         "fig7_scores",
         "fig8_scores",
-        "midrange_scores",
-        "midrange_LunarLander-v3_curves",
+        "normalization_scores",
+        "normalization_LunarLander-v3_curves",
         "fig6_LunarLander-v3_curves",
         "fig7_CartPole-v1_curves",
         "diag_CartPole-v1_grad_norm_actor",

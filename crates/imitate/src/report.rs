@@ -624,15 +624,43 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
             );
         }
     }
-    // Not the paper's: does GAIL-norm fail because of its mid-range step?
+    // Not the paper's: does GAIL-norm fail because of its mid-range step, and how does it
+    // compare with the learner's usual observation normalization?
     let _ = writeln!(
         md,
-        "\n## Beyond the paper: the mid-range step\n\n\
+        "\n## Beyond the paper: normalization\n\n\
          `gail-norm-robust` is GAIL-norm without Eqs. 4-5 (the division by the mid-range \
-         (min + max) / 2): attention and the residual robust z-score only.\n"
+         (min + max) / 2): attention and the residual robust z-score only. `gail-obsnorm` is \
+         plain GAIL whose PPO learner normalizes the policy's and value function's inputs with \
+         running statistics (SB3's `VecNormalize`); its discriminator sees raw states.\n"
     );
-    for (i, t) in Figure::Midrange.tasks().iter().enumerate() {
-        if missing(t) || scores(t, Method::GailNormRobust).is_empty() {
+    for (i, t) in Figure::Normalization.tasks().iter().enumerate() {
+        if missing(t) {
+            continue;
+        }
+        if !scores(t, Method::GailObsNorm).is_empty() {
+            claim(
+                &mut md,
+                &format!("gail-obsnorm beats GAIL on {t}"),
+                verdict_better(
+                    &scores(t, Method::GailObsNorm),
+                    &scores(t, Method::Gail),
+                    "gail-obsnorm minus GAIL, final score",
+                    540 + i as u64,
+                ),
+            );
+            claim(
+                &mut md,
+                &format!("GAIL-norm beats gail-obsnorm on {t}"),
+                verdict_better(
+                    &scores(t, Method::GailNorm),
+                    &scores(t, Method::GailObsNorm),
+                    "GAIL-norm minus gail-obsnorm, final score",
+                    560 + i as u64,
+                ),
+            );
+        }
+        if scores(t, Method::GailNormRobust).is_empty() {
             continue;
         }
         if *t == "LunarLander-v3" {

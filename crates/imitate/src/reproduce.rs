@@ -79,8 +79,12 @@ pub enum Method {
     /// GAIL-norm: both.
     GailNorm,
     /// GAIL-norm without the mid-range step (Eqs. 4-5): attention and the residual robust
-    /// z-score. Not in the paper: the sensitivity check of [`Figure::Midrange`].
+    /// z-score. Not in the paper (see [`Figure::Normalization`]).
     GailNormRobust,
+    /// Plain GAIL whose PPO learner normalizes the policy's and value function's observations
+    /// with running statistics (SB3's `VecNormalize`), the field's usual practice; the
+    /// discriminator sees raw states. Not in the paper (see [`Figure::Normalization`]).
+    GailObsNorm,
 }
 
 impl Method {
@@ -93,17 +97,19 @@ impl Method {
             Method::Gail2 => "gail-2",
             Method::GailNorm => "gail-norm",
             Method::GailNormRobust => "gail-norm-robust",
+            Method::GailObsNorm => "gail-obsnorm",
         }
     }
 
     /// Every method, BC first.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Bc,
         Method::Gail,
         Method::Gail1,
         Method::Gail2,
         Method::GailNorm,
         Method::GailNormRobust,
+        Method::GailObsNorm,
     ];
 
     /// Parses [`Method::name`].
@@ -113,8 +119,9 @@ impl Method {
 
     fn gail(self, mut ppo: PpoConfig) -> Option<GailConfig> {
         // Every learner sees raw observations, as the paper's GAIL: normalization is the
-        // method under test (GAIL-2, GAIL-norm), not part of the baseline.
-        ppo.normalize_obs = false;
+        // method under test (GAIL-2, GAIL-norm, and the learner's own in GAIL-obsnorm), not part
+        // of the baseline.
+        ppo.normalize_obs = self == Method::GailObsNorm;
         let attention = GailConfig {
             disc: DiscKind::Attention,
             history: DEFAULT_HISTORY,
@@ -122,7 +129,7 @@ impl Method {
         };
         let g = match self {
             Method::Bc => return None,
-            Method::Gail => GailConfig::default(),
+            Method::Gail | Method::GailObsNorm => GailConfig::default(),
             Method::Gail1 => attention,
             Method::Gail2 => GailConfig {
                 state_norm: StateNormConfig::paper(),
@@ -153,22 +160,28 @@ pub enum Figure {
     Fig7,
     /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
     Fig8,
-    /// Not in the paper: GAIL-norm with and without its mid-range step, against GAIL, on every
-    /// task (the step is what breaks GAIL-norm on CartPole; see the README).
-    Midrange,
+    /// Not in the paper: which normalization helps GAIL, on every task: the paper's
+    /// (GAIL-norm), the paper's without its mid-range step (which is what breaks it on CartPole;
+    /// see the README), or the learner's running observation normalization.
+    Normalization,
 }
 
 impl Figure {
-    /// The paper's three figures and the mid-range check.
-    pub const ALL: [Figure; 4] = [Figure::Fig6, Figure::Fig7, Figure::Fig8, Figure::Midrange];
+    /// The paper's three figures and the normalization check.
+    pub const ALL: [Figure; 4] = [
+        Figure::Fig6,
+        Figure::Fig7,
+        Figure::Fig8,
+        Figure::Normalization,
+    ];
 
-    /// `fig6`, `fig7`, `fig8`, `midrange`.
+    /// `fig6`, `fig7`, `fig8`, `normalization`.
     pub fn name(self) -> &'static str {
         match self {
             Figure::Fig6 => "fig6",
             Figure::Fig7 => "fig7",
             Figure::Fig8 => "fig8",
-            Figure::Midrange => "midrange",
+            Figure::Normalization => "normalization",
         }
     }
 
@@ -177,7 +190,7 @@ impl Figure {
         match self {
             Figure::Fig6 => &["LunarLander-v3"],
             Figure::Fig7 | Figure::Fig8 => &["CartPole-v1", "HalfCheetah-v5", "Humanoid-v5"],
-            Figure::Midrange => &[
+            Figure::Normalization => &[
                 "CartPole-v1",
                 "LunarLander-v3",
                 "HalfCheetah-v5",
@@ -192,7 +205,12 @@ impl Figure {
             Figure::Fig6 => &[Method::Gail, Method::GailNorm],
             Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
             Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
-            Figure::Midrange => &[Method::Gail, Method::GailNorm, Method::GailNormRobust],
+            Figure::Normalization => &[
+                Method::Gail,
+                Method::GailNorm,
+                Method::GailNormRobust,
+                Method::GailObsNorm,
+            ],
         }
     }
 }

@@ -675,9 +675,14 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
                 ),
             );
         }
-        for (j, (other, name)) in [(Method::Gail, "GAIL"), (Method::GailNorm, "GAIL-norm")]
-            .into_iter()
-            .enumerate()
+        for (j, (other, name)) in [
+            (Method::Gail, "GAIL"),
+            (Method::GailNorm, "GAIL-norm"),
+            (Method::GailObsNorm, "gail-obsnorm"),
+        ]
+        .into_iter()
+        .enumerate()
+        .filter(|(_, (m, _))| !scores(t, *m).is_empty())
         {
             claim(
                 &mut md,
@@ -686,7 +691,7 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
                     &scores(t, Method::GailNormRobust),
                     &scores(t, other),
                     &format!("gail-norm-robust minus {name}, final score"),
-                    500 + (i * 2 + j) as u64,
+                    500 + (i * 3 + j) as u64,
                 ),
             );
         }

@@ -53,9 +53,9 @@ pub struct StepStats {
 /// The moments of a parameter whose gradient stays 0 (a dead ReLU unit) decay geometrically
 /// through the subnormal range, where every x86 multiply takes a microcode assist: after 90k SAC
 /// steps on Humanoid-v5, 5% of the moments were subnormal and Adam took a quarter of the run's
-/// time. Flushing them changes no parameter: a subnormal `m` moves `p` by at most
-/// `lr * 1.2e-38 / eps`, below half an ulp of any `|p| > 1e-25`, and a subnormal `v` is
-/// swamped by `eps` in the denominator.
+/// time. Flushing them changes no parameter in practice: a subnormal `m` moves `p` by at most
+/// `lr / (1 - beta1) * 1.2e-38 / eps` (1.2e-32 for lr = 1e-3), less than half an ulp of any
+/// `|p| > 1e-24`, and a subnormal `v` is swamped by `eps` in the denominator.
 #[inline(always)]
 fn flush_subnormal(x: f32) -> f32 {
     if x.abs() < f32::MIN_POSITIVE {

@@ -24,5 +24,9 @@ pub mod stats;
 
 pub use error::{Error, Result};
 
+// Not called directly: the dependency turns on `gemm`'s AVX-512 kernels (feature `x86-v4`) for
+// candle's matrix products, chosen at run time where the CPU has them.
+use gemm as _;
+
 /// The version written into every file this crate produces.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -247,26 +247,27 @@ mod mujoco {
 
     /// Stopped after 5 iterations and resumed in a new process's worth of objects: the same
     /// metrics and the same final state as one run straight through, so networks, optimisers,
-    /// temperature, replay buffer, generator and the MuJoCo state all came back.
-    #[test]
-    fn sac_stopped_and_resumed_equals_straight_through() {
+    /// temperature, replay buffer, generator and the MuJoCo state all came back. `config`
+    /// decides whether the checkpoint holds the replay buffer whole or as its actions.
+    fn stopped_and_resumed_equals_straight_through(config: SacConfig) -> Sac {
         let tmp = tempfile::tempdir().expect("tmp");
         let total = 900;
         let straight = RunDir::open(&tmp.path().join("a"), false, false).expect("open");
-        let mut a = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        let mut a = Sac::new("HalfCheetah-v5", config.clone(), 7).expect("sac");
         run::train(&mut a, &straight, total, 4, false, &mut |_| {}).expect("train");
 
         let path = tmp.path().join("b");
         let first = RunDir::open(&path, false, false).expect("open");
-        let mut b = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        let mut b = Sac::new("HalfCheetah-v5", config.clone(), 7).expect("sac");
         run::train(&mut b, &first, 500, 4, false, &mut |_| {}).expect("to 5");
         let cont = RunDir::open(&path, false, true).expect("resume");
-        let mut c = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        let mut c = Sac::new("HalfCheetah-v5", config, 7).expect("sac");
         run::train(&mut c, &cont, total, 4, true, &mut |_| {}).expect("rest");
         assert_eq!(
             metrics_without_time(&tmp.path().join("a")),
             metrics_without_time(&path)
         );
+        assert!(a.replay == c.replay, "replay buffers differ");
         let (ta, sa) = a.checkpoint().expect("a");
         let (tc, sc) = c.checkpoint().expect("c");
         assert_eq!(sa, sc);
@@ -275,5 +276,66 @@ mod mujoco {
             let y = tc[k].flatten_all().unwrap().to_vec1::<f32>().unwrap();
             assert_eq!(x, y, "{k}");
         }
+        c
+    }
+
+    /// Before the ring wraps, the checkpoint keeps only the actions and resuming regenerates
+    /// every transition from them.
+    #[test]
+    fn sac_stopped_and_resumed_equals_straight_through() {
+        let c = stopped_and_resumed_equals_straight_through(small());
+        let (t, state) = c.checkpoint().expect("checkpoint");
+        assert_eq!(state["replay"], "actions");
+        assert!(!t.contains_key("replay/obs"));
+        assert_eq!(t["replay/actions"].dims(), &[900, 6]);
+    }
+
+    /// After the ring has wrapped (300 transitions, 500 steps before the stop), the checkpoint
+    /// holds the buffer whole.
+    #[test]
+    fn sac_resumes_exactly_after_the_replay_ring_wraps() {
+        let config = SacConfig {
+            buffer_size: 300,
+            ..small()
+        };
+        let c = stopped_and_resumed_equals_straight_through(config);
+        let (t, state) = c.checkpoint().expect("checkpoint");
+        assert_eq!(state["replay"], "full");
+        assert_eq!(t["replay/obs"].dims(), &[300, 17]);
+    }
+
+    /// Actions that do not lead where the checkpoint's environment ended are refused, naming
+    /// the file: a wrong replay buffer is never trained on.
+    #[test]
+    fn regenerating_from_wrong_actions_is_refused() {
+        let mut a = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        for _ in 0..2 {
+            imitate::run::Trainer::iterate(&mut a).expect("iterate");
+        }
+        let (mut t, state) = a.checkpoint().expect("checkpoint");
+        let file = std::path::Path::new("ckpt.safetensors");
+        let mut fresh = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        fresh.restore(&t, &state, file).expect("the right actions");
+        assert!(fresh.replay == a.replay);
+
+        let mut v = t["replay/actions"]
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        v[600] = -v[600];
+        let bad = candle_core::Tensor::from_vec(v, (200, 6), &candle_core::Device::Cpu).unwrap();
+        t.insert("replay/actions".into(), bad);
+        let mut fresh = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
+        let err = fresh.restore(&t, &state, file).expect_err("wrong actions");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("ckpt.safetensors") && msg.contains("did not reproduce"),
+            "{msg}"
+        );
+
+        t.remove("replay/actions");
+        let err = fresh.restore(&t, &state, file).expect_err("no actions");
+        assert!(err.to_string().contains("replay/actions"), "{err}");
     }
 }

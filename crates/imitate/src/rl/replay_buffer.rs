@@ -150,6 +150,21 @@ impl ReplayBuffer {
         Ok((t, self.pos))
     }
 
+    /// Whether every transition pushed so far is still held (the ring has not wrapped), so that
+    /// the actions in order are a complete log of what was stepped.
+    pub fn holds_all(&self, pushed: u64) -> bool {
+        self.len() as u64 == pushed && self.pos == 0
+    }
+
+    /// The actions as a `(len, act_dim)` tensor keyed `{prefix}actions`: with the environment's
+    /// initial state they regenerate the whole buffer (see `Sac::checkpoint`).
+    pub fn action_tensors(&self, prefix: &str) -> Result<HashMap<String, Tensor>> {
+        Ok(HashMap::from([(
+            format!("{prefix}actions"),
+            Tensor::from_slice(&self.actions, (self.len(), self.act_dim), &nn::device())?,
+        )]))
+    }
+
     /// Restores what [`ReplayBuffer::state_tensors`] saved, checking every shape.
     pub fn load_state(
         &mut self,

@@ -184,6 +184,9 @@ pub struct Sac {
     /// The transitions learned from.
     pub replay: ReplayBuffer,
     venv: VecEnv,
+    /// The seed of the environment's first reset: with the actions stepped since, it
+    /// regenerates the replay buffer.
+    venv_seed: u64,
     /// The generator behind exploration, noise and sampling.
     pub rng: ChaCha8Rng,
     /// Environment steps taken so far.
@@ -231,7 +234,8 @@ impl Sac {
         let alpha_opt = Adam::new(&log_alpha, AdamConfig::with_lr(config.q_lr));
         let target_entropy = config.target_entropy.unwrap_or(-(act_dim as f64));
         let replay = ReplayBuffer::new(config.buffer_size, obs_dim, act_dim)?;
-        venv.reset(rng.random());
+        let venv_seed = rng.random();
+        venv.reset(venv_seed);
         Ok(Self {
             config,
             actor,
@@ -244,6 +248,7 @@ impl Sac {
             target_entropy,
             replay,
             venv,
+            venv_seed,
             rng,
             env_steps: 0,
             updates: 0,
@@ -296,7 +301,22 @@ impl Sac {
         } else {
             self.actor.act(&obs, Some(&mut self.rng))?.0
         };
-        self.venv.step(VecActions::Continuous(&action))?;
+        self.step_with(obs, &action)?;
+        for ep in self.venv.finished() {
+            self.recent_returns.push_back(ep.ret);
+            self.recent_lengths.push_back(ep.len);
+            if self.recent_returns.len() > RECENT {
+                self.recent_returns.pop_front();
+                self.recent_lengths.pop_front();
+            }
+        }
+        self.env_steps += 1;
+        Ok(())
+    }
+
+    /// Steps the environment with `action` from observation `obs` and stores the transition.
+    fn step_with(&mut self, obs: Vec<f32>, action: &[f32]) -> Result<()> {
+        self.venv.step(VecActions::Continuous(action))?;
         let done = self.venv.terminated()[0] || self.venv.truncated()[0];
         let next = if done {
             self.venv.final_obs(0).to_vec()
@@ -312,16 +332,52 @@ impl Sac {
             )));
         }
         self.replay
-            .push(&obs, &action, reward, &next, self.venv.terminated()[0]);
-        for ep in self.venv.finished() {
-            self.recent_returns.push_back(ep.ret);
-            self.recent_lengths.push_back(ep.len);
-            if self.recent_returns.len() > RECENT {
-                self.recent_returns.pop_front();
-                self.recent_lengths.pop_front();
-            }
+            .push(&obs, action, reward, &next, self.venv.terminated()[0]);
+        Ok(())
+    }
+
+    /// Rebuilds the replay buffer by stepping the environment from its first reset with the
+    /// `actions` of a checkpoint, in order. The environment must then be in the checkpoint's
+    /// saved state (`saved_venv`), bit for bit: this holds for a deterministic simulator on the
+    /// same build, and a mismatch is refused rather than trained on.
+    fn regenerate_replay(
+        &mut self,
+        actions: &Tensor,
+        saved_venv: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()> {
+        let width = self.actor.spec.action_width();
+        let a = actions.flatten_all()?.to_vec1::<f32>()?;
+        let n = self.env_steps as usize;
+        if a.len() != n * width || a.iter().any(|v| !v.is_finite()) {
+            return Err(Error::bad_file(
+                file,
+                format!(
+                    "tensor `replay/actions` must hold {n} finite rows of {width} (one per \
+                     environment step)"
+                ),
+            ));
         }
-        self.env_steps += 1;
+        tracing::info!(
+            "{}: regenerating the replay buffer from {n} actions",
+            file.display()
+        );
+        self.replay = ReplayBuffer::new(self.config.buffer_size, self.venv.obs_dim(), width)?;
+        self.venv.reset(self.venv_seed);
+        for row in a.chunks(width) {
+            let obs = self.venv.obs().to_vec();
+            self.step_with(obs, row)?;
+        }
+        if &self.venv.save_state() != saved_venv {
+            return Err(Error::bad_file(
+                file,
+                format!(
+                    "replaying its {n} actions did not reproduce the saved environment state, \
+                     so the replay buffer cannot be rebuilt (was the checkpoint written with \
+                     another MuJoCo build?)"
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -402,6 +458,11 @@ impl Sac {
 
     /// Everything needed to resume exactly: weights of all networks, optimiser moments and the
     /// replay buffer as tensors; counters, generator and environment state as JSON.
+    ///
+    /// Until the replay ring wraps, the buffer is saved as its actions alone (`replay:
+    /// "actions"`): stepping the environment again from its first reset with them regenerates
+    /// every transition, so a Humanoid-v5 checkpoint at 1M steps is 75 MB instead of 2.9 GB and
+    /// small enough to carry from machine to machine. After the ring wraps it is saved whole.
     pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
         let mut t = self.actor.params.tensors("actor/");
         t.extend(self.q.params.tensors("q/"));
@@ -410,9 +471,18 @@ impl Sac {
         t.extend(self.actor_opt.state_tensors("actor_opt/")?);
         t.extend(self.q_opt.state_tensors("q_opt/")?);
         t.extend(self.alpha_opt.state_tensors("alpha_opt/")?);
-        let (rt, pos) = self.replay.state_tensors("replay/")?;
-        t.extend(rt);
+        let compact = self.replay.holds_all(self.env_steps);
+        let pos = if compact {
+            t.extend(self.replay.action_tensors("replay/")?);
+            0
+        } else {
+            let (rt, pos) = self.replay.state_tensors("replay/")?;
+            t.extend(rt);
+            pos
+        };
         let state = serde_json::json!({
+            "replay": if compact { "actions" } else { "full" },
+            "venv_seed": self.venv_seed,
             "env_steps": self.env_steps,
             "updates": self.updates,
             "actor_opt_t": self.actor_opt.steps(),
@@ -445,9 +515,31 @@ impl Sac {
             .load_state(tensors, "q_opt/", st.u64("q_opt_t")?, file)?;
         self.alpha_opt
             .load_state(tensors, "alpha_opt/", st.u64("alpha_opt_t")?, file)?;
-        self.replay
-            .load_state(tensors, "replay/", st.u64("replay_pos")? as usize, file)?;
         self.env_steps = st.u64("env_steps")?;
+        // Checkpoints from before the compact form hold the whole buffer and no `replay` field.
+        match state
+            .get("replay")
+            .and_then(|v| v.as_str())
+            .unwrap_or("full")
+        {
+            "full" => {
+                self.replay
+                    .load_state(tensors, "replay/", st.u64("replay_pos")? as usize, file)?
+            }
+            "actions" => {
+                self.venv_seed = st.u64("venv_seed")?;
+                let actions = tensors
+                    .get("replay/actions")
+                    .ok_or_else(|| Error::bad_file(file, "missing tensor `replay/actions`"))?;
+                self.regenerate_replay(actions, st.field("venv")?, file)?;
+            }
+            other => {
+                return Err(Error::bad_file(
+                    file,
+                    format!("checkpoint field `replay` is `{other}`, not `full` or `actions`"),
+                ))
+            }
+        }
         self.updates = st.u64("updates")?;
         self.rng = st.parse("rng")?;
         self.recent_returns = st.parse("recent_returns")?;

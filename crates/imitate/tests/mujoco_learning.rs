@@ -1,6 +1,13 @@
 //! Learning on HalfCheetah-v5 within CI budgets, fixed seeds: PPO (the `mujoco` preset, with
 //! running observation normalization) and SAC each end clearly above a random policy (about
-//! -280 per 1000-step episode). "Clearly" is fixed in advance: 500 return above random.
+//! -230 per 1000-step episode). "Clearly" is fixed in advance: 500 return above random.
+//!
+//! The budgets are set so that the margin is met across seeds, not just at seed 0: changing the
+//! order in which the matrix products sum (candle's AVX-512 kernels instead of AVX2) moved
+//! PPO at 100k steps and SAC at 15k from passing to failing at seed 0. Measured over seeds 0-3
+//! (greedy return, 5 episodes, `cargo run --release -p imitate --features mujoco --example
+//! mujoco_learning_seeds -- ppo 300000 0 1 2 3`): PPO at 100k steps -83, 548, -69, 329 and at 300k 1968, 393, 1386, 1417; SAC
+//! at 15k steps 40, 147, 814, 397 and at 30k 897, 3591, 3053, 3522.
 #![cfg(feature = "mujoco")]
 
 use imitate::pipeline::{self, ExpertConfig, OutputMode, TrainOutcome};
@@ -27,9 +34,9 @@ fn check(name: &str, out: &TrainOutcome, cache: &std::path::Path) {
 }
 
 #[test]
-fn ppo_learns_half_cheetah_within_100k_steps() {
+fn ppo_learns_half_cheetah_within_300k_steps() {
     let tmp = tempfile::tempdir().expect("tmp");
-    let mut cfg = ExpertConfig::ppo("HalfCheetah-v5", 0, 100_000, PpoConfig::mujoco());
+    let mut cfg = ExpertConfig::ppo("HalfCheetah-v5", 0, 300_000, PpoConfig::mujoco());
     cfg.eval_episodes = 5;
     let out = pipeline::train_expert(
         cfg,
@@ -43,7 +50,7 @@ fn ppo_learns_half_cheetah_within_100k_steps() {
 
 /// SAC with smaller networks than the expert's (128 instead of 256 units) to fit CI.
 #[test]
-fn sac_learns_half_cheetah_within_15k_steps() {
+fn sac_learns_half_cheetah_within_30k_steps() {
     let tmp = tempfile::tempdir().expect("tmp");
     let sac = SacConfig {
         learning_starts: 2_000,
@@ -51,7 +58,7 @@ fn sac_learns_half_cheetah_within_15k_steps() {
         batch_size: 128,
         ..SacConfig::default()
     };
-    let mut cfg = ExpertConfig::sac("HalfCheetah-v5", 0, 15_000, sac);
+    let mut cfg = ExpertConfig::sac("HalfCheetah-v5", 0, 30_000, sac);
     cfg.eval_episodes = 3;
     let out = pipeline::train_expert(
         cfg,

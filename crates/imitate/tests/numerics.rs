@@ -306,3 +306,57 @@ fn normalized_score_maps_expert_to_one_and_random_to_zero() {
     assert_eq!(normalized_score(22.0, 500.0, 22.0), 0.0);
     assert!((normalized_score(261.0, 500.0, 22.0) - 0.5).abs() < 1e-12);
 }
+
+/// The matrix products under every network, with the kernels this build selects (AVX-512 where
+/// the CPU has it: `gemm`'s `x86-v4` feature), against a float64 reference, for the shapes of
+/// SAC's Humanoid layers (weights transposed as `Linear` uses them) and odd sizes that leave
+/// partial SIMD tiles. f32 sums of k terms of size 1/4 are good to about k * 1e-7.
+#[test]
+fn matrix_products_agree_with_a_float64_reference() {
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let dev = Device::Cpu;
+    for (m, k, n, transposed) in [
+        (256, 365, 256, true),
+        (256, 256, 256, true),
+        (256, 256, 1, true),
+        (1, 348, 256, true),
+        (2048, 17, 64, true),
+        (64, 2048, 64, false),
+        (33, 65, 129, true),
+        (5, 7, 3, false),
+    ] {
+        let a: Vec<f32> = (0..m * k).map(|_| rng.random::<f32>() - 0.5).collect();
+        let b: Vec<f32> = (0..k * n).map(|_| rng.random::<f32>() - 0.5).collect();
+        let at = Tensor::from_vec(a.clone(), (m, k), &dev).unwrap();
+        let c = if transposed {
+            // b holds (n, k), as a Linear weight, and enters transposed (a strided view).
+            let bt = Tensor::from_vec(b.clone(), (n, k), &dev).unwrap();
+            at.matmul(&bt.t().unwrap()).unwrap()
+        } else {
+            at.matmul(&Tensor::from_vec(b.clone(), (k, n), &dev).unwrap())
+                .unwrap()
+        };
+        let c = c.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let tol = k as f64 * 1e-7;
+        for i in 0..m {
+            for j in 0..n {
+                let exact: f64 = (0..k)
+                    .map(|l| {
+                        let bv = if transposed {
+                            b[j * k + l]
+                        } else {
+                            b[l * n + j]
+                        };
+                        a[i * k + l] as f64 * bv as f64
+                    })
+                    .sum();
+                assert!(
+                    close(c[i * n + j], exact, tol),
+                    "{m}x{k}x{n} at ({i}, {j}): {} vs {exact}",
+                    c[i * n + j]
+                );
+            }
+        }
+    }
+}

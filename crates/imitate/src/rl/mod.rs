@@ -3,6 +3,7 @@
 
 mod gae;
 pub mod ppo;
+mod recent;
 pub mod replay_buffer;
 mod rollout;
 pub mod running_norm;
@@ -10,6 +11,7 @@ pub mod sac;
 
 pub use gae::gae;
 pub use ppo::{Ppo, PpoConfig, UpdateStats};
+pub use recent::RecentEpisodes;
 pub use replay_buffer::ReplayBuffer;
 pub use rollout::Rollout;
 pub use running_norm::RunningMeanStd;

@@ -5,6 +5,7 @@
 //! The reward is pluggable: [`Ppo::collect`] records the environment's rewards and
 //! [`Ppo::update`] takes the rewards to learn from, so GAIL can relabel them in between.
 
+use super::recent::RecentEpisodes;
 use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
 use crate::nn::{self, Activation, Adam, AdamConfig};
@@ -17,7 +18,7 @@ use imitate_envs::VecEnv;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 
 /// PPO's hyperparameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -268,14 +269,13 @@ pub struct Ppo {
     pub iteration: u64,
     /// Step budget, for learning-rate annealing.
     pub total_steps: u64,
-    /// Returns of the most recent finished episodes (environment reward).
-    pub recent_returns: VecDeque<f64>,
-    /// Lengths of the most recent finished episodes.
-    pub recent_lengths: VecDeque<usize>,
+    /// The most recent finished episodes (environment reward).
+    pub recent: RecentEpisodes,
     /// Running observation statistics, with `config.normalize_obs`.
     pub obs_rms: Option<RunningMeanStd>,
 }
 
+/// Finished episodes behind `ep_return_mean`.
 const RECENT: usize = 20;
 
 impl Ppo {
@@ -324,8 +324,7 @@ impl Ppo {
             env_steps: 0,
             iteration: 0,
             total_steps,
-            recent_returns: VecDeque::new(),
-            recent_lengths: VecDeque::new(),
+            recent: RecentEpisodes::new(RECENT),
             obs_rms,
         };
         ppo.apply_obs_rms()?;
@@ -385,14 +384,7 @@ impl Ppo {
                 };
                 ro.next_obs.extend_from_slice(next);
             }
-            for ep in self.venv.finished() {
-                self.recent_returns.push_back(ep.ret);
-                self.recent_lengths.push_back(ep.len);
-                if self.recent_returns.len() > RECENT {
-                    self.recent_returns.pop_front();
-                    self.recent_lengths.pop_front();
-                }
-            }
+            self.recent.record(self.venv.finished());
         }
         ro.last_values = self.critic.values(self.venv.obs(), d)?;
         self.env_steps += (n * self.config.n_steps) as u64;
@@ -518,14 +510,12 @@ impl Ppo {
 
     /// Mean return over the most recent finished episodes, if any finished.
     pub fn recent_return(&self) -> Option<f64> {
-        let v: Vec<f64> = self.recent_returns.iter().copied().collect();
-        (!v.is_empty()).then(|| crate::stats::mean(&v))
+        self.recent.mean_return()
     }
 
     /// Mean length over the most recent finished episodes, if any finished.
     pub fn recent_length(&self) -> Option<f64> {
-        let v: Vec<f64> = self.recent_lengths.iter().map(|&l| l as f64).collect();
-        (!v.is_empty()).then(|| crate::stats::mean(&v))
+        self.recent.mean_length()
     }
 
     /// Everything needed to resume exactly: tensors (weights and optimiser moments) and a JSON
@@ -535,17 +525,16 @@ impl Ppo {
         t.extend(self.critic.params.tensors("critic/"));
         t.extend(self.actor_opt.state_tensors("actor_opt/")?);
         t.extend(self.critic_opt.state_tensors("critic_opt/")?);
-        let state = serde_json::json!({
+        let mut state = serde_json::json!({
             "env_steps": self.env_steps,
             "iteration": self.iteration,
             "actor_opt_t": self.actor_opt.steps(),
             "critic_opt_t": self.critic_opt.steps(),
             "rng": self.rng,
             "venv": self.venv.save_state(),
-            "recent_returns": self.recent_returns,
-            "recent_lengths": self.recent_lengths,
             "obs_rms": self.obs_rms,
         });
+        self.recent.save(&mut state);
         Ok((t, state))
     }
 
@@ -566,8 +555,7 @@ impl Ppo {
         self.env_steps = st.u64("env_steps")?;
         self.iteration = st.u64("iteration")?;
         self.rng = st.parse("rng")?;
-        self.recent_returns = st.parse("recent_returns")?;
-        self.recent_lengths = st.parse("recent_lengths")?;
+        self.recent.restore(&st)?;
         if self.obs_rms.is_some() {
             let rms: RunningMeanStd = st.parse("obs_rms")?;
             if rms.mean.len() != self.venv.obs_dim() || rms.var.len() != self.venv.obs_dim() {

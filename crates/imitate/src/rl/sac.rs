@@ -6,6 +6,7 @@
 //!
 //! This is how the MuJoCo experts are trained: PPO experts on Humanoid are weak.
 
+use super::recent::RecentEpisodes;
 use super::replay_buffer::ReplayBuffer;
 use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
 use crate::policy::{Actor, ActorSpec};
@@ -16,7 +17,7 @@ use imitate_envs::{Space, VecActions, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// SAC's hyperparameters (defaults: CleanRL's `sac_continuous_action.py`).
@@ -193,10 +194,10 @@ pub struct Sac {
     pub env_steps: u64,
     /// Gradient steps of the Q-networks so far.
     pub updates: u64,
-    recent_returns: VecDeque<f64>,
-    recent_lengths: VecDeque<usize>,
+    recent: RecentEpisodes,
 }
 
+/// Finished episodes behind `ep_return_mean`.
 const RECENT: usize = 10;
 
 impl Sac {
@@ -252,8 +253,7 @@ impl Sac {
             rng,
             env_steps: 0,
             updates: 0,
-            recent_returns: VecDeque::new(),
-            recent_lengths: VecDeque::new(),
+            recent: RecentEpisodes::new(RECENT),
         })
     }
 
@@ -302,14 +302,7 @@ impl Sac {
             self.actor.act(&obs, Some(&mut self.rng))?.0
         };
         self.step_with(obs, &action)?;
-        for ep in self.venv.finished() {
-            self.recent_returns.push_back(ep.ret);
-            self.recent_lengths.push_back(ep.len);
-            if self.recent_returns.len() > RECENT {
-                self.recent_returns.pop_front();
-                self.recent_lengths.pop_front();
-            }
-        }
+        self.recent.record(self.venv.finished());
         self.env_steps += 1;
         Ok(())
     }
@@ -452,8 +445,7 @@ impl Sac {
 
     /// Mean return over the most recent finished episodes, if any finished.
     pub fn recent_return(&self) -> Option<f64> {
-        let v: Vec<f64> = self.recent_returns.iter().copied().collect();
-        (!v.is_empty()).then(|| crate::stats::mean(&v))
+        self.recent.mean_return()
     }
 
     /// Everything needed to resume exactly: weights of all networks, optimiser moments and the
@@ -480,7 +472,7 @@ impl Sac {
             t.extend(rt);
             pos
         };
-        let state = serde_json::json!({
+        let mut state = serde_json::json!({
             "replay": if compact { "actions" } else { "full" },
             "venv_seed": self.venv_seed,
             "env_steps": self.env_steps,
@@ -491,9 +483,8 @@ impl Sac {
             "replay_pos": pos,
             "rng": self.rng,
             "venv": self.venv.save_state(),
-            "recent_returns": self.recent_returns,
-            "recent_lengths": self.recent_lengths,
         });
+        self.recent.save(&mut state);
         Ok((t, state))
     }
 
@@ -542,8 +533,7 @@ impl Sac {
         }
         self.updates = st.u64("updates")?;
         self.rng = st.parse("rng")?;
-        self.recent_returns = st.parse("recent_returns")?;
-        self.recent_lengths = st.parse("recent_lengths")?;
+        self.recent.restore(&st)?;
         super::restore_venv(&mut self.venv, &st, self.env_steps, file)
     }
 }
@@ -560,11 +550,7 @@ impl Trainer for Sac {
         }
         let mut row = Row::default();
         row.push_opt("ep_return_mean", self.recent_return());
-        let lens: Vec<f64> = self.recent_lengths.iter().map(|&l| l as f64).collect();
-        row.push_opt(
-            "ep_length_mean",
-            (!lens.is_empty()).then(|| crate::stats::mean(&lens)),
-        );
+        row.push_opt("ep_length_mean", self.recent.mean_length());
         let per = |s: f64, n: u64| if n == 0 { f64::NAN } else { s / n as f64 };
         row.push("q_loss", per(sums.q_loss, sums.q_steps));
         row.push("q_value", per(sums.q_value, sums.q_steps));

@@ -1,0 +1,64 @@
+//! The window of most recently finished episodes behind the `ep_return_mean` and
+//! `ep_length_mean` metrics of PPO and SAC (as SB3's `ep_info_buffer`).
+
+use crate::run::StateReader;
+use crate::Result;
+use imitate_envs::EpisodeStats;
+use std::collections::VecDeque;
+
+/// Returns and lengths of the last `capacity` finished episodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecentEpisodes {
+    capacity: usize,
+    returns: VecDeque<f64>,
+    lengths: VecDeque<usize>,
+}
+
+impl RecentEpisodes {
+    /// An empty window of `capacity` episodes.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity,
+            returns: VecDeque::new(),
+            lengths: VecDeque::new(),
+        }
+    }
+
+    /// Adds the episodes that just finished, dropping the oldest beyond the capacity.
+    pub fn record(&mut self, finished: &[EpisodeStats]) {
+        for ep in finished {
+            self.returns.push_back(ep.ret);
+            self.lengths.push_back(ep.len);
+            if self.returns.len() > self.capacity {
+                self.returns.pop_front();
+                self.lengths.pop_front();
+            }
+        }
+    }
+
+    /// Mean return (environment reward) over the window, if any episode finished.
+    pub fn mean_return(&self) -> Option<f64> {
+        let v: Vec<f64> = self.returns.iter().copied().collect();
+        (!v.is_empty()).then(|| crate::stats::mean(&v))
+    }
+
+    /// Mean length over the window, if any episode finished.
+    pub fn mean_length(&self) -> Option<f64> {
+        let v: Vec<f64> = self.lengths.iter().map(|&l| l as f64).collect();
+        (!v.is_empty()).then(|| crate::stats::mean(&v))
+    }
+
+    /// Writes the window into a checkpoint's JSON `state` as `recent_returns` and
+    /// `recent_lengths`.
+    pub fn save(&self, state: &mut serde_json::Value) {
+        state["recent_returns"] = serde_json::json!(self.returns);
+        state["recent_lengths"] = serde_json::json!(self.lengths);
+    }
+
+    /// Reads back what [`RecentEpisodes::save`] wrote.
+    pub fn restore(&mut self, st: &StateReader<'_>) -> Result<()> {
+        self.returns = st.parse("recent_returns")?;
+        self.lengths = st.parse("recent_lengths")?;
+        Ok(())
+    }
+}

@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Train a PPO expert on the environment's reward.
+    /// Train an expert (PPO or SAC) on the environment's reward; resumable with --resume.
     Expert(ExpertArgs),
     /// Record expert demonstrations into a .npz file.
     Demos(DemosArgs),

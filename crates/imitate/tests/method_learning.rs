@@ -127,7 +127,15 @@ fn assert_paper_mode_collapses(score: f64, dir: &Path) {
     );
     assert!(row["norm_min_abs_midrange"] < 1e-2, "{row:?}");
     assert!(row["norm_input_absmax"] > 1e3, "{row:?}");
-    assert!(row["entropy"] < 0.05, "the policy saturated: {row:?}");
+    // Saturated: a near-deterministic policy (entropy < 0.1 nats, i.e. p > 0.98; uniform is
+    // ln 2 = 0.69) whose pole falls at once (the expert's episodes last 500 steps). Seed 0
+    // ended at entropy 0.069 and 0.051, episodes of 9 steps (after the fast tanh kernel;
+    // below 0.05 with libm's tanh, the bound the test had until then).
+    assert!(row["entropy"] < 0.1, "the policy saturated: {row:?}");
+    assert!(
+        row["ep_length_mean"] < 20.0,
+        "the pole falls at once: {row:?}"
+    );
 }
 
 #[test]

@@ -85,10 +85,7 @@ impl AttentionNet {
     }
 
     fn act(&self, x: &Tensor) -> Result<Tensor> {
-        Ok(match self.activation {
-            Activation::Tanh => x.tanh()?,
-            Activation::Relu => x.relu()?,
-        })
+        self.activation.apply(x)
     }
 
     /// Logits `(B,)` and attention weights `(B, K)`.

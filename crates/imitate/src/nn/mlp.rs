@@ -17,6 +17,16 @@ pub enum Activation {
     Relu,
 }
 
+impl Activation {
+    /// The non-linearity applied to `x` (tanh through the fast kernel of [`super::tanh`]).
+    pub fn apply(&self, x: &Tensor) -> Result<Tensor> {
+        Ok(match self {
+            Activation::Tanh => super::tanh(x)?,
+            Activation::Relu => x.relu()?,
+        })
+    }
+}
+
 /// Shape of an MLP: `input -> hidden[0] -> ... -> output`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MlpSpec {
@@ -112,10 +122,7 @@ impl Mlp {
                 layer.forward(&h)?
             };
             if i < last {
-                h = match self.activation {
-                    Activation::Tanh => h.tanh()?,
-                    Activation::Relu => h.relu()?,
-                };
+                h = self.activation.apply(&h)?;
             }
         }
         Ok(h)

@@ -4,11 +4,13 @@ mod adam;
 mod input;
 mod mlp;
 mod params;
+mod tanh;
 
 pub use adam::{Adam, AdamConfig, StepStats};
 pub use input::InputTransform;
 pub use mlp::{linear, Activation, Mlp, MlpSpec};
 pub use params::ParamStore;
+pub use tanh::{tanh, tanh_f32};
 
 use candle_core::{Device, Tensor};
 

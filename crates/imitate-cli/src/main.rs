@@ -358,6 +358,12 @@ struct TrainArgs {
     /// PPO hyperparameters of GAIL's learner.
     #[arg(long, value_enum, default_value = "default")]
     preset: Preset,
+    /// GAIL's learner normalizes its observations with running statistics (`true`/`false`).
+    /// Default: as the preset (on for `mujoco`), but off when the state normalization maps
+    /// the policy or value inputs (gail-norm, `--norm-inputs policy/value`), as in `imitate
+    /// reproduce`, whose `gail` has it off and `gail-obsnorm` on.
+    #[arg(long)]
+    obs_norm: Option<bool>,
     /// Episodes of the final evaluation.
     #[arg(long, default_value_t = 100)]
     eval_episodes: usize,
@@ -542,7 +548,11 @@ fn run(cli: Cli) -> Result<()> {
             let (algo, bc, gail) = match a.algo {
                 AlgoArg::Bc => (Algo::Bc, Some(BcConfig::default()), None),
                 AlgoArg::Gail | AlgoArg::GailNorm => {
-                    let g = a.method.gail_config(a.algo, ppo);
+                    let mut g = a.method.gail_config(a.algo, ppo);
+                    let maps_learner = g.state_norm.enabled()
+                        && (g.state_norm.inputs.policy || g.state_norm.inputs.value);
+                    g.ppo.normalize_obs =
+                        a.obs_norm.unwrap_or(g.ppo.normalize_obs && !maps_learner);
                     g.validate().context("invalid method flags")?;
                     (Algo::Gail, None, Some(g))
                 }

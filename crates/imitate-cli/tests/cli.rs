@@ -286,6 +286,13 @@ fn invalid_method_flags_are_rejected_with_a_clear_message() {
         ));
         assert!(err.contains(flag), "{flag}: {err}");
     }
+    // The learner's running observation normalization and gail-norm's state normalization
+    // cannot both map the policy's inputs: an explicit request is refused, naming the flag.
+    let err = fails(&imitate(
+        &[&base[..], &["--algo", "gail-norm", "--obs-norm", "true"]].concat(),
+        tmp.path(),
+    ));
+    assert!(err.contains("--obs-norm"), "{err}");
     let bad_mode = imitate(
         &[&base[..], &["--algo", "gail", "--state-norm", "median"]].concat(),
         tmp.path(),
@@ -387,6 +394,46 @@ fn the_same_commands_work_on_lunar_lander_discrete_and_continuous() {
         assert_eq!(v["env"], env);
         assert_eq!(v["algo"], "gail-norm");
         assert!(v["normalized_score"].as_f64().expect("score").is_finite());
+    }
+    // The `mujoco` preset normalizes the learner's observations, except where gail-norm's
+    // state normalization already maps them (as in `imitate reproduce`); `--obs-norm` decides.
+    let env = "LunarLanderContinuous-v3";
+    let d = p(&format!("{env}.npz"));
+    for (i, (algo, flag, want)) in [
+        ("gail", None, true),
+        ("gail", Some("false"), false),
+        ("gail-norm", None, false),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = p(&format!("obs-norm-{i}"));
+        let mut args = vec![
+            "train",
+            "--algo",
+            algo,
+            "--env",
+            env,
+            "--demos",
+            &d,
+            "--preset",
+            "mujoco",
+            "--steps",
+            "2048",
+            "--out",
+            &out,
+            "--eval-episodes",
+            "1",
+        ];
+        if let Some(v) = flag {
+            args.extend(["--obs-norm", v]);
+        }
+        ok(&imitate(&args, &cache));
+        let cfg: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(Path::new(&out).join("config.json")).expect("config"),
+        )
+        .expect("json");
+        assert_eq!(cfg["gail"]["ppo"]["normalize_obs"], want, "{algo} {flag:?}");
     }
 }
 

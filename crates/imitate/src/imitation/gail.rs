@@ -112,7 +112,7 @@ impl GailConfig {
             && (self.state_norm.inputs.policy || self.state_norm.inputs.value)
         {
             return bad(
-                "ppo.normalize_obs",
+                "ppo.normalize_obs (--obs-norm)",
                 "the learner's running observation normalization and the state normalization of \
                  its inputs (--norm-inputs policy/value) cannot both map the same inputs",
             );

@@ -3,9 +3,10 @@
 //! candle's `Tensor::tanh` calls libm's scalar `tanhf` per element; in PPO and GAIL with
 //! tanh networks that was about 30% of the training time (a `perf` profile of GAIL on
 //! HalfCheetah-v5: `__expm1f` 19%, `__tanhf` 10%). [`tanh_f32`] is a branch-free rational
-//! function the compiler turns into SIMD code, within 6 ulp (3.6e-7) of the exact value
-//! (`tests/tanh.rs` measures it against `f64::tanh`; libm is within 1-2 ulp), and [`tanh`] applies it as a candle op whose
-//! backward `grad * (1 - tanh(x)^2)` is one fused pass instead of three tensor ops.
+//! function the compiler turns into SIMD code, within 7 ulp (4.1e-7) of `f64::tanh` over every
+//! `f32` (measured once over all of `[0, 9]`; `tests/tanh.rs` checks every 64th; libm is within
+//! 1-2 ulp), and [`tanh`] applies it as a candle op whose backward `grad * (1 - tanh(x)^2)` is
+//! one fused pass instead of three tensor ops.
 
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Shape, Tensor};

@@ -7,7 +7,9 @@
 //! PPO at 100k steps and SAC at 15k from passing to failing at seed 0. Measured over seeds 0-3
 //! (greedy return, 5 episodes, `cargo run --release -p imitate --features mujoco --example
 //! mujoco_learning_seeds -- ppo 300000 0 1 2 3`): PPO at 100k steps -83, 548, -69, 329 and at 300k 1968, 393, 1386, 1417; SAC
-//! at 15k steps 40, 147, 814, 397 and at 30k 897, 3591, 3053, 3522.
+//! at 15k steps 40, 147, 814, 397 and at 30k 897, 3591, 3053, 3522. After the fast tanh kernel
+//! (`nn/tanh.rs`; it changes PPO's numbers, not SAC's ReLU networks), PPO at 300k: 1930, 1264,
+//! 1276, 1945.
 #![cfg(feature = "mujoco")]
 
 use imitate::pipeline::{self, ExpertConfig, OutputMode, TrainOutcome};

@@ -47,8 +47,8 @@ fn fast_tanh_is_within_a_few_ulp_of_the_exact_value() {
     }
     // Measured on this grid: 6 ulp and 3.6e-7 at worst (over every float in [0, 9]: 7 ulp and
     // 4.1e-7), and the approximation's error wobbles so that it can step down by up to 8 ulp
-    // (libm's tanhf is within 1-2 ulp). A wrong
-    // coefficient or clamp shows up as errors orders of magnitude larger.
+    // (libm's tanhf is within 1-2 ulp). A wrong coefficient or clamp shows up as errors
+    // orders of magnitude larger.
     assert!(worst_ulp <= 8, "worst error {worst_ulp} ulp");
     assert!(worst_abs <= 5e-7, "worst absolute error {worst_abs}");
     assert!(worst_dip <= 8, "steps down by {worst_dip} ulp");

@@ -11,11 +11,11 @@
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Shape, Tensor};
 
-/// Inputs are clamped to `±CLAMP`, the smallest value where the approximation reaches 1.0
-/// in single precision (without fused multiply-adds), so no clamp of the output is needed.
+/// Inputs are clamped to `±CLAMP`, where the approximation reaches 1.0 in single precision
+/// without fused multiply-adds (Eigen's value; the tests check it never exceeds 1).
 #[allow(clippy::excessive_precision)]
 const CLAMP: f32 = 7.905_311_107_635_498;
-/// Below this magnitude `tanh(x) = x` to single precision (`x^3/3 < ulp(x)/2`).
+/// Below this magnitude `tanh(x)` is within an ulp of `x` (`x - tanh(x) ~ x^3/3`).
 const TINY: f32 = 0.0004;
 // The 13/6-degree odd/even rational interpolant of Eigen's `generic_fast_tanh_float`.
 #[allow(clippy::excessive_precision)]

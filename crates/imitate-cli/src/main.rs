@@ -728,8 +728,14 @@ fn run(cli: Cli) -> Result<()> {
             );
             reproduce::reproduce(&figures, a.seeds, budget, jobs, &a.out, &budgets, &on_event)
                 .with_context(|| format!("reproducing into {}", a.out.display()))?;
-            imitate::io::write_atomic(&a.out.join("COMMAND"), format!("{command}\n").as_bytes())?;
-            let r = imitate::report::report(&a.out, &budgets, &command)?;
+            // COMMAND keeps every distinct command that added runs, oldest first.
+            let mut commands = std::fs::read_to_string(a.out.join("COMMAND")).unwrap_or_default();
+            if commands.lines().last().map(str::trim) != Some(command.as_str()) {
+                commands.push_str(&command);
+                commands.push('\n');
+                imitate::io::write_atomic(&a.out.join("COMMAND"), commands.as_bytes())?;
+            }
+            let r = imitate::report::report(&a.out, &budgets, &commands)?;
             println!(
                 "{} runs; report: {}; raw numbers: {}",
                 r.runs,
@@ -739,9 +745,8 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Report(a) => {
             let budgets = imitate::reproduce::Budgets::load(&a.config)?;
-            // The command that made the runs, as `reproduce` recorded it.
+            // The commands that made the runs, as `reproduce` recorded them.
             let command = std::fs::read_to_string(a.out.join("COMMAND"))
-                .map(|c| c.trim().to_string())
                 .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
             let r = imitate::report::report(&a.out, &budgets, &command)
                 .with_context(|| format!("reporting on {}", a.out.display()))?;

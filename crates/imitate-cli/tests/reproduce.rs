@@ -95,6 +95,16 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
             );
         }
     }
+    // Each row names the commit its run was made at, as the run's COMMIT file recorded it.
+    let commit = std::fs::read_to_string(out.join("runs/CartPole-v1/gail/quick-seed0/COMMIT"))
+        .expect("COMMIT")
+        .trim()
+        .to_string();
+    assert!(!commit.is_empty() && commit != "unrecorded");
+    assert!(
+        rows[1..].iter().all(|r| r.ends_with(&format!(",{commit}"))),
+        "{csv}"
+    );
     let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
     for needle in [
         "## fig6",
@@ -162,6 +172,32 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     assert!(out
         .join("runs/CartPole-v1/gail-1/quick-seed1/policy.json")
         .exists());
+
+    // The same command three times is recorded once.
+    let commands = std::fs::read_to_string(out.join("COMMAND")).expect("COMMAND");
+    assert_eq!(commands.lines().count(), 1, "{commands}");
+    assert!(commands.starts_with("imitate reproduce all --seeds 2 --budget quick "));
+
+    // A run without a COMMIT file (made before runs recorded it) is `unrecorded`, not today's.
+    std::fs::remove_file(out.join("runs/CartPole-v1/bc/quick-seed0/COMMIT")).expect("rm");
+    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .current_dir(root())
+        .arg("report")
+        .arg(&out)
+        .output()
+        .expect("report");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv");
+    assert!(
+        csv.lines()
+            .any(|r| r.starts_with("CartPole-v1,bc,0,quick,") && r.ends_with(",unrecorded")),
+        "{csv}"
+    );
+    let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
+    assert!(
+        report.contains("Made by `imitate reproduce all --seeds 2 --budget quick "),
+        "{report}"
+    );
     assert_eq!(
         std::fs::metadata(&metrics)
             .and_then(|m| m.modified())

@@ -31,6 +31,8 @@ pub struct RunResult {
     pub score: f64,
     /// Wall-clock seconds.
     pub wall_seconds: f64,
+    /// The commit the run was made at (its `COMMIT` file), `unrecorded` where it has none.
+    pub commit: String,
     /// Its directory.
     pub dir: PathBuf,
 }
@@ -121,6 +123,11 @@ fn scan(out: &Path) -> Result<(Vec<RunResult>, BTreeMap<String, Scale>)> {
                     eval_return: r,
                     score: scale.norm(r),
                     wall_seconds: meta.wall_seconds,
+                    commit: std::fs::read_to_string(run_dir.join(RUN_COMMIT))
+                        .map(|c| c.trim().to_string())
+                        .ok()
+                        .filter(|c| !c.is_empty())
+                        .unwrap_or_else(|| "unrecorded".into()),
                     dir: run_dir.clone(),
                 });
             }
@@ -252,7 +259,11 @@ pub struct ReportSummary {
     pub runs: usize,
 }
 
-fn commit() -> String {
+/// The file in a run's directory that names the commit it was made at.
+pub const RUN_COMMIT: &str = "COMMIT";
+
+/// The repository's commit now (`git rev-parse --short HEAD`), `unknown` outside a repository.
+pub fn commit() -> String {
     std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
         .output()
@@ -262,9 +273,17 @@ fn commit() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs.
-pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSummary> {
+/// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs. `commands`
+/// are the `imitate reproduce` commands that made them, one a line, oldest first.
+pub fn report(out: &Path, budgets: &Budgets, commands: &str) -> Result<ReportSummary> {
     let (all, scales) = scan(out)?;
+    let command = commands
+        .lines()
+        .map(str::trim)
+        .filter(|c| !c.is_empty())
+        .map(|c| format!("`{c}`"))
+        .collect::<Vec<_>>()
+        .join(", then ");
     if all.is_empty() {
         return Err(Error::Config(format!(
             "{} holds no finished run",
@@ -304,7 +323,7 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
             r.eval_return,
             r.score,
             r.wall_seconds,
-            commit
+            r.commit
         );
     }
     let csv_path = out.join("runs.csv");
@@ -317,7 +336,8 @@ pub fn report(out: &Path, budgets: &Budgets, command: &str) -> Result<ReportSumm
     );
     let _ = writeln!(
         md,
-        "Made by `{command}` (rebuild with `imitate report {}`), commit `{commit}`, `{budget}` budget. \
+        "Made by {command} (rebuild with `imitate report {}`); report built at commit `{commit}`, \
+         each run's commit in `runs.csv`; `{budget}` budget. \
          Scores are normalized: expert = 1, uniform random policy = 0, from the final evaluation \
          (greedy actions, seeds 10000+k). Each cell: mean [95% percentile-bootstrap CI over seeds, \
          {RESAMPLES} resamples] and the interquartile mean. Raw numbers: `runs.csv`.\n",

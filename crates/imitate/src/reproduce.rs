@@ -431,5 +431,10 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
         resume,
     };
     pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
+    // The commit that made the run, for `runs.csv` (a resumed run: the commit that finished it).
+    crate::io::write_atomic(
+        &dir.join(crate::report::RUN_COMMIT),
+        format!("{}\n", crate::report::commit()).as_bytes(),
+    )?;
     Ok(())
 }

@@ -2,9 +2,15 @@
 # The whole test suite, as CI runs it: formatting, lints, then every test (optimised, since the
 # learning tests train real policies), with MuJoCo (HalfCheetah-v5, Humanoid-v5) set up by
 # scripts/setup_mujoco.sh. Sets up a Python with numpy (in .venv) for the test that checks numpy
-# reads the demonstrations.
+# reads the demonstrations. Tests run on the reproducible kernel path (IMITATE_KERNELS, see
+# README "Reproducibility"), so a seed gives the same numbers on every x86-64 CPU.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+echo "== CPU: $(grep -m1 'model name' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || echo unknown)" \
+  "($(grep -o -m1 -w avx512f /proc/cpuinfo 2>/dev/null || grep -o -m1 -w avx2 /proc/cpuinfo 2>/dev/null || echo 'no avx2'); $(nproc) cores)"
+export IMITATE_KERNELS="${IMITATE_KERNELS:-reproducible}"
+echo "== kernels: $IMITATE_KERNELS"
 
 if ! command -v cargo >/dev/null 2>&1; then
   echo "error: cargo (Rust 1.85 or newer) is required; install it with rustup (https://rustup.rs)" >&2
@@ -37,7 +43,8 @@ cargo fmt --all -- --check
 echo "== cargo clippy (default features, then with mujoco)"
 cargo clippy --locked --workspace --all-targets -- -D warnings
 cargo clippy --locked --workspace --all-targets --features mujoco -- -D warnings
+# --no-fail-fast: one failing test binary must not hide the failures of the next.
 echo "== cargo test (with mujoco)"
-cargo test --locked --workspace --features mujoco
+cargo test --locked --no-fail-fast --workspace --features mujoco
 echo "== cargo test -p imitate-envs (without mujoco: its absence is a clear error)"
-cargo test --locked -p imitate-envs --lib
+cargo test --locked --no-fail-fast -p imitate-envs --lib

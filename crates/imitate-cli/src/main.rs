@@ -18,8 +18,17 @@ use std::path::PathBuf;
     about = "GAIL with residual state normalization, BC and PPO experts, native in Rust"
 )]
 struct Cli {
+    /// Matrix-product kernels: `native` (the fastest for this CPU; the same seed can give other
+    /// numbers on another CPU) or `reproducible` (the same numbers on every x86-64 CPU; slower on
+    /// wide networks). Default: the IMITATE_KERNELS environment variable, else `native`.
+    #[arg(long, global = true, value_name = "PATH", value_parser = parse_kernels)]
+    kernels: Option<imitate::nn::KernelPath>,
     #[command(subcommand)]
     command: Command,
+}
+
+fn parse_kernels(s: &str) -> std::result::Result<imitate::nn::KernelPath, String> {
+    imitate::nn::KernelPath::parse(s).ok_or_else(|| "expected `native` or `reproducible`".into())
 }
 
 #[derive(Subcommand)]
@@ -479,6 +488,11 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    match cli.kernels {
+        Some(k) => imitate::nn::set_kernel_path(k),
+        // Refuse a misspelt IMITATE_KERNELS before any work.
+        None => drop(imitate::nn::kernel_path()?),
+    }
     match cli.command {
         Command::Expert(a) => {
             let dir = out_dir(&a.out, &a.output)?;

@@ -96,6 +96,8 @@ pub struct RunDir {
 
 /// The file name of a run's configuration.
 pub const CONFIG: &str = "config.json";
+/// The key of `config.json` listing the CPUs and kernel paths a run ran on.
+pub const COMPUTE: &str = "compute";
 /// The file name of a run's metrics.
 pub const METRICS: &str = "metrics.csv";
 /// The file name of a run's checkpoint.
@@ -143,14 +145,47 @@ impl RunDir {
         &self.path
     }
 
-    /// Writes the resolved configuration.
+    /// Writes the resolved configuration, with [`COMPUTE`]: the CPUs and kernel paths the run
+    /// has run on ([`crate::nn::ComputeInfo`]), this process's added to those of earlier
+    /// segments of a resumed run.
     pub fn write_config<T: Serialize>(&self, config: &T) -> Result<()> {
-        crate::io::write_json_atomic(&self.path.join(CONFIG), config)
+        let path = self.path.join(CONFIG);
+        let mut compute = self.compute_history()?;
+        let now = crate::nn::ComputeInfo::current()?;
+        if !compute.contains(&now) {
+            compute.push(now);
+        }
+        let mut value = serde_json::to_value(config)
+            .map_err(|e| Error::bad_file(&path, format!("cannot serialize: {e}")))?;
+        if let serde_json::Value::Object(map) = &mut value {
+            map.insert(COMPUTE.into(), serde_json::json!(compute));
+        }
+        crate::io::write_json_atomic(&path, &value)
     }
 
-    /// Reads the configuration back (for `--resume`).
+    /// Reads the configuration back (for `--resume`), without [`COMPUTE`].
     pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
-        crate::io::read_json(&self.path.join(CONFIG))
+        let path = self.path.join(CONFIG);
+        let mut value: serde_json::Value = crate::io::read_json(&path)?;
+        if let serde_json::Value::Object(map) = &mut value {
+            map.remove(COMPUTE);
+        }
+        serde_json::from_value(value).map_err(|e| Error::bad_file(&path, e.to_string()))
+    }
+
+    /// The [`COMPUTE`] list of the `config.json` there is (empty for a new run or one made
+    /// before it was recorded).
+    pub fn compute_history(&self) -> Result<Vec<crate::nn::ComputeInfo>> {
+        let path = self.path.join(CONFIG);
+        if !path.exists() {
+            return Ok(Vec::new());
+        }
+        let value: serde_json::Value = crate::io::read_json(&path)?;
+        match value.get(COMPUTE) {
+            None => Ok(Vec::new()),
+            Some(v) => serde_json::from_value(v.clone())
+                .map_err(|e| Error::bad_file(&path, format!("`{COMPUTE}`: {e}"))),
+        }
     }
 
     /// Appends a row to `metrics.csv`, writing the header first when the file is new.

@@ -17,10 +17,10 @@
 //! (one-hot action -> `d_k`), `disc.pair` (`[s, one_hot(a)]` -> hidden), `disc.hidden`
 //! (`[pair, attention]` -> hidden), `disc.out` (hidden -> 1), each `.weight` `(out, in)` and `.bias`.
 
+use crate::nn::Linear;
 use crate::nn::{Activation, ParamStore};
 use crate::Result;
 use candle_core::{Module, Tensor, D};
-use candle_nn::Linear;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 
@@ -103,11 +103,12 @@ impl AttentionNet {
         let q = self.wq.forward(s)?.unsqueeze(1)?; // (B, 1, dk)
         let k = self.wk.forward(hist_s)?; // (B, K, dk)
         let v = self.wv.forward(hist_a)?; // (B, K, dk)
-        let scores = (q.matmul(&k.transpose(1, 2)?.contiguous()?)? / (self.d_k as f64).sqrt())?; // (B, 1, K)
+        let scores =
+            (crate::nn::matmul(&q, &k.transpose(1, 2)?.contiguous()?)? / (self.d_k as f64).sqrt())?; // (B, 1, K)
         let mask3 = mask.unsqueeze(1)?;
         let scores = (scores + ((&mask3 - 1.0)? * -MASKED)?)?; // 0 where real, -1e9 where masked
         let weights = (candle_nn::ops::softmax(&scores, D::Minus1)? * &mask3)?; // (B, 1, K)
-        let attended = weights.matmul(&v)?.squeeze(1)?; // (B, dk)
+        let attended = crate::nn::matmul(&weights, &v)?.squeeze(1)?; // (B, dk)
         let pair = self.act(&self.pair.forward(&Tensor::cat(&[s, a], 1)?)?)?;
         let h = self.act(&self.hidden.forward(&Tensor::cat(&[&pair, &attended], 1)?)?)?;
         let logits = self.out.forward(&h)?.squeeze(1)?;

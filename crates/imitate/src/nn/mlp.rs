@@ -1,9 +1,8 @@
 //! Multi-layer perceptrons.
 
-use super::ParamStore;
+use super::{Linear, ParamStore};
 use crate::Result;
 use candle_core::{Module, Tensor};
-use candle_nn::Linear;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -116,8 +115,7 @@ impl Mlp {
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter().enumerate() {
             h = if frozen {
-                Linear::new(layer.weight().detach(), layer.bias().map(|b| b.detach()))
-                    .forward(&h)?
+                layer.detached().forward(&h)?
             } else {
                 layer.forward(&h)?
             };

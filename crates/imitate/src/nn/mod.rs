@@ -1,13 +1,20 @@
-//! Small neural-network building blocks on candle: seeded parameters, MLPs, Adam.
+//! Small neural-network building blocks on candle: seeded parameters, linear layers and MLPs on
+//! a chosen kernel path, Adam.
 
 mod adam;
 mod input;
+pub mod kernels;
+mod linear;
+mod matmul;
 mod mlp;
 mod params;
 mod tanh;
 
 pub use adam::{Adam, AdamConfig, StepStats};
 pub use input::InputTransform;
+pub use kernels::{kernel_path, set_kernel_path, ComputeInfo, KernelPath};
+pub use linear::Linear;
+pub use matmul::{fixed_order_gemm, matmul, FixedOrderIsa};
 pub use mlp::{linear, Activation, Mlp, MlpSpec};
 pub use params::ParamStore;
 pub use tanh::{tanh, tanh_f32};

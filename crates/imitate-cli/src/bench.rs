@@ -32,6 +32,9 @@ pub enum Item {
     /// One Adam step over SAC's Humanoid-v5 twin Q-networks (2 x 365-256-256-1), with every
     /// unit alive and with half the first layer's units dead.
     Adam,
+    /// Matrix products of the networks' shapes (forward and both backward products of a
+    /// layer) on the native and the reproducible kernel paths, in GFLOP/s.
+    Kernels,
     /// LunarLander-v3: raw stepping (discrete and continuous), PPO and GAIL training.
     Lunar,
     /// HalfCheetah-v5 and Humanoid-v5 (needs the `mujoco` feature): raw stepping, PPO, GAIL,
@@ -87,10 +90,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .work_dir
             .clone()
             .unwrap_or_else(|| tmp.path().to_path_buf());
+        let kernels = imitate::nn::kernel_path()?;
         println!(
-            "imitate {} bench; RAYON_NUM_THREADS={}",
+            "imitate {} bench; RAYON_NUM_THREADS={}; {}",
             imitate::VERSION,
-            std::env::var("RAYON_NUM_THREADS").unwrap_or_default()
+            std::env::var("RAYON_NUM_THREADS").unwrap_or_default(),
+            imitate::nn::ComputeInfo::current()?.summary()
         );
         let demos = match &a.demos {
             Some(d) => d.clone(),
@@ -103,12 +108,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
             Item::GailToScore,
             Item::NormStats,
             Item::Adam,
+            Item::Kernels,
         ] {
             let name = item
                 .to_possible_value()
                 .map(|v| v.get_name().to_string())
                 .unwrap_or_default();
             let status = std::process::Command::new(&exe)
+                .args(["--kernels", kernels.name()])
                 .args(["bench", "--item", &name, "--steps", &a.steps.to_string()])
                 .args(["--seed", &a.seed.to_string(), "--demos"])
                 .arg(&demos)
@@ -221,6 +228,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             );
         }
         Item::Adam => adam(a.seed)?,
+        Item::Kernels => kernels(a.seed)?,
         Item::Raw => {
             let mut env = imitate_envs::make("CartPole-v1")?;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
@@ -489,6 +497,42 @@ fn adam(seed: u64) -> Result<()> {
         opt.step(&dead)?;
     }
     time(&mut opt, "half the first layer's units dead", &dead)?;
+    Ok(())
+}
+
+/// The `kernels` item: `(m, k, n)` products as a layer's forward `x wᵀ` and backward `g w`,
+/// `xᵀ g` see them, on each kernel path. The path in force is restored afterwards.
+fn kernels(seed: u64) -> Result<()> {
+    use candle_core::Tensor;
+    use imitate::nn::{kernel_path, matmul, set_kernel_path, KernelPath};
+    let before = kernel_path()?;
+    let dev = imitate::nn::device();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut random = |r: usize, c: usize| -> Result<Tensor> {
+        let v: Vec<f32> = (0..r * c).map(|_| rng.random_range(-1.0..1.0)).collect();
+        Ok(Tensor::from_vec(v, (r, c), &dev)?)
+    };
+    // (batch, fan_in, fan_out): CartPole's PPO layer, SAC's Humanoid first and hidden layers.
+    for (b, i, o) in [(256, 64, 64), (256, 365, 256), (256, 256, 256)] {
+        let (x, w, g) = (random(b, i)?, random(o, i)?.t()?, random(b, o)?);
+        let (wt, xt) = (w.t()?, x.t()?);
+        let flops = 3.0 * 2.0 * (b * i * o) as f64;
+        let mut line = format!("{:<32}", format!("matmul {b}x{i}x{o} fwd+bwd"));
+        for path in [KernelPath::Native, KernelPath::Reproducible] {
+            set_kernel_path(path);
+            let reps = (2e9 / flops).ceil() as usize;
+            let t = Instant::now();
+            for _ in 0..reps {
+                matmul(&x, &w)?;
+                matmul(&g, &wt)?;
+                matmul(&xt, &g)?;
+            }
+            let gflops = flops * reps as f64 / t.elapsed().as_secs_f64() / 1e9;
+            line += &format!(" {:>7.1} GFLOP/s {:<13}", gflops, path.name());
+        }
+        println!("{line} ({})", imitate::nn::kernels::isa());
+    }
+    set_kernel_path(before);
     Ok(())
 }
 

@@ -541,3 +541,67 @@ fn expert_resume_dir_continues_a_run_to_a_larger_budget() {
         "a refused run leaves nothing behind"
     );
 }
+
+/// `config.json` lists the CPU and kernel path of each segment of a run (a resumed one on
+/// another path gets a second entry), and misspelt kernel paths are refused before any work.
+#[test]
+fn kernel_paths_are_recorded_and_bad_names_refused() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let dir = tmp.path().join("expert").display().to_string();
+    let common = ["--eval-episodes", "2", "--checkpoint-every", "2"];
+    let mut first = vec!["--kernels", "reproducible", "expert", "--out", &dir];
+    first.extend(["--steps", "512"]);
+    first.extend(common);
+    ok(&imitate(&first, &cache));
+    let mut more = vec![
+        "expert",
+        "--resume",
+        &dir,
+        "--steps",
+        "1024",
+        "--kernels",
+        "native",
+    ];
+    more.extend(common);
+    ok(&imitate(&more, &cache));
+    let config: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("expert/config.json")).expect("config"),
+    )
+    .expect("json");
+    let compute = config["compute"].as_array().expect("compute list");
+    let kernels: Vec<&str> = compute
+        .iter()
+        .map(|c| c["kernels"].as_str().expect("kernels"))
+        .collect();
+    assert_eq!(kernels, ["reproducible", "native"], "{compute:?}");
+    for c in compute {
+        assert!(!c["cpu"].as_str().expect("cpu").is_empty(), "{c}");
+        let isa = c["isa"].as_str().expect("isa");
+        assert!(["avx512f", "avx2+fma", "generic"].contains(&isa), "{c}");
+    }
+
+    let out = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .args([
+            "expert",
+            "--out",
+            &tmp.path().join("x").display().to_string(),
+        ])
+        .env("IMITATE_KERNELS", "reproducable")
+        .env("IMITATE_CACHE_DIR", &cache)
+        .output()
+        .expect("run imitate");
+    let err = fails(&out);
+    assert!(
+        err.contains("IMITATE_KERNELS") && err.contains("reproducible"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("x").exists(), "refused before any work");
+    let out = imitate(&["--kernels", "fast", "eval", "--help"], &cache);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("native") && err.contains("reproducible"),
+        "{err}"
+    );
+}

@@ -7,11 +7,12 @@
 //! IMITATE_KERNELS=reproducible cargo run --release -p imitate --example cartpole_learning_seeds -- robust 0 1 2 3
 //! ```
 //! Methods: `ppo` (the expert test: 150k steps, return), `bc`, `gail`, `gail-1`, `zscore`,
-//! `robust`, `paper`, `gail-norm` (GAIL variants: 200k steps, score).
+//! `robust`, `paper`, `gail-norm`, `paper-whole-set`, `paper-no-residual`, `paper-disc-only`
+//! (GAIL variants: 200k steps, score).
 
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
-use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
+use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, StateNormConfig};
 use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
 use imitate::rl::PpoConfig;
 use std::path::Path;
@@ -19,12 +20,19 @@ use std::path::Path;
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn gail_variant(name: &str) -> Option<GailConfig> {
-    let norm = |mode| GailConfig {
-        state_norm: StateNormConfig {
+    let with = |state_norm| GailConfig {
+        state_norm,
+        ..GailConfig::default()
+    };
+    let norm = |mode| {
+        with(StateNormConfig {
             mode,
             ..StateNormConfig::default()
-        },
-        ..GailConfig::default()
+        })
+    };
+    let paper = || StateNormConfig {
+        mode: NormMode::Paper,
+        ..StateNormConfig::default()
     };
     Some(match name {
         "gail" => GailConfig::default(),
@@ -37,6 +45,22 @@ fn gail_variant(name: &str) -> Option<GailConfig> {
         "robust" => norm(NormMode::Robust),
         "paper" => norm(NormMode::Paper),
         "gail-norm" => GailConfig::gail_norm(),
+        "paper-whole-set" => with(StateNormConfig {
+            midrange: MidRange::WholeSet,
+            ..paper()
+        }),
+        "paper-no-residual" => with(StateNormConfig {
+            residual: false,
+            ..paper()
+        }),
+        "paper-disc-only" => with(StateNormConfig {
+            inputs: NormInputs {
+                policy: false,
+                value: false,
+                disc: true,
+            },
+            ..paper()
+        }),
         _ => return None,
     })
 }

@@ -117,32 +117,42 @@ unsafe fn gemm_avx512(a: &[f32], b: &[f32], c: &mut [f32], d: Dims) {
     gemm_tiles::<8, 32>(a, b, c, d)
 }
 
+/// Column panels of `b` (`NR` wide, zero-padded, rows contiguous) are packed one at a time and
+/// swept by every row tile. The padding only adds lanes whose results are dropped: each kept
+/// element's sequence is unchanged.
 #[inline(always)]
 fn gemm_tiles<const MR: usize, const NR: usize>(a: &[f32], b: &[f32], c: &mut [f32], d: Dims) {
-    for i in (0..d.m).step_by(MR) {
-        for j in (0..d.n).step_by(NR) {
-            if i + MR <= d.m && j + NR <= d.n {
-                full_tile::<MR, NR>(a, b, c, d, i, j);
+    let mut panel = vec![0f32; d.k * NR];
+    for j in (0..d.n).step_by(NR) {
+        let cols = NR.min(d.n - j);
+        for (p, dst) in panel.chunks_exact_mut(NR).enumerate() {
+            dst[..cols].copy_from_slice(&b[p * d.n + j..p * d.n + j + cols]);
+        }
+        for i in (0..d.m).step_by(MR) {
+            if i + MR <= d.m {
+                full_tile::<MR, NR>(a, &panel, c, d, i, (j, cols));
             } else {
-                edge_tile::<NR>(a, b, c, d, (i, MR.min(d.m - i)), (j, NR.min(d.n - j)));
+                for r in i..d.m {
+                    full_tile::<1, NR>(a, &panel, c, d, r, (j, cols));
+                }
             }
         }
     }
 }
 
-/// The `MR x NR` block of `c` at `(i, j)`, accumulated in registers.
+/// The `MR x NR` block of `c` at row `i`, columns `j..j + cols`, accumulated in registers.
 #[inline(always)]
 fn full_tile<const MR: usize, const NR: usize>(
     a: &[f32],
-    b: &[f32],
+    panel: &[f32],
     c: &mut [f32],
     d: Dims,
     i: usize,
-    j: usize,
+    (j, cols): (usize, usize),
 ) {
     let mut acc = [[0f32; NR]; MR];
     for p in 0..d.k {
-        let b_row = &b[p * d.n + j..p * d.n + j + NR];
+        let b_row = &panel[p * NR..p * NR + NR];
         for (r, acc_row) in acc.iter_mut().enumerate() {
             let av = a[(i + r) * d.k + p];
             for (acc, &bv) in acc_row.iter_mut().zip(b_row) {
@@ -151,40 +161,10 @@ fn full_tile<const MR: usize, const NR: usize>(
         }
     }
     for (r, acc_row) in acc.iter().enumerate() {
-        c[(i + r) * d.n + j..(i + r) * d.n + j + NR].copy_from_slice(acc_row);
-    }
-}
-
-/// A partial block at the bottom or right edge: the same sequence per element; rows of a full
-/// `NR` width still vectorize across their columns.
-#[inline(always)]
-fn edge_tile<const NR: usize>(
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-    d: Dims,
-    (i, rows): (usize, usize),
-    (j, cols): (usize, usize),
-) {
-    for r in i..i + rows {
-        if cols == NR {
-            let mut acc = [0f32; NR];
-            for p in 0..d.k {
-                let av = a[r * d.k + p];
-                for (acc, &bv) in acc.iter_mut().zip(&b[p * d.n + j..p * d.n + j + NR]) {
-                    *acc = av.mul_add(bv, *acc);
-                }
-            }
-            c[r * d.n + j..r * d.n + j + NR].copy_from_slice(&acc);
-            continue;
-        }
-        for col in j..j + cols {
-            let mut acc = 0f32;
-            for p in 0..d.k {
-                acc = a[r * d.k + p].mul_add(b[p * d.n + col], acc);
-            }
-            c[r * d.n + col] = acc;
-        }
+        // Only static indices into `acc` (a copy takes the partial row), or the compiler keeps
+        // it in memory instead of registers (measured: 8 instead of 50-80 GFLOP/s).
+        let row: [f32; NR] = *acc_row;
+        c[(i + r) * d.n + j..(i + r) * d.n + j + cols].copy_from_slice(&row[..cols]);
     }
 }
 

@@ -58,12 +58,11 @@ impl FixedOrderIsa {
 
     /// Whether this CPU can run it.
     pub fn available(self) -> bool {
-        match (self, Self::detect()) {
-            (FixedOrderIsa::Generic, _) => true,
-            (FixedOrderIsa::Avx2, FixedOrderIsa::Avx2 | FixedOrderIsa::Avx512) => true,
-            (FixedOrderIsa::Avx512, FixedOrderIsa::Avx512) => true,
-            _ => false,
-        }
+        use FixedOrderIsa::{Avx2, Avx512, Generic};
+        matches!(
+            (self, Self::detect()),
+            (Generic, _) | (Avx2, Avx2 | Avx512) | (Avx512, Avx512)
+        )
     }
 }
 

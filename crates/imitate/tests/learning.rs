@@ -21,6 +21,18 @@ fn on_most_seeds(name: &str, values: &[f64], threshold: f64) {
     );
 }
 
+/// `f` on every seed, the seeds in parallel threads (each run is single-threaded).
+fn on_each_seed<T: Send>(f: impl Fn(u64) -> T + Sync) -> Vec<T> {
+    std::thread::scope(|scope| {
+        let f = &f;
+        let handles: Vec<_> = SEEDS.iter().map(|&s| scope.spawn(move || f(s))).collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a seed's run panicked"))
+            .collect()
+    })
+}
+
 fn expert(dir: &Path, seed: u64) -> f64 {
     let cfg = ExpertConfig {
         env_id: "CartPole-v1".into(),
@@ -41,13 +53,10 @@ fn expert(dir: &Path, seed: u64) -> f64 {
 fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
     let dir = tempfile::tempdir().expect("temp dir");
     let cache = dir.path().join("cache");
-    let experts: Vec<(f64, std::path::PathBuf)> = SEEDS
-        .iter()
-        .map(|&s| {
-            let d = dir.path().join(format!("expert-{s}"));
-            (expert(&d, s), d)
-        })
-        .collect();
+    let experts: Vec<(f64, std::path::PathBuf)> = on_each_seed(|s| {
+        let d = dir.path().join(format!("expert-{s}"));
+        (expert(&d, s), d)
+    });
     let returns: Vec<f64> = experts.iter().map(|e| e.0).collect();
     on_most_seeds("PPO expert return", &returns, 475.0);
     let best = experts
@@ -86,8 +95,8 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
         assert!(o.env_steps <= 200_000 + 256, "stays within the budget");
         score(o.eval.mean_return)
     };
-    let bc: Vec<f64> = SEEDS.iter().map(|&s| train(Algo::Bc, s)).collect();
+    let bc: Vec<f64> = on_each_seed(|s| train(Algo::Bc, s));
     on_most_seeds("BC score", &bc, 0.9);
-    let gail: Vec<f64> = SEEDS.iter().map(|&s| train(Algo::Gail, s)).collect();
+    let gail: Vec<f64> = on_each_seed(|s| train(Algo::Gail, s));
     on_most_seeds("GAIL score", &gail, 0.9);
 }

@@ -2,7 +2,8 @@
 //! committed expert, the same 200k-step budget as plain GAIL (see `learning.rs`).
 //!
 //! Variants whose normalization has no mid-range step (attention only, z-score, robust) must
-//! reach 0.9 normalised on a majority of the seeds: one seed can be unlucky (the robust variant
+//! reach 0.9 normalised on a majority of the seeds (training stops once the majority is
+//! decided, so usually after two): one seed can be unlucky (the robust variant
 //! scored 0.37 at seed 0 with an AMD EPYC's native AVX2 kernels and 1.0 with Intel's AVX-512
 //! ones). The paper's `paper` mode (Eq. 5 divides by the mid-range `(min + max) / 2`) cannot
 //! learn on CartPole: its features are centred on 0, so mid-ranges of 1e-3..1e-5 blow network
@@ -71,19 +72,29 @@ fn train(gail: GailConfig, seed: u64) -> (f64, TrainOutcome, tempfile::TempDir) 
     (score, o, out)
 }
 
-/// Trains `gail` on every seed and asserts that a majority reach 0.9 normalised; returns the
-/// run directories.
+/// Trains `gail` on the seeds in turn until a majority of [`SEEDS`] is decided, and asserts that
+/// a majority reach 0.9 normalised; returns the run directories.
 fn learns_on_most_seeds(name: &str, gail: GailConfig) -> Vec<tempfile::TempDir> {
-    let runs: Vec<_> = SEEDS.iter().map(|&s| train(gail.clone(), s)).collect();
-    let scores: Vec<f64> = runs.iter().map(|r| r.0).collect();
-    let evals: Vec<_> = runs.iter().map(|r| &r.1.eval).collect();
+    let need = SEEDS.len() / 2 + 1;
+    let (mut scores, mut dirs, mut evals) = (Vec::new(), Vec::new(), Vec::new());
+    for &seed in &SEEDS {
+        let good = scores.iter().filter(|&&s| s >= 0.9).count();
+        let bad = scores.len() - good;
+        if good >= need || bad > SEEDS.len() - need {
+            break; // decided: the remaining seeds cannot change the majority
+        }
+        let (score, o, dir) = train(gail.clone(), seed);
+        scores.push(score);
+        evals.push(o.eval);
+        dirs.push(dir);
+    }
     let good = scores.iter().filter(|&&s| s >= 0.9).count();
     assert!(
-        2 * good > SEEDS.len(),
-        "{name}: {good} of {} seeds reach 0.9: {scores:?} ({evals:?})",
-        SEEDS.len()
+        good >= need,
+        "{name}: {good} of the seeds {:?} reach 0.9: {scores:?} ({evals:?})",
+        &SEEDS[..scores.len()]
     );
-    runs.into_iter().map(|r| r.2).collect()
+    dirs
 }
 
 fn with_norm(mode: NormMode) -> GailConfig {

@@ -597,7 +597,10 @@ fn kernel_paths_are_recorded_and_bad_names_refused() {
         "{err}"
     );
     assert!(!tmp.path().join("x").exists(), "refused before any work");
-    let out = imitate(&["--kernels", "fast", "eval", "--policy", "nowhere"], &cache);
+    let out = imitate(
+        &["--kernels", "fast", "eval", "--policy", "nowhere"],
+        &cache,
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(

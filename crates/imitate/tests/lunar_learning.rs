@@ -1,5 +1,10 @@
 //! PPO on LunarLander-v3 (Box2D) improves clearly on the random policy within a CI-sized
 //! budget (400k env steps, the `lunar` preset, seed 0).
+//!
+//! Not one lucky seed: on the reproducible kernels (the test suite's) seeds 0, 1 and 2 return
+//! 217.4, 135.9 and 159.9 over 20 greedy episodes (`imitate --kernels reproducible expert --env
+//! LunarLander-v3 --preset lunar --steps 400000 --seed S --eval-episodes 20`), against random's
+//! -170 to -200 and the bound of random + 100.
 
 use imitate::pipeline::{self, ExpertConfig, OutputMode};
 use imitate::rl::PpoConfig;

@@ -127,19 +127,10 @@ impl ComputeInfo {
     }
 }
 
-/// The widest instruction set `gemm` and [`super::matmul`] use on this CPU.
+/// The widest instruction set `gemm` and [`super::matmul()`] use on this CPU (both pick the same:
+/// AVX-512F, else AVX2 + FMA, else scalar code).
 pub fn isa() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return "avx512f";
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            return "avx2+fma";
-        }
-    }
-    "generic"
+    super::FixedOrderIsa::detect().name()
 }
 
 /// The CPU's model name from `/proc/cpuinfo` (Linux), else `unknown`.

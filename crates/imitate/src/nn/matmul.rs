@@ -56,6 +56,15 @@ impl FixedOrderIsa {
         FixedOrderIsa::Generic
     }
 
+    /// Its name in `config.json`'s `compute.isa`: `generic`, `avx2+fma` or `avx512f`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FixedOrderIsa::Generic => "generic",
+            FixedOrderIsa::Avx2 => "avx2+fma",
+            FixedOrderIsa::Avx512 => "avx512f",
+        }
+    }
+
     /// Whether this CPU can run it.
     pub fn available(self) -> bool {
         use FixedOrderIsa::{Avx2, Avx512, Generic};

@@ -13,7 +13,7 @@
 //! numbers, not SAC's ReLU networks), PPO at 300k 1930, 1264, 1276, 1945. On the reproducible
 //! kernels (the test suite's, `IMITATE_KERNELS=reproducible`): PPO at 300k 1235, 1304, -232,
 //! 1571, so one seed in four fails and the PPO test asks a majority of three seeds; SAC at 30k
-//! SAC_NUMBERS.
+//! 3279, 2028, 2355 (seeds 0-2), so SAC stays at seed 0.
 #![cfg(feature = "mujoco")]
 
 use imitate::pipeline::{self, ExpertConfig, OutputMode, TrainOutcome};

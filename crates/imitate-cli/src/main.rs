@@ -1,4 +1,4 @@
-//! `imitate`: the command line. Every command is a thin layer over `imitate::pipeline`.
+//! `imitate`: the command line. Every command is a thin layer over `imitate_experiments::pipeline`.
 
 mod bench;
 
@@ -6,8 +6,8 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use imitate::imitation::bc::BcConfig;
 use imitate::imitation::gail::GailConfig;
-use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, Tick, TrainConfig};
 use imitate::rl::{PpoConfig, SacConfig};
+use imitate_experiments::pipeline::{self, Algo, ExpertConfig, OutputMode, Tick, TrainConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -692,7 +692,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Bench(a) => bench::run(a)?,
         Command::Reproduce(a) => {
-            use imitate::reproduce::{self, Budget, Event, Figure};
+            use imitate_experiments::reproduce::{self, Budget, Event, Figure};
             let budgets = reproduce::Budgets::load(&a.config)?;
             let figures: Vec<Figure> = match a.figure {
                 FigArg::Fig6 => vec![Figure::Fig6],
@@ -749,7 +749,7 @@ fn run(cli: Cli) -> Result<()> {
                 commands.push('\n');
                 imitate::io::write_atomic(&a.out.join("COMMAND"), commands.as_bytes())?;
             }
-            let r = imitate::report::report(&a.out, &budgets, &commands)?;
+            let r = imitate_experiments::report::report(&a.out, &budgets, &commands)?;
             println!(
                 "{} runs; report: {}; raw numbers: {}",
                 r.runs,
@@ -758,11 +758,11 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::Report(a) => {
-            let budgets = imitate::reproduce::Budgets::load(&a.config)?;
+            let budgets = imitate_experiments::reproduce::Budgets::load(&a.config)?;
             // The commands that made the runs, as `reproduce` recorded them.
             let command = std::fs::read_to_string(a.out.join("COMMAND"))
                 .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
-            let r = imitate::report::report(&a.out, &budgets, &command)
+            let r = imitate_experiments::report::report(&a.out, &budgets, &command)
                 .with_context(|| format!("reporting on {}", a.out.display()))?;
             println!(
                 "{} runs; report: {}; raw numbers: {}",

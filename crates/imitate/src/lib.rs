@@ -6,21 +6,21 @@
 //! * [`rl`]: rollouts, GAE, PPO, and SAC with its replay buffer.
 //! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
 //! * [`eval`]: evaluation and normalised scores.
-//! * [`run`]: run directories, metrics and checkpoints.
+//! * [`trainer`]: the interface every iterative algorithm implements (iterate, checkpoint,
+//!   restore), which the experiments layer (`imitate-experiments`) drives.
+//!
+//! The core holds no run directories, plotting, reports or thread pools: those live in
+//! `imitate-experiments`, over this crate.
 
 mod error;
 pub mod eval;
 pub mod imitation;
 pub mod io;
 pub mod nn;
-pub mod pipeline;
-pub mod plot;
 pub mod policy;
-pub mod report;
-pub mod reproduce;
 pub mod rl;
-pub mod run;
 pub mod stats;
+pub mod trainer;
 
 pub use error::{Error, Result};
 

@@ -9,7 +9,7 @@ use super::Demonstrations;
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
 use crate::rl::ppo::shuffle;
-use crate::run::Row;
+use crate::trainer::Row;
 use crate::{Error, Result};
 use candle_core::Tensor;
 use rand::SeedableRng;

@@ -21,7 +21,7 @@ use super::residual_state_norm::{compute_stats_of, NormStats, StateNormConfig};
 use super::Demonstrations;
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::rl::{Ppo, PpoConfig};
-use crate::run::{Row, Trainer};
+use crate::trainer::{Row, Trainer};
 use crate::{Error, Result};
 use candle_core::{DType, Tensor};
 use rand::Rng;

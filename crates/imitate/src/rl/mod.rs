@@ -23,7 +23,7 @@ pub use sac::{Sac, SacConfig};
 /// uninterrupted one exactly.
 pub(crate) fn restore_venv(
     venv: &mut imitate_envs::VecEnv,
-    state: &crate::run::StateReader<'_>,
+    state: &crate::trainer::StateReader<'_>,
     env_steps: u64,
     file: &std::path::Path,
 ) -> crate::Result<()> {

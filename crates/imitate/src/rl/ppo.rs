@@ -11,7 +11,7 @@ use super::{gae, Rollout};
 use crate::nn::{self, Activation, Adam, AdamConfig};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
-use crate::run::{Row, StateReader, Trainer};
+use crate::trainer::{Row, StateReader, Trainer};
 use crate::{Error, Result};
 use candle_core::Tensor;
 use imitate_envs::VecEnv;

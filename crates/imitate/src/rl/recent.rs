@@ -1,7 +1,7 @@
 //! The window of most recently finished episodes behind the `ep_return_mean` and
 //! `ep_length_mean` metrics of PPO and SAC (as SB3's `ep_info_buffer`).
 
-use crate::run::StateReader;
+use crate::trainer::StateReader;
 use crate::Result;
 use imitate_envs::EpisodeStats;
 use std::collections::VecDeque;

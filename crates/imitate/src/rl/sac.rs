@@ -10,7 +10,7 @@ use super::recent::RecentEpisodes;
 use super::replay_buffer::ReplayBuffer;
 use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
 use crate::policy::{Actor, ActorSpec};
-use crate::run::{Row, StateReader, Trainer};
+use crate::trainer::{Row, StateReader, Trainer};
 use crate::{Error, Result};
 use candle_core::{Tensor, D};
 use imitate_envs::{Space, VecActions, VecEnv};

@@ -6,7 +6,7 @@
 //! The budgets are set so that the margin is met across seeds, not just at seed 0: changing the
 //! order in which the matrix products sum (candle's AVX-512 kernels instead of AVX2) moved
 //! PPO at 100k steps and SAC at 15k from passing to failing at seed 0. Measured over seeds 0-3
-//! (greedy return, 5 episodes, `cargo run --release -p imitate --features mujoco --example
+//! (greedy return, 5 episodes, `cargo run --release -p imitate-experiments --features mujoco --example
 //! mujoco_learning_seeds -- ppo 300000 0 1 2 3`), native kernels on an Intel Xeon: PPO at 100k
 //! steps -83, 548, -69, 329 and at 300k 1968, 393, 1386, 1417; SAC at 15k steps 40, 147, 814, 397
 //! and at 30k 897, 3591, 3053, 3522; after the fast tanh kernel (`nn/tanh.rs`; it changes PPO's
@@ -16,8 +16,8 @@
 //! 3279, 2028, 2355 (seeds 0-2), so SAC stays at seed 0.
 #![cfg(feature = "mujoco")]
 
-use imitate::pipeline::{self, ExpertConfig, OutputMode, TrainOutcome};
 use imitate::rl::{PpoConfig, SacConfig};
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode, TrainOutcome};
 
 const MARGIN: f64 = 500.0;
 

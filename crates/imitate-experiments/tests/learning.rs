@@ -2,11 +2,11 @@
 //! experts reach 475 within 150k steps, and BC and GAIL from 50 demonstrations of the best of
 //! them reach 0.9 normalised, GAIL within 200k steps, each on a majority of the seeds: what
 //! holds across seeds, not one lucky trajectory. Seeds 0-4 on the reproducible kernels
-//! (`cargo run --release -p imitate --example cartpole_learning_seeds -- ppo|bc|gail 0 1 2 3 4`)
+//! (`cargo run --release -p imitate-experiments --example cartpole_learning_seeds -- ppo|bc|gail 0 1 2 3 4`)
 //! are in the comments below.
 
-use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
 use imitate::rl::PpoConfig;
+use imitate_experiments::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
 use std::path::Path;
 
 const SEEDS: [u64; 3] = [0, 1, 2];

@@ -5,15 +5,15 @@
 //! checks them there. MuJoCo is left out: its library is a binary of its own.
 //!
 //! To record them anew after a change that is meant to change the numbers:
-//! `IMITATE_BLESS=1 cargo test --release -p imitate --test reproducible_golden`, then say why in
+//! `IMITATE_BLESS=1 cargo test --release -p imitate-experiments --test reproducible_golden`, then say why in
 //! the commit.
 
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{Gail, GailConfig, DEFAULT_HISTORY};
 use imitate::nn::{set_kernel_path, KernelPath};
-use imitate::pipeline;
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
-use imitate::run::Trainer;
+use imitate::trainer::Trainer;
+use imitate_experiments::pipeline;
 use std::path::Path;
 
 /// Every metrics row of `iterations` iterations, each value in its shortest exact form.

@@ -1,14 +1,15 @@
 //! The jobs a user runs, each end to end: train an expert, record demonstrations, train BC or
 //! GAIL, evaluate, and the whole CartPole pipeline. The CLI is a thin layer over these.
 
-use crate::eval::{self, EvalSummary};
-use crate::imitation::bc::{train_bc, BcConfig, BcReport};
-use crate::imitation::gail::{Gail, GailConfig};
-use crate::imitation::Demonstrations;
-use crate::policy::{Actor, PolicyMeta};
-use crate::rl::{Ppo, PpoConfig, Sac, SacConfig};
-use crate::run::{self, Row, RunDir, Trainer};
+use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::eval::{self, EvalSummary};
+use imitate::imitation::bc::{train_bc, BcConfig, BcReport};
+use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::imitation::Demonstrations;
+use imitate::policy::{Actor, PolicyMeta};
+use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
+use imitate::trainer::{Row, Trainer};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -72,7 +73,7 @@ impl ExpertConfig {
             checkpoint_every: 50,
             ppo: Some(ppo),
             sac: None,
-            imitate_version: crate::VERSION.into(),
+            imitate_version: imitate::VERSION.into(),
         }
     }
 
@@ -214,7 +215,7 @@ pub fn train_expert(
         wall_seconds: wall,
         expert_return: Some(summary.mean_return),
         eval_return: Some(summary.mean_return),
-        imitate_version: crate::VERSION.into(),
+        imitate_version: imitate::VERSION.into(),
         source: Some(out.to_path_buf()),
     };
     actor.save(out, &meta)?;
@@ -338,7 +339,7 @@ pub fn train_imitation(
                     });
                     Ok(())
                 })?;
-            crate::io::write_json_atomic(&out.join("bc_report.json"), &report)?;
+            imitate::io::write_json_atomic(&out.join("bc_report.json"), &report)?;
             (actor, 0, start.elapsed().as_secs_f64())
         }
         Algo::Gail => {
@@ -390,7 +391,7 @@ pub fn train_imitation(
         wall_seconds: wall,
         expert_return: Some(expert_return),
         eval_return: Some(summary.mean_return),
-        imitate_version: crate::VERSION.into(),
+        imitate_version: imitate::VERSION.into(),
         source: Some(config.demos.clone()),
     };
     actor.save(out, &meta)?;
@@ -420,7 +421,7 @@ fn save_attention(path: &Path, weights: &[Vec<f32>], hist_len: &[usize]) -> Resu
         z.add_array("hist_len", &lens).map_err(|e| err(&e))?;
         z.finish().map_err(|e| err(&e))?;
     }
-    crate::io::write_atomic(path, &buf.into_inner())
+    imitate::io::write_atomic(path, &buf.into_inner())
 }
 
 /// The answer of `imitate eval --json`.
@@ -467,7 +468,7 @@ pub fn evaluate_policy(
     let (actor, meta) = Actor::load(dir)?;
     let expert_return = expert_return.or(meta.expert_return).ok_or_else(|| {
         Error::bad_file(
-            dir.join(crate::policy::POLICY_META),
+            dir.join(imitate::policy::POLICY_META),
             "field `expert_return` is empty; pass --expert-return",
         )
     })?;
@@ -594,7 +595,7 @@ pub fn run_pipeline(
         checkpoint_every: 50,
         bc: Some(BcConfig::default()),
         gail: None,
-        imitate_version: crate::VERSION.into(),
+        imitate_version: imitate::VERSION.into(),
     };
     on_stage("behaviour cloning");
     let t = Instant::now();
@@ -647,7 +648,7 @@ pub fn run_pipeline(
         stage_seconds: stages,
         plot,
     };
-    crate::io::write_json_atomic(&out.join("summary.json"), &summary)?;
+    imitate::io::write_json_atomic(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }
 

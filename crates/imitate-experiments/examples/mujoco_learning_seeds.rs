@@ -4,11 +4,11 @@
 //!
 //! ```text
 //! eval "$(scripts/setup_mujoco.sh --print-env)"
-//! cargo run --release -p imitate --features mujoco --example mujoco_learning_seeds -- ppo 300000 0 1 2 3
+//! cargo run --release -p imitate-experiments --features mujoco --example mujoco_learning_seeds -- ppo 300000 0 1 2 3
 //! ```
 
-use imitate::pipeline::{self, ExpertConfig, OutputMode};
 use imitate::rl::{PpoConfig, SacConfig};
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

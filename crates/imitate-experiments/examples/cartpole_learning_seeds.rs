@@ -4,7 +4,7 @@
 //! path follows `IMITATE_KERNELS` (the test suite's is `reproducible`).
 //!
 //! ```text
-//! IMITATE_KERNELS=reproducible cargo run --release -p imitate --example cartpole_learning_seeds -- robust 0 1 2 3
+//! IMITATE_KERNELS=reproducible cargo run --release -p imitate-experiments --example cartpole_learning_seeds -- robust 0 1 2 3
 //! ```
 //! Methods: `ppo` (the expert test: 150k steps, return), `bc`, `gail`, `gail-1`, `zscore`,
 //! `robust`, `paper`, `gail-norm`, `paper-whole-set`, `paper-no-residual`, `paper-disc-only`
@@ -13,8 +13,8 @@
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, StateNormConfig};
-use imitate::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
 use imitate::rl::PpoConfig;
+use imitate_experiments::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
 use std::path::Path;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;

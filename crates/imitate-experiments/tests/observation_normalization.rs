@@ -3,9 +3,9 @@
 
 use candle_core::{Device, Tensor};
 use imitate::imitation::gail::GailConfig;
-use imitate::pipeline::{self, ExpertConfig, OutputMode};
 use imitate::policy::Actor;
 use imitate::rl::{Ppo, PpoConfig, RunningMeanStd};
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode};
 use std::path::Path;
 
 #[test]

@@ -223,7 +223,7 @@ fn sac_configuration_errors_name_the_field() {
 #[cfg(feature = "mujoco")]
 mod mujoco {
     use imitate::rl::{Sac, SacConfig};
-    use imitate::run::{self, RunDir};
+    use imitate_experiments::run::{self, RunDir};
 
     fn small() -> SacConfig {
         SacConfig {
@@ -310,7 +310,7 @@ mod mujoco {
     fn regenerating_from_wrong_actions_is_refused() {
         let mut a = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
         for _ in 0..2 {
-            imitate::run::Trainer::iterate(&mut a).expect("iterate");
+            imitate::trainer::Trainer::iterate(&mut a).expect("iterate");
         }
         let (mut t, state) = a.checkpoint().expect("checkpoint");
         let file = std::path::Path::new("ckpt.safetensors");

@@ -1,10 +1,10 @@
 //! Run directories: determinism, exact resumption, refusing to clobber, checkpoints.
 
 use imitate::imitation::gail::{Gail, GailConfig};
-use imitate::pipeline::{self, Algo, OutputMode, TrainConfig};
 use imitate::rl::{Ppo, PpoConfig};
-use imitate::run::{self, RunDir};
 use imitate::Error;
+use imitate_experiments::pipeline::{self, Algo, OutputMode, TrainConfig};
+use imitate_experiments::run::{self, RunDir};
 use std::path::Path;
 
 /// `metrics.csv` without its wall-clock column.
@@ -182,12 +182,13 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
     // A GAIL checkpoint whose statistics are for another observation size.
     let demos = small_demos(tmp.path());
     let g = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
-    let (tensors, mut state) = run::Trainer::checkpoint(&g).expect("checkpoint");
+    let (tensors, mut state) = imitate::trainer::Trainer::checkpoint(&g).expect("checkpoint");
     state["norm"]["center"] = serde_json::json!([0.0, 0.0]);
     let mut h = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
-    let err = run::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
-        .expect_err("rejected")
-        .to_string();
+    let err =
+        imitate::trainer::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
+            .expect_err("rejected")
+            .to_string();
     assert!(
         err.contains("norm") && err.contains("ckpt.safetensors"),
         "{err}"

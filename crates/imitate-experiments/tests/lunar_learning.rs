@@ -6,8 +6,8 @@
 //! LunarLander-v3 --preset lunar --steps 400000 --seed S --eval-episodes 20`), against random's
 //! -170 to -200 and the bound of random + 100.
 
-use imitate::pipeline::{self, ExpertConfig, OutputMode};
 use imitate::rl::PpoConfig;
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode};
 
 #[test]
 fn ppo_improves_on_random_on_lunar_lander() {

@@ -8,13 +8,13 @@
 //! A run whose `policy.json` exists is finished and never recomputed; one with only a
 //! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
 
-use crate::imitation::bc::BcConfig;
-use crate::imitation::discriminator::DiscKind;
-use crate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
-use crate::imitation::residual_state_norm::{NormMode, StateNormConfig};
 use crate::pipeline::{self, Algo, OutputMode, TrainConfig};
-use crate::rl::PpoConfig;
 use crate::{Error, Result};
+use imitate::imitation::bc::BcConfig;
+use imitate::imitation::discriminator::DiscKind;
+use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
+use imitate::rl::PpoConfig;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -288,7 +288,7 @@ pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
     if let Err(e) = imitate_envs::make(task) {
         return Some(e.to_string());
     }
-    if !b.expert.join(crate::policy::POLICY_META).exists() {
+    if !b.expert.join(imitate::policy::POLICY_META).exists() {
         return Some(format!("no committed expert at {}", b.expert.display()));
     }
     None
@@ -338,7 +338,7 @@ pub fn reproduce(
     }
     let finished = |k: &RunKey| {
         run_dir(out, k, budget)
-            .join(crate::policy::POLICY_META)
+            .join(imitate::policy::POLICY_META)
             .exists()
     };
     let total = keys.len();
@@ -423,7 +423,7 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
         checkpoint_every: 10,
         bc: (key.method == Method::Bc).then(BcConfig::default),
         gail: key.method.gail(ppo),
-        imitate_version: crate::VERSION.into(),
+        imitate_version: imitate::VERSION.into(),
     };
     let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;
     let mode = OutputMode {
@@ -432,7 +432,7 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
     };
     pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
     // The commit that made the run, for `runs.csv` (a resumed run: the commit that finished it).
-    crate::io::write_atomic(
+    imitate::io::write_atomic(
         &dir.join(crate::report::RUN_COMMIT),
         format!("{}\n", crate::report::commit()).as_bytes(),
     )?;

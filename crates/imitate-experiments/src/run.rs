@@ -9,85 +9,14 @@
 //! RUN/policy.{safetensors,json}  the final policy, what `imitate eval` reads
 //! ```
 
-use crate::{Error, Result};
 use candle_core::Tensor;
+use imitate::trainer::{Row, Trainer};
+use imitate::{Error, Result};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// A metrics row: named numbers in column order (NaN is written as an empty cell).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Row(pub Vec<(String, f64)>);
-
-impl Row {
-    /// Appends a column.
-    pub fn push(&mut self, name: impl Into<String>, v: f64) {
-        self.0.push((name.into(), v));
-    }
-    /// Appends a column whose value may be missing.
-    pub fn push_opt(&mut self, name: impl Into<String>, v: Option<f64>) {
-        self.push(name, v.unwrap_or(f64::NAN));
-    }
-    /// The value of a column.
-    pub fn get(&self, name: &str) -> Option<f64> {
-        self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
-    }
-}
-
-/// What [`train`] drives: one algorithm that improves in iterations.
-pub trait Trainer {
-    /// Runs one iteration (collect, learn) and reports its metrics (without wall time).
-    fn iterate(&mut self) -> Result<Row>;
-    /// Environment steps taken so far.
-    fn env_steps(&self) -> u64;
-    /// Everything a resume needs.
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)>;
-    /// Restores a checkpoint.
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()>;
-}
-
-/// Reads the fields of a checkpoint's JSON state, naming the file and field in every error.
-pub struct StateReader<'a> {
-    state: &'a serde_json::Value,
-    file: &'a Path,
-}
-
-impl<'a> StateReader<'a> {
-    /// A reader of `state`, which came from `file`.
-    pub fn new(state: &'a serde_json::Value, file: &'a Path) -> Self {
-        Self { state, file }
-    }
-
-    /// Field `k`, which must be present.
-    pub fn field(&self, k: &str) -> Result<&'a serde_json::Value> {
-        self.state
-            .get(k)
-            .ok_or_else(|| Error::bad_file(self.file, format!("checkpoint lacks `{k}`")))
-    }
-
-    /// Field `k` as an unsigned integer.
-    pub fn u64(&self, k: &str) -> Result<u64> {
-        self.field(k)?.as_u64().ok_or_else(|| {
-            Error::bad_file(
-                self.file,
-                format!("checkpoint field `{k}` is not an integer"),
-            )
-        })
-    }
-
-    /// Field `k` deserialised.
-    pub fn parse<T: serde::de::DeserializeOwned>(&self, k: &str) -> Result<T> {
-        T::deserialize(self.field(k)?)
-            .map_err(|e| Error::bad_file(self.file, format!("checkpoint field `{k}`: {e}")))
-    }
-}
 
 /// A run directory.
 pub struct RunDir {
@@ -125,8 +54,8 @@ impl RunDir {
                 CONFIG,
                 METRICS,
                 CHECKPOINT,
-                crate::policy::POLICY_WEIGHTS,
-                crate::policy::POLICY_META,
+                imitate::policy::POLICY_WEIGHTS,
+                imitate::policy::POLICY_META,
             ] {
                 let p = path.join(f);
                 if p.exists() {
@@ -146,12 +75,12 @@ impl RunDir {
     }
 
     /// Writes the resolved configuration, with [`COMPUTE`]: the CPUs and kernel paths the run
-    /// has run on ([`crate::nn::ComputeInfo`]), this process's added to those of earlier
+    /// has run on ([`imitate::nn::ComputeInfo`]), this process's added to those of earlier
     /// segments of a resumed run.
     pub fn write_config<T: Serialize>(&self, config: &T) -> Result<()> {
         let path = self.path.join(CONFIG);
         let mut compute = self.compute_history()?;
-        let now = crate::nn::ComputeInfo::current()?;
+        let now = imitate::nn::ComputeInfo::current()?;
         if !compute.contains(&now) {
             compute.push(now);
         }
@@ -160,13 +89,13 @@ impl RunDir {
         if let serde_json::Value::Object(map) = &mut value {
             map.insert(COMPUTE.into(), serde_json::json!(compute));
         }
-        crate::io::write_json_atomic(&path, &value)
+        imitate::io::write_json_atomic(&path, &value)
     }
 
     /// Reads the configuration back (for `--resume`), without [`COMPUTE`].
     pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
         let path = self.path.join(CONFIG);
-        let mut value: serde_json::Value = crate::io::read_json(&path)?;
+        let mut value: serde_json::Value = imitate::io::read_json(&path)?;
         if let serde_json::Value::Object(map) = &mut value {
             map.remove(COMPUTE);
         }
@@ -175,12 +104,12 @@ impl RunDir {
 
     /// The [`COMPUTE`] list of the `config.json` there is (empty for a new run or one made
     /// before it was recorded).
-    pub fn compute_history(&self) -> Result<Vec<crate::nn::ComputeInfo>> {
+    pub fn compute_history(&self) -> Result<Vec<imitate::nn::ComputeInfo>> {
         let path = self.path.join(CONFIG);
         if !path.exists() {
             return Ok(Vec::new());
         }
-        let value: serde_json::Value = crate::io::read_json(&path)?;
+        let value: serde_json::Value = imitate::io::read_json(&path)?;
         match value.get(COMPUTE) {
             None => Ok(Vec::new()),
             Some(v) => serde_json::from_value(v.clone())
@@ -232,7 +161,7 @@ impl RunDir {
         }
         let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
         let kept: Vec<&str> = text.lines().take(rows + 1).collect();
-        crate::io::write_atomic(&p, (kept.join("\n") + "\n").as_bytes())
+        imitate::io::write_atomic(&p, (kept.join("\n") + "\n").as_bytes())
     }
 
     /// Writes the checkpoint atomically: tensors plus `state` as the file's metadata.
@@ -242,13 +171,13 @@ impl RunDir {
         state: &serde_json::Value,
     ) -> Result<()> {
         let meta = HashMap::from([("state".to_string(), state.to_string())]);
-        crate::io::save_tensors(&self.path.join(CHECKPOINT), tensors, Some(meta))
+        imitate::io::save_tensors(&self.path.join(CHECKPOINT), tensors, Some(meta))
     }
 
     /// Reads the checkpoint.
     pub fn load_checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value, PathBuf)> {
         let p = self.path.join(CHECKPOINT);
-        let (tensors, meta) = crate::io::load_tensors(&p)?;
+        let (tensors, meta) = imitate::io::load_tensors(&p)?;
         let state = meta
             .get("state")
             .ok_or_else(|| Error::bad_file(&p, "metadata lacks `state`"))?;

@@ -1,14 +1,14 @@
 //! `imitate report`: tables with bootstrap confidence intervals and IQMs, the paper's claims
 //! with verdicts, `runs.csv`, and plots, rebuilt from the finished runs of a results directory.
 
-use crate::eval;
-use crate::imitation::Demonstrations;
 use crate::pipeline::{read_curve, FINAL_EVAL_SEED};
 use crate::plot::{self, Band, Bar};
-use crate::policy::PolicyMeta;
 use crate::reproduce::{demos_path, Budgets, Figure, Method, RunKey};
-use crate::stats::{bootstrap_ci, bootstrap_diff_ci, iqm, mean};
 use crate::{Error, Result};
+use imitate::eval;
+use imitate::imitation::Demonstrations;
+use imitate::policy::PolicyMeta;
+use imitate::stats::{bootstrap_ci, bootstrap_diff_ci, iqm, mean};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -94,7 +94,7 @@ fn scan(out: &Path) -> Result<(Vec<RunResult>, BTreeMap<String, Scale>)> {
                 continue;
             };
             for run_dir in list(&method_dir) {
-                let meta_path = run_dir.join(crate::policy::POLICY_META);
+                let meta_path = run_dir.join(imitate::policy::POLICY_META);
                 if !meta_path.exists() {
                     continue; // unfinished
                 }
@@ -108,7 +108,7 @@ fn scan(out: &Path) -> Result<(Vec<RunResult>, BTreeMap<String, Scale>)> {
                 let seed: u64 = seed.parse().map_err(|_| {
                     Error::bad_file(&run_dir, "run directory name must end in -seed<k>")
                 })?;
-                let meta: PolicyMeta = crate::io::read_json(&meta_path)?;
+                let meta: PolicyMeta = imitate::io::read_json(&meta_path)?;
                 let r = meta
                     .eval_return
                     .ok_or_else(|| Error::bad_file(&meta_path, "field `eval_return` is empty"))?;
@@ -143,9 +143,9 @@ fn expert_return_of(task_dir: &Path) -> Result<Option<f64>> {
         .flatten()
     {
         for r in std::fs::read_dir(m.path()).into_iter().flatten().flatten() {
-            let p = r.path().join(crate::policy::POLICY_META);
+            let p = r.path().join(imitate::policy::POLICY_META);
             if p.exists() {
-                let meta: PolicyMeta = crate::io::read_json(&p)?;
+                let meta: PolicyMeta = imitate::io::read_json(&p)?;
                 if meta.expert_return.is_some() {
                     return Ok(meta.expert_return);
                 }
@@ -327,7 +327,7 @@ pub fn report(out: &Path, budgets: &Budgets, commands: &str) -> Result<ReportSum
         );
     }
     let csv_path = out.join("runs.csv");
-    crate::io::write_atomic(&csv_path, csv.as_bytes())?;
+    imitate::io::write_atomic(&csv_path, csv.as_bytes())?;
 
     let mut md = String::new();
     let _ = writeln!(
@@ -470,7 +470,7 @@ pub fn report(out: &Path, budgets: &Budgets, commands: &str) -> Result<ReportSum
         else {
             continue;
         };
-        let cfg: serde_json::Value = crate::io::read_json(&r.dir.join(crate::run::CONFIG))?;
+        let cfg: serde_json::Value = imitate::io::read_json(&r.dir.join(crate::run::CONFIG))?;
         let g = &cfg["gail"];
         let p = &g["ppo"];
         let _ = writeln!(
@@ -491,7 +491,7 @@ pub fn report(out: &Path, budgets: &Budgets, commands: &str) -> Result<ReportSum
             g["disc_batch_size"],
             g["disc_batch_size"],
             g["replay_capacity"],
-            crate::imitation::gail::DEFAULT_HISTORY,
+            imitate::imitation::gail::DEFAULT_HISTORY,
         );
     }
 
@@ -725,7 +725,7 @@ pub fn report(out: &Path, budgets: &Budgets, commands: &str) -> Result<ReportSum
         let _ = writeln!(md, "- [{name}]({name}) (and `.svg`)");
     }
     let report_path = out.join("REPORT.md");
-    crate::io::write_atomic(&report_path, md.as_bytes())?;
+    imitate::io::write_atomic(&report_path, md.as_bytes())?;
     Ok(ReportSummary {
         report: report_path,
         csv: csv_path,

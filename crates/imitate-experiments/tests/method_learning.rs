@@ -10,13 +10,13 @@
 //! inputs up to 1e4..1e6, the policy saturates (entropy -> 0) and the pole falls early. Those
 //! tests pin that behaviour and its cause from the logged statistics on every seed, rather than
 //! a threshold; the paper itself reports GAIL-2 lower on CartPole. Seeds 0-4 on the
-//! reproducible kernels (`cargo run --release -p imitate --example cartpole_learning_seeds`) are
+//! reproducible kernels (`cargo run --release -p imitate-experiments --example cartpole_learning_seeds`) are
 //! in the comments below.
 
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
-use imitate::pipeline::{self, Algo, OutputMode, TrainConfig, TrainOutcome};
+use imitate_experiments::pipeline::{self, Algo, OutputMode, TrainConfig, TrainOutcome};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 

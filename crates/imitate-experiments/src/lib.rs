@@ -1,0 +1,16 @@
+//! `imitate-experiments`: the experiments layer over the `imitate` core.
+//!
+//! * [`run`]: run directories (`config.json`, `metrics.csv`, atomic checkpoints) and the loop
+//!   that drives any [`imitate::trainer::Trainer`] through them, resumably.
+//! * [`pipeline`]: the `expert`, `demos`, `train` and `eval` jobs, end to end.
+//! * [`reproduce`]: the paper's figures over several seeds, in parallel, resumable.
+//! * [`report`]: `REPORT.md`, `runs.csv` and the plots from a results directory.
+//! * [`plot`]: learning-curve and bar plots (PNG and SVG).
+
+pub mod pipeline;
+pub mod plot;
+pub mod report;
+pub mod reproduce;
+pub mod run;
+
+pub use imitate::{Error, Result};

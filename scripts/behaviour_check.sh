@@ -36,8 +36,10 @@ record() {
     --eval-episodes 3 --out "$out/lunar-gail" > /dev/null
   if "$bin" demos --expert experts/HalfCheetah-v5 --episodes 2 --seed 0 --out "$out/cheetah.npz" > /dev/null 2>&1; then
     "$bin" expert --env HalfCheetah-v5 --algo sac --steps 6000 --seed 1 --eval-episodes 1 --out "$out/cheetah-sac" > /dev/null
+    # --obs-norm true: the learner's observation normalization, explicit (the mujoco preset's
+    # value, which `--algo gail` took before the method registry; now the method decides).
     "$bin" train --algo gail --env HalfCheetah-v5 --demos "$out/cheetah.npz" --preset mujoco --steps 16384 --seed 1 \
-      --eval-episodes 1 --out "$out/cheetah-gail" > /dev/null
+      --obs-norm true --eval-episodes 1 --out "$out/cheetah-gail" > /dev/null
   else
     echo "(no MuJoCo in $bin: HalfCheetah runs skipped)"
   fi

@@ -5,6 +5,7 @@ use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use imitate::eval;
 use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::imitation::Method;
 use imitate::rl::{Ppo, PpoConfig};
 use imitate::trainer::Trainer;
 use imitate_envs::{Action, VecActions, VecEnv};
@@ -190,14 +191,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     format!("recording demonstrations from {}", a.lunar_expert.display())
                 })?;
             let demos = pipeline::load_demos_for(&demos_path, "LunarLander-v3")?;
-            for (name, cfg) in [
-                ("GAIL", GailConfig::default()),
-                ("GAIL-norm", GailConfig::gail_norm()),
-            ] {
-                let cfg = GailConfig {
-                    ppo: PpoConfig::lunar(),
-                    ..cfg
-                };
+            for method in [Method::Gail, Method::GailNorm] {
+                let (name, cfg) = (method.name(), adversarial(method, PpoConfig::lunar())?);
                 let mut gail = Gail::new("LunarLander-v3", &demos, cfg, a.seed, steps)?;
                 let t = Instant::now();
                 while gail.env_steps() < steps {
@@ -395,18 +390,8 @@ fn mujoco(seed: u64) -> Result<()> {
             true,
         )?;
         let demos = pipeline::load_demos_for(&demos_path, id)?;
-        let learner = PpoConfig {
-            normalize_obs: false,
-            ..PpoConfig::mujoco()
-        };
-        for (name, g) in [
-            ("GAIL", GailConfig::default()),
-            ("GAIL-norm", GailConfig::gail_norm()),
-        ] {
-            let cfg = GailConfig {
-                ppo: learner.clone(),
-                ..g
-            };
+        for method in [Method::Gail, Method::GailNorm] {
+            let (name, cfg) = (method.name(), adversarial(method, PpoConfig::mujoco())?);
             let mut gail = Gail::new(id, &demos, cfg, seed, steps)?;
             let (n, secs) = time_until(&mut gail, steps)?;
             report(
@@ -563,4 +548,11 @@ fn make_demos(dir: &std::path::Path, seed: u64) -> Result<PathBuf> {
     );
     pipeline::record_demos(&expert, 50, seed, false, &demos, true)?;
     Ok(demos)
+}
+
+/// The registry's configuration of an adversarial `method` with `ppo` as its learner.
+fn adversarial(method: Method, ppo: PpoConfig) -> Result<GailConfig> {
+    method
+        .gail_config(ppo)
+        .with_context(|| format!("{method} is not adversarial"))
 }

@@ -6,19 +6,21 @@
 //! ```text
 //! IMITATE_KERNELS=reproducible cargo run --release -p imitate-experiments --example cartpole_learning_seeds -- robust 0 1 2 3
 //! ```
-//! Methods: `ppo` (the expert test: 150k steps, return), `bc`, `gail`, `gail-1`, `zscore`,
-//! `robust`, `paper`, `gail-norm`, `paper-whole-set`, `paper-no-residual`, `paper-disc-only`
-//! (GAIL variants: 200k steps, score).
+//! Methods: `ppo` (the expert test: 150k steps, return), any registry method (`bc`, `gail`,
+//! `gail-1`, `gail-norm`, ...), and the ablations `zscore`, `robust`, `paper`,
+//! `paper-whole-set`, `paper-no-residual`, `paper-disc-only` (adversarial: 200k steps, score).
 
-use imitate::imitation::discriminator::DiscKind;
-use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use imitate::imitation::gail::GailConfig;
 use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, StateNormConfig};
+use imitate::imitation::Method;
 use imitate::rl::PpoConfig;
-use imitate_experiments::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode, TrainConfig};
 use std::path::Path;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// The ablations of the learning tests that are not registry methods (plain GAIL with one
+/// normalization change each).
 fn gail_variant(name: &str) -> Option<GailConfig> {
     let with = |state_norm| GailConfig {
         state_norm,
@@ -35,16 +37,9 @@ fn gail_variant(name: &str) -> Option<GailConfig> {
         ..StateNormConfig::default()
     };
     Some(match name {
-        "gail" => GailConfig::default(),
-        "gail-1" => GailConfig {
-            disc: DiscKind::Attention,
-            history: DEFAULT_HISTORY,
-            ..GailConfig::default()
-        },
         "zscore" => norm(NormMode::Zscore),
         "robust" => norm(NormMode::Robust),
         "paper" => norm(NormMode::Paper),
-        "gail-norm" => GailConfig::gail_norm(),
         "paper-whole-set" => with(StateNormConfig {
             midrange: MidRange::WholeSet,
             ..paper()
@@ -105,13 +100,13 @@ fn main() -> Res<()> {
             println!("ppo seed {seed}: return {:.1}", o.eval.mean_return);
             continue;
         }
-        let (algo, bc, gail) = match (method.as_str(), gail_variant(method)) {
-            ("bc", _) => (Algo::Bc, Some(Default::default()), None),
-            (_, Some(g)) => (Algo::Gail, None, Some(g)),
+        let (id, bc, gail) = match (Method::from_name(method), gail_variant(method)) {
+            (Some(m), _) => (m, m.bc_config(), m.gail_config(PpoConfig::default())),
+            (None, Some(g)) => (Method::Gail, None, Some(g)),
             _ => return Err(usage.into()),
         };
         let cfg = TrainConfig {
-            algo,
+            method: id,
             env_id: "CartPole-v1".into(),
             demos: demos.clone(),
             seed,

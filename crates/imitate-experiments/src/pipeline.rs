@@ -6,7 +6,7 @@ use crate::{Error, Result};
 use imitate::eval::{self, EvalSummary};
 use imitate::imitation::bc::{train_bc, BcConfig, BcReport};
 use imitate::imitation::gail::{Gail, GailConfig};
-use imitate::imitation::Demonstrations;
+use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
 use imitate::trainer::{Row, Trainer};
@@ -150,7 +150,7 @@ pub fn train_expert(
         config
     };
     let (preset, what) = match (&config.ppo, &config.sac) {
-        (Some(p), None) => (p.preset.clone(), "ppo"),
+        (Some(p), None) => (p.preset.name().to_string(), "ppo"),
         (None, Some(s)) => (s.preset.clone(), "sac"),
         _ => {
             return Err(Error::Config(format!(
@@ -263,22 +263,14 @@ pub fn record_demos(
     Ok(demos)
 }
 
-/// Which imitation algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Algo {
-    /// Behaviour cloning.
-    Bc,
-    /// GAIL with a PPO learner.
-    Gail,
-}
-
 /// The resolved configuration of `imitate train`, saved as the run's `config.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
-    /// The algorithm.
-    pub algo: Algo,
+    /// The method, by its registry name (files written before the registry say `algo`, with
+    /// `bc` or `gail`).
+    #[serde(alias = "algo")]
+    pub method: Method,
     /// Gymnasium id.
     pub env_id: String,
     /// Demonstrations file.
@@ -291,12 +283,45 @@ pub struct TrainConfig {
     pub eval_episodes: usize,
     /// Iterations between checkpoints.
     pub checkpoint_every: u64,
-    /// BC's hyperparameters, for `algo = bc`.
+    /// BC's hyperparameters, for `method = bc`.
     pub bc: Option<BcConfig>,
-    /// GAIL's hyperparameters, for `algo = gail`.
+    /// The adversarial methods' hyperparameters, for every other method.
     pub gail: Option<GailConfig>,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
+}
+
+impl TrainConfig {
+    /// Refuses a configuration for another kind of method: `gail` with `method = bc`, or `bc`
+    /// with an adversarial method.
+    pub fn check(&self) -> Result<()> {
+        let (method, ok) = match self.method.is_adversarial() {
+            true => (self.method, self.bc.is_none()),
+            false => (self.method, self.gail.is_none()),
+        };
+        if ok {
+            return Ok(());
+        }
+        let takes = if method.is_adversarial() {
+            "gail"
+        } else {
+            "bc"
+        };
+        Err(Error::Config(format!(
+            "method `{method}` takes a `{takes}` configuration only"
+        )))
+    }
+
+    /// The adversarial configuration: `gail`, or the method's own (with the default PPO
+    /// learner) where it is missing.
+    pub fn adversarial(&self) -> Result<GailConfig> {
+        self.check()?;
+        let method = self.method;
+        self.gail
+            .clone()
+            .or_else(|| method.gail_config(PpoConfig::default()))
+            .ok_or_else(|| Error::Config(format!("method `{method}` is not adversarial")))
+    }
 }
 
 /// Loads demonstrations for `env_id` and checks them against the environment's spaces.
@@ -315,6 +340,7 @@ pub fn train_imitation(
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     // Validate everything before touching the output directory.
+    config.check()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
     let run = RunDir::open(out, mode.force, mode.resume)?;
     let config = if mode.resume {
@@ -325,8 +351,8 @@ pub fn train_imitation(
     run.write_config(&config)?;
     let expert_return = demos.meta.expert_return;
     let start = Instant::now();
-    let (actor, env_steps, wall) = match config.algo {
-        Algo::Bc => {
+    let (actor, env_steps, wall) = match config.method {
+        Method::Bc => {
             let bc = config.bc.clone().unwrap_or_default();
             let max = bc.max_epochs as u64;
             let (actor, report): (Actor, BcReport) =
@@ -342,8 +368,8 @@ pub fn train_imitation(
             imitate::io::write_json_atomic(&out.join("bc_report.json"), &report)?;
             (actor, 0, start.elapsed().as_secs_f64())
         }
-        Algo::Gail => {
-            let gail_cfg = config.gail.clone().unwrap_or_default();
+        _ => {
+            let gail_cfg = config.adversarial()?;
             let mut gail = Gail::new(
                 &config.env_id,
                 &demos,
@@ -380,12 +406,8 @@ pub fn train_imitation(
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
         spec: actor.spec.clone(),
-        algo: match (&config.algo, &config.gail) {
-            (Algo::Bc, _) => "bc".into(),
-            (Algo::Gail, Some(g)) => g.variant().into(),
-            (Algo::Gail, None) => "gail".into(),
-        },
-        preset: config.gail.as_ref().map(|g| g.ppo.preset.clone()),
+        algo: config.method.name().into(),
+        preset: config.gail.as_ref().map(|g| g.ppo.preset.name().into()),
         seed: config.seed,
         env_steps,
         wall_seconds: wall,
@@ -586,14 +608,14 @@ pub fn run_pipeline(
     timed("demos", &mut stages, t);
 
     let base = TrainConfig {
-        algo: Algo::Bc,
+        method: Method::Bc,
         env_id: config.env_id.clone(),
         demos: demos_path.clone(),
         seed: config.seed,
         total_steps: config.gail_steps,
         eval_episodes: config.eval_episodes,
         checkpoint_every: 50,
-        bc: Some(BcConfig::default()),
+        bc: Method::Bc.bc_config(),
         gail: None,
         imitate_version: imitate::VERSION.into(),
     };
@@ -605,9 +627,9 @@ pub fn run_pipeline(
     on_stage("GAIL");
     let t = Instant::now();
     let gail_cfg = TrainConfig {
-        algo: Algo::Gail,
+        method: Method::Gail,
         bc: None,
-        gail: Some(GailConfig::default()),
+        gail: Method::Gail.gail_config(PpoConfig::default()),
         ..base
     };
     train_imitation(gail_cfg, &gail_dir, mode, &mut *on_tick)?;

@@ -3,10 +3,11 @@
 
 use crate::pipeline::{read_curve, FINAL_EVAL_SEED};
 use crate::plot::{self, Band, Bar};
-use crate::reproduce::{demos_path, Budgets, Figure, Method, RunKey};
+use crate::reproduce::{demos_path, Budgets, Figure, RunKey};
 use crate::{Error, Result};
 use imitate::eval;
 use imitate::imitation::Demonstrations;
+use imitate::imitation::Method;
 use imitate::policy::PolicyMeta;
 use imitate::stats::{bootstrap_ci, bootstrap_diff_ci, iqm, mean};
 use std::collections::BTreeMap;

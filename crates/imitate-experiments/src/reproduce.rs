@@ -8,13 +8,10 @@
 //! A run whose `policy.json` exists is finished and never recomputed; one with only a
 //! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
 
-use crate::pipeline::{self, Algo, OutputMode, TrainConfig};
+use crate::pipeline::{self, OutputMode, TrainConfig};
 use crate::{Error, Result};
-use imitate::imitation::bc::BcConfig;
-use imitate::imitation::discriminator::DiscKind;
-use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
-use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
-use imitate::rl::PpoConfig;
+use imitate::imitation::Method;
+use imitate::rl::PpoPreset;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -28,7 +25,7 @@ pub struct TaskBudget {
     /// Directory of the committed expert.
     pub expert: PathBuf,
     /// PPO preset of the GAIL learner.
-    pub preset: String,
+    pub preset: PpoPreset,
     /// Environment steps per run, full budget.
     pub full: u64,
     /// Environment steps per run, quick budget.
@@ -58,96 +55,8 @@ impl Budgets {
                     format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
                 ));
             }
-            PpoConfig::preset(&t.preset)
-                .map_err(|e| Error::bad_file(path, format!("tasks.\"{task}\".preset: {e}")))?;
         }
         Ok(b)
-    }
-}
-
-/// A method of the paper's figures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum Method {
-    /// Behaviour cloning.
-    Bc,
-    /// Plain GAIL.
-    Gail,
-    /// GAIL-1: attention only.
-    Gail1,
-    /// GAIL-2: residual normalization only.
-    Gail2,
-    /// GAIL-norm: both.
-    GailNorm,
-    /// GAIL-norm without the mid-range step (Eqs. 4-5): attention and the residual robust
-    /// z-score. Not in the paper (see [`Figure::Normalization`]).
-    GailNormRobust,
-    /// Plain GAIL whose PPO learner normalizes the policy's and value function's observations
-    /// with running statistics (SB3's `VecNormalize`), the field's usual practice; the
-    /// discriminator sees raw states. Not in the paper (see [`Figure::Normalization`]).
-    GailObsNorm,
-}
-
-impl Method {
-    /// Its name in paths, tables and plots.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Bc => "bc",
-            Method::Gail => "gail",
-            Method::Gail1 => "gail-1",
-            Method::Gail2 => "gail-2",
-            Method::GailNorm => "gail-norm",
-            Method::GailNormRobust => "gail-norm-robust",
-            Method::GailObsNorm => "gail-obsnorm",
-        }
-    }
-
-    /// Every method, BC first.
-    pub const ALL: [Method; 7] = [
-        Method::Bc,
-        Method::Gail,
-        Method::Gail1,
-        Method::Gail2,
-        Method::GailNorm,
-        Method::GailNormRobust,
-        Method::GailObsNorm,
-    ];
-
-    /// Parses [`Method::name`].
-    pub fn from_name(s: &str) -> Option<Self> {
-        Method::ALL.into_iter().find(|m| m.name() == s)
-    }
-
-    fn gail(self, mut ppo: PpoConfig) -> Option<GailConfig> {
-        // Every learner sees raw observations, as the paper's GAIL: normalization is the
-        // method under test (GAIL-2, GAIL-norm, and the learner's own in GAIL-obsnorm), not part
-        // of the baseline.
-        ppo.normalize_obs = self == Method::GailObsNorm;
-        let attention = GailConfig {
-            disc: DiscKind::Attention,
-            history: DEFAULT_HISTORY,
-            ..GailConfig::default()
-        };
-        let g = match self {
-            Method::Bc => return None,
-            Method::Gail | Method::GailObsNorm => GailConfig::default(),
-            Method::Gail1 => attention,
-            Method::Gail2 => GailConfig {
-                state_norm: StateNormConfig::paper(),
-                ..GailConfig::default()
-            },
-            Method::GailNorm => GailConfig::gail_norm(),
-            Method::GailNormRobust => {
-                let g = GailConfig::gail_norm();
-                GailConfig {
-                    state_norm: StateNormConfig {
-                        mode: NormMode::Robust,
-                        ..g.state_norm
-                    },
-                    ..g
-                }
-            }
-        };
-        Some(GailConfig { ppo, ..g })
     }
 }
 
@@ -408,21 +317,16 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
         Budget::Full => b.full,
         Budget::Quick => b.quick,
     };
-    let ppo = PpoConfig::preset(&b.preset)?;
     let cfg = TrainConfig {
-        algo: if key.method == Method::Bc {
-            Algo::Bc
-        } else {
-            Algo::Gail
-        },
+        method: key.method,
         env_id: key.task.clone(),
         demos: demos_path(out, &key.task),
         seed: key.seed,
         total_steps: steps,
         eval_episodes: b.eval_episodes,
         checkpoint_every: 10,
-        bc: (key.method == Method::Bc).then(BcConfig::default),
-        gail: key.method.gail(ppo),
+        bc: key.method.bc_config(),
+        gail: key.method.gail_config(b.preset.config()),
         imitate_version: imitate::VERSION.into(),
     };
     let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;

@@ -5,8 +5,9 @@
 //! (`cargo run --release -p imitate-experiments --example cartpole_learning_seeds -- ppo|bc|gail 0 1 2 3 4`)
 //! are in the comments below.
 
+use imitate::imitation::Method;
 use imitate::rl::PpoConfig;
-use imitate_experiments::pipeline::{self, Algo, ExpertConfig, OutputMode, TrainConfig};
+use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode, TrainConfig};
 use std::path::Path;
 
 const SEEDS: [u64; 3] = [0, 1, 2];
@@ -76,17 +77,17 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
     let score = |mean: f64| {
         imitate::eval::normalized_score(mean, demos.meta.expert_return, random.mean_return)
     };
-    let train = |algo: Algo, seed: u64| {
+    let train = |algo: Method, seed: u64| {
         let cfg = TrainConfig {
-            algo,
+            method: algo,
             env_id: "CartPole-v1".into(),
             demos: demos_path.clone(),
             seed,
             total_steps: 200_000,
             eval_episodes: 100,
             checkpoint_every: 100,
-            bc: (algo == Algo::Bc).then(Default::default),
-            gail: (algo == Algo::Gail).then(Default::default),
+            bc: (algo == Method::Bc).then(Default::default),
+            gail: (algo == Method::Gail).then(Default::default),
             imitate_version: imitate::VERSION.into(),
         };
         let out = dir.path().join(format!("{algo:?}-{seed}"));
@@ -95,8 +96,8 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
         assert!(o.env_steps <= 200_000 + 256, "stays within the budget");
         score(o.eval.mean_return)
     };
-    let bc: Vec<f64> = on_each_seed(|s| train(Algo::Bc, s));
+    let bc: Vec<f64> = on_each_seed(|s| train(Method::Bc, s));
     on_most_seeds("BC score", &bc, 0.9);
-    let gail: Vec<f64> = on_each_seed(|s| train(Algo::Gail, s));
+    let gail: Vec<f64> = on_each_seed(|s| train(Method::Gail, s));
     on_most_seeds("GAIL score", &gail, 0.9);
 }

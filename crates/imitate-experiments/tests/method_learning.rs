@@ -16,7 +16,8 @@
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
-use imitate_experiments::pipeline::{self, Algo, OutputMode, TrainConfig, TrainOutcome};
+use imitate::imitation::Method;
+use imitate_experiments::pipeline::{self, OutputMode, TrainConfig, TrainOutcome};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -54,7 +55,7 @@ fn train(gail: GailConfig, seed: u64) -> (f64, TrainOutcome, tempfile::TempDir) 
     let s = shared();
     let out = tempfile::tempdir().expect("tmp");
     let cfg = TrainConfig {
-        algo: Algo::Gail,
+        method: Method::Gail,
         env_id: "CartPole-v1".into(),
         demos: s.demos.clone(),
         seed,
@@ -189,5 +190,9 @@ fn gail_2_paper_normalization_collapses_on_cartpole() {
 
 #[test]
 fn gail_norm_full_method_collapses_on_cartpole() {
-    assert_paper_mode_collapses(GailConfig::gail_norm());
+    assert_paper_mode_collapses(
+        imitate::imitation::Method::GailNorm
+            .gail_config(imitate::rl::PpoConfig::default())
+            .expect("adversarial"),
+    );
 }

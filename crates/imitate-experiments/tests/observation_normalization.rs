@@ -2,7 +2,6 @@
 //! resumption, and the saved policy carrying its statistics.
 
 use candle_core::{Device, Tensor};
-use imitate::imitation::gail::GailConfig;
 use imitate::policy::Actor;
 use imitate::rl::{Ppo, PpoConfig, RunningMeanStd};
 use imitate_experiments::pipeline::{self, ExpertConfig, OutputMode};
@@ -90,7 +89,9 @@ fn normalized_ppo_resumes_exactly_and_saves_its_statistics() {
 
 #[test]
 fn gail_refuses_two_normalizations_of_the_same_inputs() {
-    let mut cfg = GailConfig::gail_norm();
+    let mut cfg = imitate::imitation::Method::GailNorm
+        .gail_config(imitate::rl::PpoConfig::default())
+        .expect("adversarial");
     cfg.ppo.normalize_obs = true;
     cfg.state_norm.inputs.policy = true;
     let err = cfg.validate().expect_err("conflict");

@@ -1,9 +1,10 @@
 //! Run directories: determinism, exact resumption, refusing to clobber, checkpoints.
 
 use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::imitation::Method;
 use imitate::rl::{Ppo, PpoConfig};
 use imitate::Error;
-use imitate_experiments::pipeline::{self, Algo, OutputMode, TrainConfig};
+use imitate_experiments::pipeline::{self, OutputMode, TrainConfig};
 use imitate_experiments::run::{self, RunDir};
 use std::path::Path;
 
@@ -131,7 +132,16 @@ fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
     let tmp = tempfile::tempdir().expect("tmp");
     let demos = small_demos(tmp.path());
     let total = 4096;
-    let mk = || gail_with(&demos, 8, total, GailConfig::gail_norm());
+    let mk = || {
+        gail_with(
+            &demos,
+            8,
+            total,
+            imitate::imitation::Method::GailNorm
+                .gail_config(imitate::rl::PpoConfig::default())
+                .expect("adversarial"),
+        )
+    };
     let straight = RunDir::open(&tmp.path().join("straight"), false, false).expect("open");
     run::train(&mut mk(), &straight, total, 3, false, &mut |_| {}).expect("train");
     let path = tmp.path().join("resumed");
@@ -181,10 +191,24 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
 
     // A GAIL checkpoint whose statistics are for another observation size.
     let demos = small_demos(tmp.path());
-    let g = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
+    let g = gail_with(
+        &demos,
+        1,
+        1000,
+        imitate::imitation::Method::GailNorm
+            .gail_config(imitate::rl::PpoConfig::default())
+            .expect("adversarial"),
+    );
     let (tensors, mut state) = imitate::trainer::Trainer::checkpoint(&g).expect("checkpoint");
     state["norm"]["center"] = serde_json::json!([0.0, 0.0]);
-    let mut h = gail_with(&demos, 1, 1000, GailConfig::gail_norm());
+    let mut h = gail_with(
+        &demos,
+        1,
+        1000,
+        imitate::imitation::Method::GailNorm
+            .gail_config(imitate::rl::PpoConfig::default())
+            .expect("adversarial"),
+    );
     let err =
         imitate::trainer::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
             .expect_err("rejected")
@@ -221,7 +245,7 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
     std::fs::write(&bogus, b"nope").expect("write");
     let out = tmp.path().join("out");
     let cfg = TrainConfig {
-        algo: Algo::Gail,
+        method: Method::Gail,
         env_id: "CartPole-v1".into(),
         demos: bogus.clone(),
         seed: 0,

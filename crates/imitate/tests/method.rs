@@ -441,7 +441,13 @@ fn attention_discriminator_gradients_match_finite_differences() {
 #[test]
 fn invalid_method_combinations_are_rejected() {
     use imitate::imitation::gail::GailConfig;
-    let mut g = GailConfig::gail_norm();
+    use imitate::imitation::Method;
+    let gail_norm = || {
+        Method::GailNorm
+            .gail_config(imitate::rl::PpoConfig::default())
+            .expect("adversarial")
+    };
+    let mut g = gail_norm();
     g.history = 0;
     let err = g.validate().expect_err("attention with history 0");
     assert!(err.to_string().contains("history"), "{err}");
@@ -463,6 +469,8 @@ fn invalid_method_combinations_are_rejected() {
         attn_dim: 4,
     };
     assert!(Discriminator::new(spec, &mut ChaCha8Rng::seed_from_u64(0)).is_err());
-    assert_eq!(GailConfig::default().variant(), "gail");
-    assert_eq!(GailConfig::gail_norm().variant(), "gail-norm");
+    // The registry's names (before it, `GailConfig::variant()` named configurations).
+    assert_eq!(Method::from_name("gail"), Some(Method::Gail));
+    assert_eq!(gail_norm().disc, DiscKind::Attention);
+    assert_eq!(gail_norm().state_norm.mode, NormMode::Paper);
 }

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// The discriminator's architecture.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum DiscKind {
     /// An MLP on `[s, one_hot(a)]`.
     Mlp,

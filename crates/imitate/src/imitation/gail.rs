@@ -80,28 +80,6 @@ impl Default for GailConfig {
 pub const DEFAULT_HISTORY: usize = 4;
 
 impl GailConfig {
-    /// The paper's full method ("GAIL-norm"): residual `paper` normalization for every network
-    /// and the attention discriminator over the past 4 steps.
-    pub fn gail_norm() -> Self {
-        Self {
-            disc: DiscKind::Attention,
-            history: DEFAULT_HISTORY,
-            state_norm: StateNormConfig::paper(),
-            ..Self::default()
-        }
-    }
-
-    /// The variant's name in the paper's terms: `gail` (plain), `gail-1` (attention only),
-    /// `gail-2` (residual normalization only) or `gail-norm` (both).
-    pub fn variant(&self) -> &'static str {
-        match (self.disc == DiscKind::Attention, self.state_norm.enabled()) {
-            (false, false) => "gail",
-            (true, false) => "gail-1",
-            (false, true) => "gail-2",
-            (true, true) => "gail-norm",
-        }
-    }
-
     /// Checks every value and combination, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         self.ppo.validate()?;

@@ -1,11 +1,14 @@
-//! Imitation learning: expert demonstrations, behaviour cloning and GAIL.
+//! Imitation learning: expert demonstrations, behaviour cloning, GAIL, and the registry of named
+//! methods ([`Method`]).
 
 pub mod attention_discriminator;
 pub mod bc;
 pub mod demos;
 pub mod discriminator;
 pub mod gail;
+pub mod method;
 pub mod replay;
 pub mod residual_state_norm;
 
 pub use demos::{DemoMeta, Demonstrations};
+pub use method::Method;

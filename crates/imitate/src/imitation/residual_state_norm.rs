@@ -33,14 +33,15 @@ use serde::{Deserialize, Serialize};
 /// Which normalization (see the module's table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum NormMode {
-    /// None.
+    /// No state normalization.
     None,
-    /// Mean and standard deviation.
+    /// (s - mean) / std.
     Zscore,
-    /// Median and interquartile range.
+    /// (s - median) / IQR.
     Robust,
-    /// Median and interquartile range, then division by the mid-range.
+    /// ((s - median) / IQR) / mid-range, the paper's Eqs. 3-5.
     Paper,
 }
 
@@ -62,6 +63,7 @@ impl std::str::FromStr for NormMode {
 /// Over what the mid-range of `paper` mode is taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MidRange {
     /// One mid-range per feature.
     PerFeature,

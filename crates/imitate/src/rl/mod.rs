@@ -10,7 +10,7 @@ pub mod running_norm;
 pub mod sac;
 
 pub use gae::gae;
-pub use ppo::{Ppo, PpoConfig, UpdateStats};
+pub use ppo::{Ppo, PpoConfig, PpoPreset, UpdateStats};
 pub use recent::RecentEpisodes;
 pub use replay_buffer::ReplayBuffer;
 pub use rollout::Rollout;

@@ -20,12 +20,49 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
+/// A named starting point for [`PpoConfig`] (`--preset`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum PpoPreset {
+    /// Tuned for fast, reliable CartPole learning (RL-Baselines3-Zoo's CartPole-v1).
+    Default,
+    /// The paper's Table 1.
+    Paper,
+    /// RL-Baselines3-Zoo's LunarLander settings.
+    Lunar,
+    /// CleanRL's MuJoCo settings (`ppo_continuous_action.py`).
+    Mujoco,
+}
+
+impl PpoPreset {
+    /// Its name in flags, budgets files and `policy.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PpoPreset::Default => "default",
+            PpoPreset::Paper => "paper",
+            PpoPreset::Lunar => "lunar",
+            PpoPreset::Mujoco => "mujoco",
+        }
+    }
+
+    /// Its hyperparameters.
+    pub fn config(self) -> PpoConfig {
+        match self {
+            PpoPreset::Default => PpoConfig::default(),
+            PpoPreset::Paper => PpoConfig::paper(),
+            PpoPreset::Lunar => PpoConfig::lunar(),
+            PpoPreset::Mujoco => PpoConfig::mujoco(),
+        }
+    }
+}
+
 /// PPO's hyperparameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PpoConfig {
-    /// Name of the preset these values started from.
-    pub preset: String,
+    /// The preset these values started from.
+    pub preset: PpoPreset,
     /// Parallel environments.
     pub n_envs: usize,
     /// Steps per environment per rollout.
@@ -70,7 +107,7 @@ impl Default for PpoConfig {
     /// gamma 0.98, lambda 0.8, two tanh layers of 64.
     fn default() -> Self {
         Self {
-            preset: "default".into(),
+            preset: PpoPreset::Default,
             n_envs: 8,
             n_steps: 32,
             n_epochs: 20,
@@ -100,16 +137,12 @@ impl PpoConfig {
     /// CartPole episode at most) is this project's choice.
     pub fn paper() -> Self {
         Self {
-            preset: "paper".into(),
+            preset: PpoPreset::Paper,
             n_envs: 1,
             n_steps: 500,
             n_epochs: 10,
             minibatch_size: 500,
-            gamma: 0.98,
             gae_lambda: 0.95,
-            clip_range: 0.2,
-            ent_coef: 0.0,
-            actor_lr: 1e-3,
             critic_lr: 1e-2,
             adam_eps: 1e-8,
             anneal_lr: false,
@@ -117,7 +150,7 @@ impl PpoConfig {
             normalize_advantage: false,
             hidden: vec![128],
             activation: Activation::Relu,
-            normalize_obs: false,
+            ..Self::default()
         }
     }
 
@@ -125,24 +158,18 @@ impl PpoConfig {
     /// 64, 4 epochs, gamma 0.999, lambda 0.98, entropy 0.01, lr 3e-4, two tanh layers of 64.
     pub fn lunar() -> Self {
         Self {
-            preset: "lunar".into(),
+            preset: PpoPreset::Lunar,
             n_envs: 16,
             n_steps: 1024,
             n_epochs: 4,
             minibatch_size: 64,
             gamma: 0.999,
             gae_lambda: 0.98,
-            clip_range: 0.2,
             ent_coef: 0.01,
             actor_lr: 3e-4,
             critic_lr: 3e-4,
-            adam_eps: 1e-5,
             anneal_lr: false,
-            max_grad_norm: Some(0.5),
-            normalize_advantage: true,
-            hidden: vec![64, 64],
-            activation: Activation::Tanh,
-            normalize_obs: false,
+            ..Self::default()
         }
     }
 
@@ -152,37 +179,17 @@ impl PpoConfig {
     /// this preset does not).
     pub fn mujoco() -> Self {
         Self {
-            preset: "mujoco".into(),
+            preset: PpoPreset::Mujoco,
             n_envs: 1,
             n_steps: 2048,
             n_epochs: 10,
             minibatch_size: 64,
             gamma: 0.99,
             gae_lambda: 0.95,
-            clip_range: 0.2,
-            ent_coef: 0.0,
             actor_lr: 3e-4,
             critic_lr: 3e-4,
-            adam_eps: 1e-5,
-            anneal_lr: true,
-            max_grad_norm: Some(0.5),
-            normalize_advantage: true,
-            hidden: vec![64, 64],
-            activation: Activation::Tanh,
             normalize_obs: true,
-        }
-    }
-
-    /// A preset by name: `default`, `paper`, `lunar` or `mujoco`.
-    pub fn preset(name: &str) -> Result<Self> {
-        match name {
-            "default" => Ok(Self::default()),
-            "paper" => Ok(Self::paper()),
-            "lunar" => Ok(Self::lunar()),
-            "mujoco" => Ok(Self::mujoco()),
-            other => Err(Error::Config(format!(
-                "unknown PPO preset `{other}`; known: default, paper, lunar, mujoco"
-            ))),
+            ..Self::default()
         }
     }
 

@@ -1,0 +1,11 @@
+//! One file per command of `imitate`, each an argument struct and a `run` over
+//! `imitate_experiments`.
+
+pub mod demos;
+pub mod eval;
+pub mod expert;
+pub mod output;
+pub mod pipeline;
+pub mod report;
+pub mod reproduce;
+pub mod train;

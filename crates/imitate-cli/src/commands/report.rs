@@ -1,0 +1,31 @@
+//! `imitate report`: rebuilds `REPORT.md`, `runs.csv` and the plots of a results directory.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Results directory.
+    #[arg(default_value = "results")]
+    out: PathBuf,
+    /// Budgets per task.
+    #[arg(long, default_value = "experiments/budgets.toml")]
+    config: PathBuf,
+}
+
+/// Runs `imitate report`.
+pub fn run(a: Args) -> Result<()> {
+    let budgets = imitate_experiments::reproduce::Budgets::load(&a.config)?;
+    // The commands that made the runs, as `reproduce` recorded them.
+    let command = std::fs::read_to_string(a.out.join("COMMAND"))
+        .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
+    let r = imitate_experiments::report::report(&a.out, &budgets, &command)
+        .with_context(|| format!("reporting on {}", a.out.display()))?;
+    println!(
+        "{} runs; report: {}; raw numbers: {}",
+        r.runs,
+        r.report.display(),
+        r.csv.display()
+    );
+    Ok(())
+}

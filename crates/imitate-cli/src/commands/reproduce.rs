@@ -1,0 +1,119 @@
+//! `imitate reproduce`: the paper's figures over several seeds (resumable), then the report.
+
+use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum FigArg {
+    /// GAIL against GAIL-norm on LunarLander-v3.
+    Fig6,
+    /// BC, GAIL and GAIL-norm on CartPole-v1, HalfCheetah-v5, Humanoid-v5.
+    Fig7,
+    /// GAIL-1, GAIL-2 and GAIL-norm (and GAIL) on the same tasks.
+    Fig8,
+    /// Not in the paper: GAIL, GAIL-norm, GAIL-norm without its mid-range step, and GAIL with
+    /// the learner's running observation normalization, on all four tasks.
+    Normalization,
+    /// The three figures and the normalization check.
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BudgetArg {
+    /// The budgets of the config file's `full` entries.
+    Full,
+    /// Scaled down, for a smoke test in minutes.
+    Quick,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Which figure.
+    #[arg(value_enum)]
+    figure: FigArg,
+    /// Seeds per method and task (0..N).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Budget.
+    #[arg(long, value_enum, default_value = "full")]
+    budget: BudgetArg,
+    /// Runs in parallel (default: the number of cores), each single-threaded.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Results directory.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Budgets per task.
+    #[arg(long, default_value = "experiments/budgets.toml")]
+    config: PathBuf,
+}
+
+/// Runs `imitate reproduce`.
+pub fn run(a: Args) -> Result<()> {
+    use imitate_experiments::reproduce::{self, Budget, Event, Figure};
+    let budgets = reproduce::Budgets::load(&a.config)?;
+    let figures: Vec<Figure> = match a.figure {
+        FigArg::Fig6 => vec![Figure::Fig6],
+        FigArg::Fig7 => vec![Figure::Fig7],
+        FigArg::Fig8 => vec![Figure::Fig8],
+        FigArg::Normalization => vec![Figure::Normalization],
+        FigArg::All => Figure::ALL.to_vec(),
+    };
+    if a.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let budget = match a.budget {
+        BudgetArg::Full => Budget::Full,
+        BudgetArg::Quick => Budget::Quick,
+    };
+    let jobs = a.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let on_event = |e: Event| {
+        match e {
+    Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
+    Event::Planned { done, todo } => eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time"),
+    Event::Finished { key, done, total, running, eta_seconds } => eprintln!(
+        "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {} {} seed {}",
+        total - done - running,
+        eta_seconds,
+        key.task,
+        key.method.name(),
+        key.seed
+    ),
+}
+    };
+    let command = format!(
+        "imitate reproduce {} --seeds {} --budget {} --jobs {jobs} --out {}",
+        match a.figure {
+            FigArg::Fig6 => "fig6",
+            FigArg::Fig7 => "fig7",
+            FigArg::Fig8 => "fig8",
+            FigArg::Normalization => "normalization",
+            FigArg::All => "all",
+        },
+        a.seeds,
+        budget.name(),
+        a.out.display()
+    );
+    reproduce::reproduce(&figures, a.seeds, budget, jobs, &a.out, &budgets, &on_event)
+        .with_context(|| format!("reproducing into {}", a.out.display()))?;
+    // COMMAND keeps every distinct command that added runs, oldest first.
+    let mut commands = std::fs::read_to_string(a.out.join("COMMAND")).unwrap_or_default();
+    if commands.lines().last().map(str::trim) != Some(command.as_str()) {
+        commands.push_str(&command);
+        commands.push('\n');
+        imitate::io::write_atomic(&a.out.join("COMMAND"), commands.as_bytes())?;
+    }
+    let r = imitate_experiments::report::report(&a.out, &budgets, &commands)?;
+    println!(
+        "{} runs; report: {}; raw numbers: {}",
+        r.runs,
+        r.report.display(),
+        r.csv.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,245 @@
+//! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
+//! ([`Method`]), its configuration overridden field by field by the flags given.
+
+use super::output::{bar, out_dir, output_mode, ticker, OutputArgs};
+use anyhow::{bail, Context, Result};
+use imitate::imitation::discriminator::DiscKind;
+use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode};
+use imitate::imitation::Method;
+use imitate::rl::PpoPreset;
+use imitate_experiments::pipeline::{self, TrainConfig};
+use std::path::PathBuf;
+
+/// A flag's help with the default of every method, read from [`GailConfig::default`].
+fn shared_default(what: &str, value: impl std::fmt::Display) -> String {
+    format!("{what} [default: {value}]")
+}
+
+/// A value's name on the command line.
+fn flag_value(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |p| p.get_name().to_string())
+}
+
+/// The networks [`NormInputs::default`] normalizes, as `--norm-inputs` names them.
+fn default_inputs() -> String {
+    let d = NormInputs::default();
+    [
+        (d.policy, NetArg::Policy),
+        (d.value, NetArg::Value),
+        (d.disc, NetArg::Disc),
+    ]
+    .into_iter()
+    .filter(|(on, _)| *on)
+    .map(|(_, n)| flag_value(n))
+    .collect::<Vec<_>>()
+    .join(",")
+}
+
+/// A flag's help for a field whose default depends on the method.
+fn method_default(what: &str) -> String {
+    format!("{what} [default: the method's; see --print-config]")
+}
+
+#[derive(Clone, Copy, clap::ValueEnum, PartialEq)]
+pub enum NetArg {
+    /// The policy.
+    Policy,
+    /// The value function.
+    Value,
+    /// The discriminator.
+    Disc,
+}
+
+/// Overrides of single fields of the method's adversarial configuration; a flag not given
+/// leaves the method's value.
+#[derive(clap::Args)]
+pub struct MethodArgs {
+    #[arg(long, value_enum, help = method_default("State normalization"))]
+    state_norm: Option<NormMode>,
+    /// Feed norm(s) + s to the networks (the paper's residual connection; the default).
+    #[arg(long, overrides_with = "no_residual")]
+    residual: bool,
+    /// Feed norm(s) alone.
+    #[arg(long)]
+    no_residual: bool,
+    #[arg(long, value_enum, help = shared_default(
+        "Scope of the paper mode's mid-range",
+        flag_value(GailConfig::default().state_norm.midrange),
+    ))]
+    midrange: Option<MidRange>,
+    #[arg(long, help = shared_default(
+        "Divisors (std, IQR, mid-range) below this magnitude are replaced by 1",
+        GailConfig::default().state_norm.eps,
+    ))]
+    norm_eps: Option<f64>,
+    #[arg(long, value_enum, value_delimiter = ',', help = shared_default(
+        "Networks that get the normalized input (comma separated)", default_inputs()))]
+    norm_inputs: Option<Vec<NetArg>>,
+    #[arg(long, value_enum, help = method_default("Discriminator"))]
+    disc: Option<DiscKind>,
+    #[arg(long, help = method_default(
+        "Past steps the attention discriminator attends to (--disc attention alone: 4)"))]
+    history: Option<usize>,
+    #[arg(long, help = shared_default(
+        "Discriminator minibatch steps per iteration", GailConfig::default().disc_updates))]
+    disc_updates: Option<usize>,
+    #[arg(long, help = shared_default(
+        "Policy samples, and as many expert samples, per discriminator minibatch",
+        GailConfig::default().disc_batch_size,
+    ))]
+    disc_batch: Option<usize>,
+    #[arg(long, help = shared_default(
+        "Discriminator learning rate (the paper's Table 1)", GailConfig::default().disc_lr))]
+    disc_lr: Option<f64>,
+    #[arg(long, help = shared_default(
+        "Capacity of the replay buffer of policy samples", GailConfig::default().replay_capacity))]
+    replay_capacity: Option<usize>,
+    /// The learner normalizes its observations with running statistics (`true`/`false`)
+    /// [default: the method's: on for gail-obsnorm only].
+    #[arg(long)]
+    obs_norm: Option<bool>,
+}
+
+impl MethodArgs {
+    /// Whether any flag was given (BC takes none).
+    fn any(&self) -> bool {
+        self.state_norm.is_some()
+            || self.residual
+            || self.no_residual
+            || self.midrange.is_some()
+            || self.norm_eps.is_some()
+            || self.norm_inputs.is_some()
+            || self.disc.is_some()
+            || self.history.is_some()
+            || self.disc_updates.is_some()
+            || self.disc_batch.is_some()
+            || self.disc_lr.is_some()
+            || self.replay_capacity.is_some()
+            || self.obs_norm.is_some()
+    }
+
+    /// `g` with the flags given applied.
+    fn apply(&self, mut g: GailConfig) -> GailConfig {
+        let n = &mut g.state_norm;
+        n.mode = self.state_norm.unwrap_or(n.mode);
+        if self.residual || self.no_residual {
+            n.residual = !self.no_residual;
+        }
+        n.midrange = self.midrange.unwrap_or(n.midrange);
+        n.eps = self.norm_eps.unwrap_or(n.eps);
+        if let Some(nets) = &self.norm_inputs {
+            n.inputs = NormInputs {
+                policy: nets.contains(&NetArg::Policy),
+                value: nets.contains(&NetArg::Value),
+                disc: nets.contains(&NetArg::Disc),
+            };
+        }
+        g.disc = self.disc.unwrap_or(g.disc);
+        g.disc_updates = self.disc_updates.unwrap_or(g.disc_updates);
+        g.disc_batch_size = self.disc_batch.unwrap_or(g.disc_batch_size);
+        g.disc_lr = self.disc_lr.unwrap_or(g.disc_lr);
+        g.replay_capacity = self.replay_capacity.unwrap_or(g.replay_capacity);
+        g.ppo.normalize_obs = self.obs_norm.unwrap_or(g.ppo.normalize_obs);
+        // A discriminator changed by --disc gets the usual window unless --history says.
+        g.history = match (self.history, g.disc) {
+            (Some(k), _) => k,
+            (None, DiscKind::Attention) if g.history == 0 => DEFAULT_HISTORY,
+            (None, DiscKind::Mlp) => 0,
+            (None, DiscKind::Attention) => g.history,
+        };
+        g
+    }
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The method (the registry's names).
+    #[arg(long, value_enum)]
+    algo: Method,
+    /// Gymnasium environment id.
+    #[arg(long, default_value = "CartPole-v1")]
+    env: String,
+    /// Demonstrations (.npz from `imitate demos`).
+    #[arg(long, required_unless_present = "print_config")]
+    demos: Option<PathBuf>,
+    /// Environment-step budget (adversarial methods; BC takes no environment steps).
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// PPO hyperparameters of the adversarial methods' learner.
+    #[arg(long, value_enum, default_value = "default")]
+    preset: PpoPreset,
+    /// Episodes of the final evaluation.
+    #[arg(long, default_value_t = 100)]
+    eval_episodes: usize,
+    /// Print the resolved configuration (`config.json`'s content) and exit without training.
+    #[arg(long)]
+    print_config: bool,
+    #[command(flatten)]
+    method: MethodArgs,
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+/// The run's configuration: the method's from the registry, with the flags given applied.
+fn config(a: &Args) -> Result<TrainConfig> {
+    let gail = match a.algo.gail_config(a.preset.config()) {
+        Some(g) => {
+            let g = a.method.apply(g);
+            g.validate().context("invalid method flags")?;
+            Some(g)
+        }
+        None if a.method.any() => {
+            bail!("the discriminator and normalization flags are for adversarial methods, not bc")
+        }
+        None => None,
+    };
+    Ok(TrainConfig {
+        method: a.algo,
+        env_id: a.env.clone(),
+        demos: a.demos.clone().unwrap_or_default(),
+        seed: a.seed,
+        total_steps: a.steps,
+        eval_episodes: a.eval_episodes,
+        checkpoint_every: a.output.checkpoint_every,
+        bc: a.algo.bc_config(),
+        gail,
+        imitate_version: imitate::VERSION.into(),
+    })
+}
+
+/// Runs `imitate train`.
+pub fn run(a: Args) -> Result<()> {
+    let config = config(&a)?;
+    if a.print_config {
+        println!("{}", serde_json::to_string_pretty(&config)?);
+        return Ok(());
+    }
+    let dir = out_dir(&a.out, &a.output)?;
+    let (label, what) = match a.algo {
+        Method::Bc => ("BC (epochs)", "val loss"),
+        m => (m.name(), "return"),
+    };
+    let pb = bar(label);
+    let out =
+        pipeline::train_imitation(config, &dir, output_mode(&a.output), &mut ticker(&pb, what))
+            .with_context(|| format!("training in {}", dir.display()))?;
+    pb.finish_and_clear();
+    println!(
+        "policy saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
+        out.dir.display(),
+        out.env_steps,
+        out.wall_seconds,
+        out.eval.episodes,
+        out.eval.mean_return,
+        out.eval.std_return
+    );
+    Ok(())
+}

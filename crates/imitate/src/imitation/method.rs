@@ -1,0 +1,173 @@
+//! The registry of named imitation methods. Each method is defined here once, with its
+//! configuration; the command line (`imitate train --algo NAME`), `imitate reproduce`, the report
+//! and every saved policy (`policy.json`'s `algo`) take names and configurations from it.
+//! Command-line flags then override single fields of the configuration a method gives.
+//!
+//! | name               | what it is                                                        |
+//! |--------------------|-------------------------------------------------------------------|
+//! | `bc`               | behaviour cloning                                                 |
+//! | `gail`             | plain GAIL: MLP discriminator, raw states everywhere              |
+//! | `gail-1`           | the paper's ablation: attention discriminator only                |
+//! | `gail-2`           | the paper's ablation: residual `paper` normalization only         |
+//! | `gail-norm`        | the paper's method: both                                          |
+//! | `gail-norm-robust` | `gail-norm` without the mid-range step (robust z-score); not in the paper |
+//! | `gail-obsnorm`     | plain GAIL whose learner normalizes its observations with running statistics (SB3's `VecNormalize`); not in the paper |
+
+use super::bc::BcConfig;
+use super::discriminator::DiscKind;
+use super::gail::{GailConfig, DEFAULT_HISTORY};
+use super::residual_state_norm::{NormMode, StateNormConfig};
+use crate::rl::PpoConfig;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// A named imitation method (see the module's table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(into = "&'static str", try_from = "String")]
+pub enum Method {
+    /// Behaviour cloning.
+    Bc,
+    /// Plain GAIL.
+    Gail,
+    /// GAIL-1: the attention discriminator only.
+    Gail1,
+    /// GAIL-2: residual `paper` normalization only.
+    Gail2,
+    /// GAIL-norm, the paper's method: both.
+    GailNorm,
+    /// GAIL-norm without the mid-range step (Eqs. 4-5): attention and the residual robust
+    /// z-score. Not in the paper.
+    GailNormRobust,
+    /// Plain GAIL whose PPO learner normalizes the policy's and value function's observations
+    /// with running statistics (SB3's `VecNormalize`), the field's usual practice; the
+    /// discriminator sees raw states. Not in the paper.
+    GailObsNorm,
+}
+
+impl Method {
+    /// Every method, BC first.
+    pub const ALL: [Method; 7] = [
+        Method::Bc,
+        Method::Gail,
+        Method::Gail1,
+        Method::Gail2,
+        Method::GailNorm,
+        Method::GailNormRobust,
+        Method::GailObsNorm,
+    ];
+
+    /// Its name in flags, paths, tables, plots and `policy.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Bc => "bc",
+            Method::Gail => "gail",
+            Method::Gail1 => "gail-1",
+            Method::Gail2 => "gail-2",
+            Method::GailNorm => "gail-norm",
+            Method::GailNormRobust => "gail-norm-robust",
+            Method::GailObsNorm => "gail-obsnorm",
+        }
+    }
+
+    /// One line on what it is (the command line's help).
+    pub fn summary(self) -> &'static str {
+        match self {
+            Method::Bc => "behaviour cloning",
+            Method::Gail => "plain GAIL (MLP discriminator, raw states)",
+            Method::Gail1 => "GAIL with the attention discriminator only (the paper's GAIL-1)",
+            Method::Gail2 => "GAIL with residual `paper` normalization only (the paper's GAIL-2)",
+            Method::GailNorm => "the paper's method: residual `paper` normalization and attention",
+            Method::GailNormRobust => "gail-norm without the mid-range step (robust z-score)",
+            Method::GailObsNorm => "plain GAIL, the learner normalizing its observations",
+        }
+    }
+
+    /// The method called `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Whether it trains a discriminator against a reinforcement learner (every method but BC).
+    pub fn is_adversarial(self) -> bool {
+        self != Method::Bc
+    }
+
+    /// BC's configuration, for `bc`.
+    pub fn bc_config(self) -> Option<BcConfig> {
+        (self == Method::Bc).then(BcConfig::default)
+    }
+
+    /// The adversarial configuration, with `ppo` as the learner's hyperparameters, for every
+    /// method but `bc`. The method decides `ppo.normalize_obs`: on for `gail-obsnorm` only, so
+    /// that every other learner sees raw observations, as the paper's GAIL (normalization is
+    /// what the methods test, not part of the baseline).
+    pub fn gail_config(self, mut ppo: PpoConfig) -> Option<GailConfig> {
+        ppo.normalize_obs = self == Method::GailObsNorm;
+        let attention = GailConfig {
+            disc: DiscKind::Attention,
+            history: DEFAULT_HISTORY,
+            ..GailConfig::default()
+        };
+        let paper_norm = StateNormConfig::paper();
+        let g = match self {
+            Method::Bc => return None,
+            Method::Gail | Method::GailObsNorm => GailConfig::default(),
+            Method::Gail1 => attention,
+            Method::Gail2 => GailConfig {
+                state_norm: paper_norm,
+                ..GailConfig::default()
+            },
+            Method::GailNorm => GailConfig {
+                state_norm: paper_norm,
+                ..attention
+            },
+            Method::GailNormRobust => GailConfig {
+                state_norm: StateNormConfig {
+                    mode: NormMode::Robust,
+                    ..paper_norm
+                },
+                ..attention
+            },
+        };
+        Some(GailConfig { ppo, ..g })
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Method::from_name(s).ok_or_else(|| {
+            let known: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+            Error::Config(format!("unknown method `{s}`; known: {}", known.join(", ")))
+        })
+    }
+}
+
+impl From<Method> for &'static str {
+    fn from(m: Method) -> Self {
+        m.name()
+    }
+}
+
+impl TryFrom<String> for Method {
+    type Error = Error;
+    fn try_from(s: String) -> Result<Self> {
+        s.parse()
+    }
+}
+
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Method::ALL
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()).help(self.summary()))
+    }
+}

@@ -395,14 +395,19 @@ fn the_same_commands_work_on_lunar_lander_discrete_and_continuous() {
         assert_eq!(v["algo"], "gail-norm");
         assert!(v["normalized_score"].as_f64().expect("score").is_finite());
     }
-    // The `mujoco` preset normalizes the learner's observations, except where gail-norm's
-    // state normalization already maps them (as in `imitate reproduce`); `--obs-norm` decides.
+    // The method decides whether the learner normalizes its observations, whatever the preset
+    // (the `mujoco` preset does for `imitate expert`): only gail-obsnorm does, as in `imitate
+    // reproduce`; `--obs-norm` overrides. (Before the method registry, `--algo gail` took the
+    // preset's value, so `gail` meant another method here than in `reproduce`.) Each run's
+    // policy.json names the method asked for.
     let env = "LunarLanderContinuous-v3";
     let d = p(&format!("{env}.npz"));
     for (i, (algo, flag, want)) in [
-        ("gail", None, true),
-        ("gail", Some("false"), false),
+        ("gail", None, false),
+        ("gail", Some("true"), true),
+        ("gail-obsnorm", None, true),
         ("gail-norm", None, false),
+        ("gail-norm-robust", None, false),
     ]
     .into_iter()
     .enumerate()
@@ -434,7 +439,69 @@ fn the_same_commands_work_on_lunar_lander_discrete_and_continuous() {
         )
         .expect("json");
         assert_eq!(cfg["gail"]["ppo"]["normalize_obs"], want, "{algo} {flag:?}");
+        assert_eq!(cfg["method"], algo);
+        let policy: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(Path::new(&out).join("policy.json")).expect("policy"),
+        )
+        .expect("json");
+        assert_eq!(
+            policy["algo"], algo,
+            "policy.json names the registry method"
+        );
     }
+}
+
+#[test]
+fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = |args: &[&str]| -> serde_json::Value {
+        let out = ok(&imitate(
+            &[&["train", "--print-config"], args].concat(),
+            tmp.path(),
+        ));
+        serde_json::from_str(&out).expect("json")
+    };
+    let g = config(&["--algo", "gail-norm-robust", "--preset", "lunar"]);
+    assert_eq!(g["method"], "gail-norm-robust");
+    assert_eq!(g["gail"]["state_norm"]["mode"], "robust");
+    assert_eq!(g["gail"]["disc"], "attention");
+    assert_eq!(g["gail"]["history"], 4);
+    assert_eq!(g["gail"]["ppo"]["preset"], "lunar");
+    assert_eq!(g["bc"], serde_json::Value::Null);
+    // A flag overrides one field and leaves the method's others.
+    let g = config(&[
+        "--algo",
+        "gail-norm",
+        "--disc",
+        "mlp",
+        "--norm-eps",
+        "0.001",
+    ]);
+    assert_eq!(g["gail"]["disc"], "mlp");
+    assert_eq!(g["gail"]["history"], 0);
+    assert_eq!(g["gail"]["state_norm"]["mode"], "paper");
+    assert_eq!(g["gail"]["state_norm"]["eps"], 0.001);
+    let g = config(&["--algo", "gail", "--disc", "attention"]);
+    assert_eq!(
+        g["gail"]["history"], 4,
+        "--disc attention alone gets the usual window"
+    );
+    let b = config(&["--algo", "bc"]);
+    assert!(b["bc"]["max_epochs"].as_u64().is_some());
+    assert_eq!(b["gail"], serde_json::Value::Null);
+    // BC takes no adversarial flags; nothing is written for a refused command.
+    let out = tmp.path().join("x").display().to_string();
+    let err = fails(&imitate(
+        &[
+            "train", "--algo", "bc", "--demos", "d.npz", "--out", &out, "--disc", "mlp",
+        ],
+        tmp.path(),
+    ));
+    assert!(err.contains("adversarial"), "{err}");
+    assert!(!tmp.path().join("x").exists());
+    let unknown = imitate(&["train", "--algo", "gail3", "--print-config"], tmp.path());
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("gail-norm-robust"));
 }
 
 /// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,

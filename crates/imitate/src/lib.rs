@@ -1,6 +1,8 @@
 //! `imitate`: generative adversarial imitation learning with residual state normalization.
 //!
 //! * [`nn`]: seeded parameters, MLPs and Adam on candle.
+//! * [`distributions`]: categorical, diagonal Gaussian and tanh-squashed Gaussian action
+//!   distributions, one log-probability implementation each for acting and training.
 //! * [`policy`]: categorical, Gaussian and tanh-squashed Gaussian policies and value functions,
 //!   saved as safetensors + JSON.
 //! * [`rl`]: rollouts, GAE, PPO, and SAC with its replay buffer.
@@ -8,6 +10,7 @@
 //! * [`eval`]: evaluation and normalised scores.
 //! * [`run`]: run directories, metrics and checkpoints.
 
+pub mod distributions;
 mod error;
 pub mod eval;
 pub mod imitation;

@@ -1,10 +1,10 @@
 //! Policies and value functions: the networks PPO, BC and GAIL train and `eval` runs.
 
+use crate::distributions::{Categorical, DiagGaussian, Squash, SquashedGaussian};
 use crate::nn::{self, Activation, InputTransform, Mlp, MlpSpec, ParamStore};
 use crate::{Error, Result};
-use candle_core::{DType, Tensor, D};
+use candle_core::{DType, Tensor};
 use imitate_envs::Space;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -93,63 +93,24 @@ impl EnvActions {
     }
 }
 
+/// A policy's action distribution, with what it keeps besides the network.
 enum Head {
-    /// `pi(a|s) = softmax(MLP(s))`.
-    Categorical { n: usize },
-    /// `pi(a|s) = N(MLP(s), diag(exp(log_std))^2)` with a state-independent `log_std`
+    /// [`Categorical`]: `pi(a|s) = softmax(MLP(s))`.
+    Categorical,
+    /// [`DiagGaussian`]: `N(MLP(s), diag(exp(log_std))^2)` with a state-independent `log_std`
     /// (parameter `actor.log_std`, initialised to 0), as SB3's and CleanRL's PPO.
     Gaussian { dim: usize, log_std: Tensor },
-    /// `a = scale * tanh(u) + bias`, `u ~ N(mu(s), diag(sigma(s))^2)`, where the network outputs
-    /// `mu` and a raw log-std mapped into `[LOG_STD_MIN, LOG_STD_MAX]` by a tanh (CleanRL's SAC).
+    /// [`SquashedGaussian`] onto the box (CleanRL's SAC): the network outputs the mean and a raw
+    /// log-std of `u` per dimension.
     Squashed(Squash),
 }
 
-/// The affine map of a squashed Gaussian from `(-1, 1)` onto the action box.
-struct Squash {
-    dim: usize,
-    scale: Vec<f32>,
-    bias: Vec<f32>,
-    scale_t: Tensor,
-    bias_t: Tensor,
-    /// `sum_i ln(scale_i)`, the affine part of the change of variables.
-    log_scale_sum: f64,
-}
+/// The bounds of a squashed policy's log-std, kept here for callers of `policy`.
+pub use crate::distributions::{LOG_STD_MAX, LOG_STD_MIN};
 
-impl Squash {
-    /// The map onto `space`, which must be a box with finite bounds, `low < high`.
-    fn new(space: &Space) -> Result<Self> {
-        let Space::Box { low, high } = space else {
-            return Err(Error::Config(
-                "a squashed (SAC) policy needs a continuous (Box) action space".into(),
-            ));
-        };
-        if low.iter().chain(high).any(|v| !v.is_finite())
-            || low.iter().zip(high).any(|(l, h)| l >= h)
-        {
-            return Err(Error::Config(
-                "a squashed (SAC) policy needs finite action bounds with low < high".into(),
-            ));
-        }
-        let scale: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h - l) / 2.0).collect();
-        let bias: Vec<f32> = low.iter().zip(high).map(|(l, h)| (h + l) / 2.0).collect();
-        let (dim, dev) = (low.len(), nn::device());
-        Ok(Self {
-            dim,
-            scale_t: Tensor::from_slice(&scale, (1, dim), &dev)?,
-            bias_t: Tensor::from_slice(&bias, (1, dim), &dev)?,
-            log_scale_sum: scale.iter().map(|&s| (s as f64).ln()).sum(),
-            scale,
-            bias,
-        })
-    }
-}
-
-/// Bounds of a squashed policy's log-std (CleanRL's SAC).
-pub const LOG_STD_MIN: f64 = -5.0;
-/// See [`LOG_STD_MIN`].
-pub const LOG_STD_MAX: f64 = 2.0;
-
-/// A policy: categorical for discrete actions, diagonal Gaussian for continuous ones.
+/// A policy: categorical for discrete actions, diagonal Gaussian for continuous ones, or a
+/// tanh-squashed Gaussian (SAC); each head's log-probabilities, entropies, samples and modes come
+/// from its distribution in [`crate::distributions`].
 pub struct Actor {
     /// Its architecture.
     pub spec: ActorSpec,
@@ -167,8 +128,6 @@ pub struct Evaluated {
     /// Entropy per sample, `(batch,)`.
     pub entropy: Tensor,
 }
-
-const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 
 impl Actor {
     /// A freshly initialised policy.
@@ -206,7 +165,7 @@ impl Actor {
                 )?;
                 Head::Gaussian { dim: out, log_std }
             }
-            None => Head::Categorical { n: out },
+            None => Head::Categorical,
         };
         Ok(Self {
             spec,
@@ -230,7 +189,8 @@ impl Actor {
     }
 
     /// The network's output: logits `(batch, n)` for a categorical policy, means
-    /// `(batch, dim)` for a Gaussian one.
+    /// `(batch, dim)` for a Gaussian one, means and raw log-stds `(batch, 2 dim)` for a squashed
+    /// one (see [`SquashedGaussian::new`]).
     pub fn logits(&self, obs: &Tensor) -> Result<Tensor> {
         match &self.input {
             Some(t) => self.mlp.forward(&t.apply(obs)?),
@@ -243,171 +203,87 @@ impl Actor {
     pub fn action_tensor(&self, rows: &[f32]) -> Result<Tensor> {
         let dev = nn::device();
         Ok(match self.head {
-            Head::Categorical { .. } => {
+            Head::Categorical => {
                 let idx: Vec<u32> = rows.iter().map(|&a| a as u32).collect();
                 let n = idx.len();
                 Tensor::from_vec(idx, n, &dev)?
             }
-            Head::Gaussian { dim, .. } | Head::Squashed(Squash { dim, .. }) => {
+            Head::Gaussian { dim, .. } => Tensor::from_slice(rows, (rows.len() / dim, dim), &dev)?,
+            Head::Squashed(ref sq) => {
+                let dim = sq.dim();
                 Tensor::from_slice(rows, (rows.len() / dim, dim), &dev)?
             }
         })
     }
 
-    /// A squashed policy's mean and log-std of `u`, each `(batch, dim)`, from the network's
-    /// output: the raw log-std passes through `tanh` into `[LOG_STD_MIN, LOG_STD_MAX]`.
-    fn squashed_parts(out: &Tensor, dim: usize) -> Result<(Tensor, Tensor)> {
-        let mu = out.narrow(1, 0, dim)?;
-        let raw = out.narrow(1, dim, dim)?.tanh()?;
-        let log_std = ((raw + 1.0)? * (0.5 * (LOG_STD_MAX - LOG_STD_MIN)))? + LOG_STD_MIN;
-        Ok((mu, log_std?))
-    }
-
-    /// `log pi(a|s)` of a squashed Gaussian at `u` with `z = (u - mu) / sigma`:
-    /// `log N(u) - sum_i ln(scale_i (1 - tanh(u_i)^2))` (SAC, Haarnoja et al. 2018, Eq. 21,
-    /// with the affine rescaling), where `ln(1 - tanh(u)^2) = 2 (ln 2 - u - softplus(-2u))`
-    /// is the stable form.
-    fn squashed_log_prob(sq: &Squash, u: &Tensor, z: &Tensor, log_std: &Tensor) -> Result<Tensor> {
-        let log_n = ((z.sqr()? * -0.5)? - log_std)? - HALF_LN_2PI;
-        let log_jac = ((nn::softplus(&(u * -2.0)?)? + u)?.neg()? + std::f64::consts::LN_2)? * 2.0;
-        Ok(((log_n? - log_jac?)?.sum(1)? - sq.log_scale_sum)?)
-    }
-
     /// A reparameterised sample `a = scale * tanh(mu + sigma * noise) + bias` of a squashed
-    /// policy and its `log pi(a|s)`, both differentiable in the parameters (SAC's actor loss).
-    /// `noise` is standard normal, `(batch, dim)`.
+    /// policy and its `log pi(a|s)`, both differentiable in the parameters (SAC's actor loss);
+    /// see [`SquashedGaussian::rsample`]. `noise` is standard normal, `(batch, dim)`.
     pub fn rsample(&self, obs: &Tensor, noise: &Tensor) -> Result<(Tensor, Tensor)> {
         let Head::Squashed(sq) = &self.head else {
             return Err(Error::Config(
                 "rsample needs a squashed (SAC) policy".into(),
             ));
         };
-        let (mu, log_std) = Self::squashed_parts(&self.logits(obs)?, sq.dim)?;
-        let u = (&mu + (log_std.exp()? * noise)?)?;
-        let a = u
-            .tanh()?
-            .broadcast_mul(&sq.scale_t)?
-            .broadcast_add(&sq.bias_t)?;
-        let log_prob = Self::squashed_log_prob(sq, &u, noise, &log_std)?;
-        Ok((a, log_prob))
+        SquashedGaussian::new(&self.logits(obs)?, sq)?.rsample(noise)
     }
 
-    /// Log-probabilities of `actions` (from [`Actor::action_tensor`]) and entropies,
-    /// differentiable.
+    /// Log-probabilities of `actions` (from [`Actor::action_tensor`]) and entropies (for a
+    /// squashed policy SAC's single-sample estimate `-log pi(a|s)`), differentiable.
     pub fn evaluate(&self, obs: &Tensor, actions: &Tensor) -> Result<Evaluated> {
         let out = self.logits(obs)?;
-        match &self.head {
-            Head::Categorical { .. } => {
-                let logp_all = candle_nn::ops::log_softmax(&out, D::Minus1)?;
-                let log_prob = logp_all.gather(&actions.unsqueeze(1)?, 1)?.squeeze(1)?;
-                let entropy = (logp_all.exp()? * &logp_all)?.sum(1)?.neg()?;
-                Ok(Evaluated { log_prob, entropy })
+        let (log_prob, entropy) = match &self.head {
+            Head::Categorical => {
+                let d = Categorical::new(&out)?;
+                (d.log_prob(actions)?, d.entropy()?)
             }
             Head::Gaussian { log_std, .. } => {
-                // log N(a; mu, sigma) = sum_i -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) / 2
-                let ls = log_std.unsqueeze(0)?;
-                let z = (actions - &out)?.broadcast_div(&ls.exp()?)?;
-                let per_dim = ((z.sqr()? * -0.5)?.broadcast_sub(&ls)? - HALF_LN_2PI)?;
-                let log_prob = per_dim.sum(1)?;
-                // H = sum_i 1/2 + log(2 pi)/2 + log sigma_i, the same for every state.
-                let h = (log_std + (0.5 + HALF_LN_2PI))?.sum_all()?;
-                let entropy = h.broadcast_as(log_prob.dims())?.contiguous()?;
-                Ok(Evaluated { log_prob, entropy })
+                let d = DiagGaussian::new(&out, log_std);
+                (d.log_prob(actions)?, d.entropy()?)
             }
             Head::Squashed(sq) => {
-                // u = atanh((a - bias) / scale), kept strictly inside (-1, 1).
-                let (mu, log_std) = Self::squashed_parts(&out, sq.dim)?;
-                let y = actions
-                    .broadcast_sub(&sq.bias_t)?
-                    .broadcast_div(&sq.scale_t)?
-                    .clamp(-1.0 + 1e-6, 1.0 - 1e-6)?;
-                let u = ((((&y + 1.0)? / (1.0 - &y)?)?.log()?) * 0.5)?;
-                let z = ((&u - &mu)? / log_std.exp()?)?;
-                let log_prob = Self::squashed_log_prob(sq, &u, &z, &log_std)?;
-                // No closed form: the single-sample estimate -log pi(a|s).
-                let entropy = log_prob.neg()?;
-                Ok(Evaluated { log_prob, entropy })
+                let log_prob = SquashedGaussian::new(&out, sq)?.log_prob(actions)?;
+                let entropy = SquashedGaussian::entropy_estimate(&log_prob)?;
+                (log_prob, entropy)
             }
-        }
+        };
+        Ok(Evaluated { log_prob, entropy })
     }
 
     /// Picks an action for each of the `obs.len() / obs_dim` observations: sampled from
-    /// `pi(.|s)` with `rng`, or the mode (most probable index, or the mean) when `rng` is
-    /// `None`. Returns flat action rows (see [`ActorSpec::action_width`]) and log-probabilities.
+    /// `pi(.|s)` with `rng`, or the mode (most probable index, the mean, or the squashed mean)
+    /// when `rng` is `None`. Returns flat action rows (see [`ActorSpec::action_width`]) and their
+    /// log-probabilities, computed by the same code as [`Actor::evaluate`]'s (so equal to them
+    /// bit for bit).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] if the network's outputs are not all finite.
     pub fn act(&self, obs: &[f32], rng: Option<&mut ChaCha8Rng>) -> Result<(Vec<f32>, Vec<f32>)> {
         let n = obs.len() / self.spec.obs_dim;
         let x = Tensor::from_slice(obs, (n, self.spec.obs_dim), &nn::device())?;
-        let out = self.logits(&x)?.to_vec2::<f32>()?;
-        if out.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(Error::NonFinite("policy outputs".into()));
-        }
-        let mut rng = rng;
-        let mut actions = Vec::with_capacity(n);
-        let mut logps = Vec::with_capacity(n);
-        match &self.head {
-            Head::Categorical { n: k } => {
-                for row in &out {
-                    let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                    let lse = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
-                    let a = match rng.as_deref_mut() {
-                        None => argmax(row),
-                        Some(r) => {
-                            let u: f32 = r.random();
-                            let mut acc = 0.0;
-                            let mut pick = k - 1;
-                            for (i, &l) in row.iter().enumerate() {
-                                acc += (l - lse).exp();
-                                if u < acc {
-                                    pick = i;
-                                    break;
-                                }
-                            }
-                            pick
-                        }
-                    };
-                    actions.push(a as f32);
-                    logps.push(row[a] - lse);
-                }
+        // Acting differentiates nothing: no graph behind the outputs.
+        let out = self.logits(&x)?.detach();
+        let (actions, log_prob) = match &self.head {
+            Head::Categorical => {
+                let d = Categorical::new(&out)?;
+                let a = pick(rng, |r| d.sample(r), || d.mode())?;
+                let lp = d.log_prob(&self.action_tensor(&a)?)?;
+                (a, lp)
             }
             Head::Gaussian { log_std, .. } => {
-                let ls = log_std.to_vec1::<f32>()?;
-                for row in &out {
-                    let mut lp = 0.0f64;
-                    for (i, &mu) in row.iter().enumerate() {
-                        let z: f64 = match rng.as_deref_mut() {
-                            None => 0.0,
-                            Some(r) => r.sample(rand_distr::StandardNormal),
-                        };
-                        let a = mu as f64 + (ls[i] as f64).exp() * z;
-                        actions.push(a as f32);
-                        lp += -0.5 * z * z - ls[i] as f64 - HALF_LN_2PI;
-                    }
-                    logps.push(lp as f32);
-                }
+                let d = DiagGaussian::new(&out, &log_std.detach());
+                let a = pick(rng, |r| d.sample(r), || d.mode())?;
+                let lp = d.log_prob(&self.action_tensor(&a)?)?;
+                (a, lp)
             }
             Head::Squashed(sq) => {
-                let d = sq.dim;
-                let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
-                for row in &out {
-                    let mut lp = -sq.log_scale_sum;
-                    for i in 0..d {
-                        let mu = row[i] as f64;
-                        let log_std = LOG_STD_MIN + half * ((row[d + i] as f64).tanh() + 1.0);
-                        let z: f64 = match rng.as_deref_mut() {
-                            None => 0.0,
-                            Some(r) => r.sample(rand_distr::StandardNormal),
-                        };
-                        let u = mu + log_std.exp() * z;
-                        let a = sq.scale[i] as f64 * u.tanh() + sq.bias[i] as f64;
-                        actions.push(a as f32);
-                        let log_jac = 2.0 * (std::f64::consts::LN_2 - u - softplus64(-2.0 * u));
-                        lp += -0.5 * z * z - log_std - HALF_LN_2PI - log_jac;
-                    }
-                    logps.push(lp as f32);
-                }
+                let d = SquashedGaussian::new(&out, sq)?;
+                let a = pick(rng, |r| d.sample(r), || d.mode())?;
+                let lp = d.log_prob(&self.action_tensor(&a)?)?;
+                (a, lp)
             }
-        }
-        Ok((actions, logps))
+        };
+        Ok((actions, log_prob.to_vec1::<f32>()?))
     }
 
     /// Writes `dir/policy.safetensors` and `dir/policy.json` (the metadata), each atomically;
@@ -456,18 +332,16 @@ impl Actor {
     }
 }
 
-fn softplus64(x: f64) -> f64 {
-    x.max(0.0) + (-x.abs()).exp().ln_1p()
-}
-
-fn argmax(row: &[f32]) -> usize {
-    let mut best = 0;
-    for (i, &v) in row.iter().enumerate() {
-        if v > row[best] {
-            best = i;
-        }
+/// A sample with `rng`, else the mode.
+fn pick(
+    rng: Option<&mut ChaCha8Rng>,
+    sample: impl FnOnce(&mut ChaCha8Rng) -> Result<Vec<f32>>,
+    mode: impl FnOnce() -> Result<Vec<f32>>,
+) -> Result<Vec<f32>> {
+    match rng {
+        Some(r) => sample(r),
+        None => mode(),
     }
-    best
 }
 
 /// Tensor-name prefix of a saved policy's input transform.

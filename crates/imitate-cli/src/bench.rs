@@ -175,12 +175,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let steps = 200_000;
             let mut ppo = Ppo::new("LunarLander-v3", PpoConfig::lunar(), a.seed, steps)?;
             let t = Instant::now();
-            while ppo.env_steps < steps {
+            while ppo.env_steps() < steps {
                 Trainer::iterate(&mut ppo)?;
             }
             report(
                 "PPO LunarLander-v3 (lunar)",
-                ppo.env_steps,
+                ppo.env_steps(),
                 t.elapsed().as_secs_f64(),
                 "",
             );
@@ -255,13 +255,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Item::Ppo => {
             let mut ppo = Ppo::new("CartPole-v1", PpoConfig::default(), a.seed, a.steps)?;
             let t = Instant::now();
-            while ppo.env_steps < a.steps {
+            while ppo.env_steps() < a.steps {
                 Trainer::iterate(&mut ppo)?;
             }
             let ret = ppo.recent_return().unwrap_or(f64::NAN);
             report(
                 "PPO CartPole-v1 (default)",
-                ppo.env_steps,
+                ppo.env_steps(),
                 t.elapsed().as_secs_f64(),
                 &format!("final training return {ret:.1}"),
             );
@@ -279,7 +279,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             while gail.env_steps() < a.steps {
                 gail.iterate()?;
             }
-            let ret = gail.ppo.recent_return().unwrap_or(f64::NAN);
+            let ret = gail.generator.recent_return().unwrap_or(f64::NAN);
             report(
                 "GAIL CartPole-v1 (default)",
                 gail.env_steps(),
@@ -300,9 +300,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 gail.iterate()?;
                 train_secs += t.elapsed().as_secs_f64();
                 // Check every 10 iterations (2560 steps) with 10 greedy episodes.
-                if gail.ppo.iteration % 10 == 0 {
+                if gail.generator.iteration() % 10 == 0 {
                     let t = Instant::now();
-                    let s = eval::evaluate(&gail.ppo.actor, "CartPole-v1", 10, 1, true)?;
+                    let s = eval::evaluate(gail.generator.actor(), "CartPole-v1", 10, 1, true)?;
                     eval_secs += t.elapsed().as_secs_f64();
                     let score = eval::normalized_score(s.mean_return, expert, random);
                     if score >= 0.95 {

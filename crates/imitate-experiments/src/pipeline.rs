@@ -195,7 +195,10 @@ pub fn train_expert(
         &mut env_steps_tick(on_tick),
     )?;
     let (actor, env_steps) = match learner {
-        Learner::Ppo(p) => (p.actor, p.env_steps),
+        Learner::Ppo(p) => {
+            let steps = p.env_steps();
+            (p.into_actor(), steps)
+        }
         Learner::Sac(s) => (s.actor, s.env_steps),
     };
     let summary = eval::evaluate(
@@ -393,7 +396,7 @@ pub fn train_imitation(
                     &gail.expert_batch(256).hist_len,
                 )?;
             }
-            (gail.ppo.actor, steps, wall)
+            (gail.generator.into_actor(), steps, wall)
         }
     };
     let summary = eval::evaluate(

@@ -53,25 +53,25 @@ fn normalized_ppo_resumes_exactly_and_saves_its_statistics() {
     let mut a = Ppo::new("CartPole-v1", normalized(), 2, 10_000).expect("ppo");
     for _ in 0..3 {
         a.collect().expect("collect");
-        let r = a.rollout.env_rewards.clone();
+        let r = a.rollout().env_rewards.clone();
         a.update(&r).expect("update");
     }
-    let rms = a.obs_rms.clone().expect("statistics");
+    let rms = a.obs_rms().cloned().expect("statistics");
     assert!(rms.count > 3.0 * 256.0, "took in every observation");
     assert_eq!(
-        a.actor.input_transform(),
+        a.actor().input_transform(),
         Some(&rms.transform().expect("map")),
         "the policy sees the current statistics"
     );
     let (t, s) = a.checkpoint().expect("checkpoint");
     let mut b = Ppo::new("CartPole-v1", normalized(), 99, 10_000).expect("ppo");
     b.restore(&t, &s, Path::new("mem")).expect("restore");
-    assert_eq!(b.obs_rms, a.obs_rms);
+    assert_eq!(b.obs_rms(), a.obs_rms());
     for p in [&mut a, &mut b] {
         p.collect().expect("collect");
     }
-    assert_eq!(a.rollout.actions, b.rollout.actions);
-    assert_eq!(a.rollout.values, b.rollout.values);
+    assert_eq!(a.rollout().actions, b.rollout().actions);
+    assert_eq!(a.rollout().values, b.rollout().values);
 
     // The expert saved by `imitate expert` acts on raw observations through its statistics.
     let dir = tmp.path().join("expert");

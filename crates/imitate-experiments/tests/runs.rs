@@ -163,7 +163,7 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
     let tmp = tempfile::tempdir().expect("tmp");
     // A policy whose saved statistics have 3 features, for CartPole's 4.
     let ppo = Ppo::new("CartPole-v1", PpoConfig::default(), 0, 1000).expect("ppo");
-    let mut actor = ppo.actor;
+    let mut actor = ppo.into_actor();
     let t = imitate::nn::InputTransform::new(vec![1.0; 3], vec![0.0; 3]).expect("t");
     actor.set_input_transform(Some(t));
     let meta = imitate::policy::PolicyMeta {
@@ -273,17 +273,17 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
 fn ppo_checkpoint_restores_weights_and_counters() {
     let mut a = Ppo::new("CartPole-v1", PpoConfig::default(), 9, 10_000).expect("ppo");
     a.collect().expect("collect");
-    let rewards = a.rollout.env_rewards.clone();
+    let rewards = a.rollout().env_rewards.clone();
     a.update(&rewards).expect("update");
     let (t, s) = a.checkpoint().expect("checkpoint");
     let mut b = Ppo::new("CartPole-v1", PpoConfig::default(), 1234, 10_000).expect("ppo");
     b.restore(&t, &s, Path::new("mem")).expect("restore");
-    assert_eq!(b.env_steps, a.env_steps);
+    assert_eq!(b.env_steps(), a.env_steps());
     for p in [&mut a, &mut b] {
         p.collect().expect("collect");
     }
-    assert_eq!(a.rollout.actions, b.rollout.actions);
-    assert_eq!(a.rollout.values, b.rollout.values);
+    assert_eq!(a.rollout().actions, b.rollout().actions);
+    assert_eq!(a.rollout().values, b.rollout().values);
     let bad = serde_json::json!({"env_steps": 1});
     let err = b
         .restore(&t, &bad, Path::new("ckpt.safetensors"))
@@ -295,7 +295,7 @@ fn ppo_checkpoint_restores_weights_and_counters() {
 fn nan_rewards_stop_training_with_an_error() {
     let mut p = Ppo::new("CartPole-v1", PpoConfig::default(), 0, 10_000).expect("ppo");
     p.collect().expect("collect");
-    let mut r = p.rollout.env_rewards.clone();
+    let mut r = p.rollout().env_rewards.clone();
     r[3] = f32::NAN;
     let err = p.update(&r).expect_err("NaN reward refused");
     assert!(matches!(err, Error::NonFinite(_)), "{err}");

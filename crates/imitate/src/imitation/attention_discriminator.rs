@@ -22,7 +22,6 @@ use crate::nn::{Activation, ParamStore};
 use crate::Result;
 use candle_core::{Module, Tensor, D};
 use rand_chacha::ChaCha8Rng;
-use std::collections::VecDeque;
 
 /// Masked positions get this added to their score before the softmax (and their weight is then
 /// multiplied by 0).
@@ -113,65 +112,5 @@ impl AttentionNet {
         let h = self.act(&self.hidden.forward(&Tensor::cat(&[&pair, &attended], 1)?)?)?;
         let logits = self.out.forward(&h)?.squeeze(1)?;
         Ok((logits, weights.squeeze(1)?))
-    }
-}
-
-/// The last `K` `(s, a)` of each running episode, one per environment: what the windows of the
-/// next transitions are made of.
-#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize, PartialEq)]
-pub struct History {
-    k: usize,
-    per_env: Vec<VecDeque<(Vec<f32>, Vec<f32>)>>,
-}
-
-impl History {
-    /// Empty histories for `n_envs` environments, windows of `k`.
-    pub fn new(n_envs: usize, k: usize) -> Self {
-        Self {
-            k,
-            per_env: vec![VecDeque::new(); n_envs],
-        }
-    }
-
-    /// Window length.
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// Appends environment `env`'s window (`k * d` obs, `k * w` action floats, oldest first,
-    /// zeros where masked) to `obs`/`acts`, and returns how many slots are real.
-    pub fn window(
-        &self,
-        env: usize,
-        d: usize,
-        w: usize,
-        obs: &mut Vec<f32>,
-        acts: &mut Vec<f32>,
-    ) -> usize {
-        let h = &self.per_env[env];
-        let pad = self.k - h.len();
-        obs.extend(std::iter::repeat_n(0.0, pad * d));
-        acts.extend(std::iter::repeat_n(0.0, pad * w));
-        for (o, a) in h {
-            obs.extend_from_slice(o);
-            acts.extend_from_slice(a);
-        }
-        h.len()
-    }
-
-    /// Records that environment `env` took `a` in `s`; `done` ends its episode.
-    pub fn push(&mut self, env: usize, s: &[f32], a: &[f32], done: bool) {
-        let h = &mut self.per_env[env];
-        if done {
-            h.clear();
-            return;
-        }
-        if self.k == 0 {
-            return;
-        }
-        if h.len() == self.k {
-            h.pop_front();
-        }
-        h.push_back((s.to_vec(), a.to_vec()));
     }
 }

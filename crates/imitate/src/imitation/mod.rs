@@ -1,6 +1,7 @@
 //! Imitation learning: expert demonstrations, behaviour cloning, GAIL, and the registry of named
 //! methods ([`Method`]).
 
+pub mod adversarial;
 pub mod attention_discriminator;
 pub mod bc;
 pub mod demos;
@@ -9,6 +10,7 @@ pub mod gail;
 pub mod method;
 pub mod replay;
 pub mod residual_state_norm;
+pub mod windows;
 
 pub use demos::{DemoMeta, Demonstrations};
 pub use method::Method;

@@ -8,7 +8,7 @@
 use super::recent::RecentEpisodes;
 use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
-use crate::nn::{self, Activation, Adam, AdamConfig};
+use crate::nn::{self, Activation, Adam, AdamConfig, InputTransform};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
 use crate::trainer::{Row, StateReader, Trainer};
@@ -255,31 +255,39 @@ pub struct UpdateStats {
 }
 
 /// A PPO learner: its networks, optimisers, environments, generator and counters.
+///
+/// Its interface is narrow: [`Ppo::collect`] a rollout, [`Ppo::update`] from given rewards (the
+/// environment's, or a discriminator's), and one slot for what its networks see of an
+/// observation ([`Ppo::set_input_transform`]).
 pub struct Ppo {
-    /// Hyperparameters.
-    pub config: PpoConfig,
-    /// The policy.
-    pub actor: Actor,
-    /// The value function.
-    pub critic: Critic,
+    config: PpoConfig,
+    actor: Actor,
+    critic: Critic,
     actor_opt: Adam,
     critic_opt: Adam,
-    /// The environments it collects from.
-    pub venv: VecEnv,
-    /// The last rollout.
-    pub rollout: Rollout,
+    venv: VecEnv,
+    rollout: Rollout,
     /// The generator behind action sampling and minibatch shuffling.
-    pub rng: ChaCha8Rng,
-    /// Environment steps taken so far.
-    pub env_steps: u64,
-    /// Updates done so far.
-    pub iteration: u64,
+    rng: ChaCha8Rng,
+    env_steps: u64,
+    iteration: u64,
     /// Step budget, for learning-rate annealing.
-    pub total_steps: u64,
+    total_steps: u64,
     /// The most recent finished episodes (environment reward).
-    pub recent: RecentEpisodes,
-    /// Running observation statistics, with `config.normalize_obs`.
-    pub obs_rms: Option<RunningMeanStd>,
+    recent: RecentEpisodes,
+    input: InputSlot,
+}
+
+/// What the policy and the value function see of an observation: one slot, filled either by
+/// the learner's running normalization (`normalize_obs`, SB3's `VecNormalize`) or by a map
+/// given from outside (adversarial imitation's state normalization), never both.
+enum InputSlot {
+    /// Raw observations.
+    Raw,
+    /// Running observation statistics, refreshed after each update.
+    Running(RunningMeanStd),
+    /// A map set with [`Ppo::set_input_transform`].
+    Given,
 }
 
 /// Finished episodes behind `ep_return_mean`.
@@ -316,9 +324,10 @@ impl Ppo {
             venv.obs_dim(),
             actor.spec.action_width(),
         );
-        let obs_rms = config
-            .normalize_obs
-            .then(|| RunningMeanStd::new(venv.obs_dim()));
+        let input = match config.normalize_obs {
+            true => InputSlot::Running(RunningMeanStd::new(venv.obs_dim())),
+            false => InputSlot::Raw,
+        };
         let mut ppo = Self {
             config,
             actor,
@@ -332,7 +341,7 @@ impl Ppo {
             iteration: 0,
             total_steps,
             recent: RecentEpisodes::new(RECENT),
-            obs_rms,
+            input,
         };
         ppo.apply_obs_rms()?;
         Ok(ppo)
@@ -340,12 +349,104 @@ impl Ppo {
 
     /// Gives the policy and the value function the map of the current observation statistics.
     fn apply_obs_rms(&mut self) -> Result<()> {
-        if let Some(rms) = &self.obs_rms {
+        if let InputSlot::Running(rms) = &self.input {
             let t = rms.transform()?;
             self.actor.set_input_transform(Some(t.clone()));
             self.critic.set_input_transform(Some(t));
         }
         Ok(())
+    }
+
+    /// Gives the policy (`policy`) and the value function (`value`) the map `t` of their
+    /// observations, replacing any given before. Refused when the learner normalizes its
+    /// observations itself (`normalize_obs`): the slot holds one map.
+    pub fn set_input_transform(
+        &mut self,
+        t: InputTransform,
+        policy: bool,
+        value: bool,
+    ) -> Result<()> {
+        if let InputSlot::Running(_) = self.input {
+            return Err(Error::Config(
+                "the learner normalizes its observations with running statistics (normalize_obs); \
+                 it cannot also take another map of them"
+                    .into(),
+            ));
+        }
+        if policy {
+            self.actor.set_input_transform(Some(t.clone()));
+        }
+        if value {
+            self.critic.set_input_transform(Some(t));
+        }
+        if policy || value {
+            self.input = InputSlot::Given;
+        }
+        Ok(())
+    }
+
+    /// The running observation statistics, with `normalize_obs`.
+    pub fn obs_rms(&self) -> Option<&RunningMeanStd> {
+        match &self.input {
+            InputSlot::Running(rms) => Some(rms),
+            _ => None,
+        }
+    }
+
+    /// Hyperparameters.
+    pub fn config(&self) -> &PpoConfig {
+        &self.config
+    }
+
+    /// The policy.
+    pub fn actor(&self) -> &Actor {
+        &self.actor
+    }
+
+    /// The policy, keeping nothing else.
+    pub fn into_actor(self) -> Actor {
+        self.actor
+    }
+
+    /// The value function.
+    pub fn critic(&self) -> &Critic {
+        &self.critic
+    }
+
+    /// The last rollout.
+    pub fn rollout(&self) -> &Rollout {
+        &self.rollout
+    }
+
+    /// The learner's generator (action sampling, minibatch shuffling). Adversarial imitation
+    /// draws its discriminator's minibatches from it too, so one seed drives a whole run.
+    pub fn rng_mut(&mut self) -> &mut ChaCha8Rng {
+        &mut self.rng
+    }
+
+    /// Environment steps taken so far.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// Updates done so far.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    /// The step budget (learning-rate annealing runs over it).
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+
+    /// The environments' observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.venv.obs_dim()
+    }
+
+    /// The environments' action space.
+    pub fn action_space(&self) -> &imitate_envs::Space {
+        self.venv.action_space()
     }
 
     /// Runs the policy for `n_steps` in every environment, filling [`Ppo::rollout`].
@@ -396,7 +497,7 @@ impl Ppo {
         ro.last_values = self.critic.values(self.venv.obs(), d)?;
         self.env_steps += (n * self.config.n_steps) as u64;
         // The statistics take in this rollout now; the networks see them after the update.
-        if let Some(rms) = &mut self.obs_rms {
+        if let InputSlot::Running(rms) = &mut self.input {
             rms.update(&ro.obs);
         }
         self.rollout = ro;
@@ -539,7 +640,7 @@ impl Ppo {
             "critic_opt_t": self.critic_opt.steps(),
             "rng": self.rng,
             "venv": self.venv.save_state(),
-            "obs_rms": self.obs_rms,
+            "obs_rms": self.obs_rms(),
         });
         self.recent.save(&mut state);
         Ok((t, state))
@@ -563,7 +664,7 @@ impl Ppo {
         self.iteration = st.u64("iteration")?;
         self.rng = st.parse("rng")?;
         self.recent.restore(&st)?;
-        if self.obs_rms.is_some() {
+        if let InputSlot::Running(_) = self.input {
             let rms: RunningMeanStd = st.parse("obs_rms")?;
             if rms.mean.len() != self.venv.obs_dim() || rms.var.len() != self.venv.obs_dim() {
                 return Err(Error::bad_file(
@@ -571,7 +672,7 @@ impl Ppo {
                     "checkpoint field `obs_rms` does not match the observation width",
                 ));
             }
-            self.obs_rms = Some(rms);
+            self.input = InputSlot::Running(rms);
             self.apply_obs_rms()?;
         }
         super::restore_venv(&mut self.venv, &st, self.env_steps, file)
@@ -616,7 +717,7 @@ impl Trainer for Ppo {
         Ok(self.metrics_row(&stats))
     }
     fn env_steps(&self) -> u64 {
-        self.env_steps
+        Ppo::env_steps(self)
     }
     fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
         Ppo::checkpoint(self)

@@ -1,0 +1,87 @@
+//! The discriminator's training (Eq. 2) on balanced minibatches of policy pairs from the replay
+//! buffer (label 1) and expert pairs (label 0).
+
+use super::{Adversarial, Generator};
+use crate::imitation::discriminator::bce_with_logits;
+use crate::nn;
+use crate::trainer::Row;
+use crate::{Error, Result};
+use candle_core::{DType, Tensor};
+use rand::Rng;
+
+/// Means over one iteration's discriminator steps.
+pub(super) struct DiscStats {
+    loss: f64,
+    /// Fraction of expert samples classified as expert (logit < 0), before each step.
+    acc_expert: f64,
+    /// Fraction of policy samples classified as policy (logit > 0), before each step.
+    acc_policy: f64,
+    grad_norm: f64,
+    layer_grad_norms: Vec<(String, f64)>,
+}
+
+impl DiscStats {
+    /// Appends the discriminator's columns, with the mean reward it gave the last transitions.
+    pub(super) fn write_to(self, row: &mut Row, mean_reward: f64) {
+        row.push("disc_loss", self.loss);
+        row.push("disc_acc_expert", self.acc_expert);
+        row.push("disc_acc_policy", self.acc_policy);
+        row.push("gail_reward_mean", mean_reward);
+        row.push("grad_norm_disc", self.grad_norm);
+        for (layer, v) in self.layer_grad_norms {
+            row.push(format!("grad_norm/{layer}"), v);
+        }
+    }
+}
+
+impl<G: Generator> Adversarial<G> {
+    /// `disc_updates` steps of Eq. (2), each on `disc_batch_size` policy and as many expert
+    /// pairs, drawn with the generator's random stream.
+    pub(super) fn train_discriminator(&mut self) -> Result<DiscStats> {
+        let b = self.config.disc_batch_size;
+        let dev = nn::device();
+        let labels = Tensor::cat(
+            &[
+                Tensor::ones(b, DType::F32, &dev)?,
+                Tensor::zeros(b, DType::F32, &dev)?,
+            ],
+            0,
+        )?;
+        let (mut loss_sum, mut acc_e, mut acc_p, mut gn) = (0.0, 0.0, 0.0, 0.0);
+        let mut layers: Vec<(String, f64)> = Vec::new();
+        for _ in 0..self.config.disc_updates {
+            let rng = self.generator.rng_mut();
+            let mut batch = self.replay.sample(b, rng);
+            for _ in 0..b {
+                let i = rng.random_range(0..self.expert.len());
+                self.expert.push(i, &mut batch);
+            }
+            let x = self.disc.logits(&batch)?;
+            // Eq. (2): -E_pi[log D] - E_E[log(1 - D)], each expectation over its own half.
+            let loss = bce_with_logits(&x, &labels)?.mean_all()?;
+            let l = loss.to_scalar::<f32>()? as f64;
+            if !l.is_finite() {
+                return Err(Error::NonFinite(format!(
+                    "discriminator loss at iteration {}",
+                    self.generator.iteration()
+                )));
+            }
+            let logits = x.to_vec1::<f32>()?;
+            acc_p += logits[..b].iter().filter(|&&v| v > 0.0).count() as f64 / b as f64;
+            acc_e += logits[b..].iter().filter(|&&v| v < 0.0).count() as f64 / b as f64;
+            let stats = self.disc_opt.step(&loss.backward()?)?;
+            loss_sum += l;
+            gn += stats.grad_norm;
+            crate::rl::ppo::accumulate(&mut layers, stats.layer_norms.iter());
+        }
+        let k = self.config.disc_updates as f64;
+        layers.iter_mut().for_each(|(_, v)| *v /= k);
+        Ok(DiscStats {
+            loss: loss_sum / k,
+            acc_expert: acc_e / k,
+            acc_policy: acc_p / k,
+            grad_norm: gn / k,
+            layer_grad_norms: layers,
+        })
+    }
+}

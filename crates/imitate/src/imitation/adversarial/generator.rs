@@ -1,0 +1,141 @@
+//! The generator of adversarial imitation: the reinforcement learner whose policy the
+//! discriminator tells from the expert, and which learns from the discriminator's rewards.
+//! PPO is one ([`Ppo`]); an off-policy learner implements the same trait.
+
+use crate::nn::InputTransform;
+use crate::policy::Actor;
+use crate::rl::Ppo;
+use crate::trainer::Row;
+use crate::Result;
+use candle_core::Tensor;
+use imitate_envs::Space;
+use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// The transitions a generator collected last, time-major (row `t * n_envs + env`).
+pub struct Transitions<'a> {
+    /// Environments collected from.
+    pub n_envs: usize,
+    /// Observation width.
+    pub obs_dim: usize,
+    /// Floats per action row (1 for a discrete index).
+    pub act_width: usize,
+    /// Observations, `len * obs_dim`.
+    pub obs: &'a [f32],
+    /// Flat action rows, `len * act_width`.
+    pub actions: &'a [f32],
+    /// The episode ended in a terminal state after this step.
+    pub terminated: &'a [bool],
+    /// The episode was truncated after this step.
+    pub truncated: &'a [bool],
+}
+
+impl Transitions<'_> {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.terminated.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.terminated.is_empty()
+    }
+}
+
+/// A reinforcement learner driven by adversarial imitation.
+pub trait Generator {
+    /// Collects transitions with the current policy.
+    fn collect(&mut self) -> Result<()>;
+    /// The transitions of the last [`Generator::collect`].
+    fn transitions(&self) -> Transitions<'_>;
+    /// Learns from the last transitions with `rewards` (one each); returns its metrics.
+    fn learn(&mut self, rewards: &[f32]) -> Result<Row>;
+    /// Gives the policy and/or the value networks the state normalization's map.
+    fn set_input_transform(&mut self, t: InputTransform, policy: bool, value: bool) -> Result<()>;
+    /// The generator of every random draw (the discriminator's minibatches too).
+    fn rng_mut(&mut self) -> &mut ChaCha8Rng;
+    /// Environment steps taken so far.
+    fn env_steps(&self) -> u64;
+    /// Learning updates done so far.
+    fn iteration(&self) -> u64;
+    /// Observation width.
+    fn obs_dim(&self) -> usize;
+    /// Action space.
+    fn action_space(&self) -> &Space;
+    /// Environments collected from in parallel.
+    fn n_envs(&self) -> usize;
+    /// The policy.
+    fn actor(&self) -> &Actor;
+    /// The policy, keeping nothing else.
+    fn into_actor(self) -> Actor;
+    /// Everything a resume needs.
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)>;
+    /// Restores a checkpoint.
+    fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()>;
+}
+
+impl Generator for Ppo {
+    fn collect(&mut self) -> Result<()> {
+        Ppo::collect(self)
+    }
+    fn transitions(&self) -> Transitions<'_> {
+        let ro = self.rollout();
+        Transitions {
+            n_envs: ro.n_envs,
+            obs_dim: ro.obs_dim,
+            act_width: ro.act_width,
+            obs: &ro.obs,
+            actions: &ro.actions,
+            terminated: &ro.terminated,
+            truncated: &ro.truncated,
+        }
+    }
+    fn learn(&mut self, rewards: &[f32]) -> Result<Row> {
+        let stats = self.update(rewards)?;
+        Ok(self.metrics_row(&stats))
+    }
+    fn set_input_transform(&mut self, t: InputTransform, policy: bool, value: bool) -> Result<()> {
+        Ppo::set_input_transform(self, t, policy, value)
+    }
+    fn rng_mut(&mut self) -> &mut ChaCha8Rng {
+        Ppo::rng_mut(self)
+    }
+    fn env_steps(&self) -> u64 {
+        Ppo::env_steps(self)
+    }
+    fn iteration(&self) -> u64 {
+        Ppo::iteration(self)
+    }
+    fn obs_dim(&self) -> usize {
+        Ppo::obs_dim(self)
+    }
+    fn action_space(&self) -> &Space {
+        Ppo::action_space(self)
+    }
+    fn n_envs(&self) -> usize {
+        self.config().n_envs
+    }
+    fn actor(&self) -> &Actor {
+        Ppo::actor(self)
+    }
+    fn into_actor(self) -> Actor {
+        Ppo::into_actor(self)
+    }
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        Ppo::checkpoint(self)
+    }
+    fn restore(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()> {
+        Ppo::restore(self, tensors, state, file)
+    }
+}

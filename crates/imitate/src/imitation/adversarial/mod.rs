@@ -1,0 +1,186 @@
+//! The adversarial-imitation base, shared by every method that trains a discriminator against
+//! a reinforcement learner (GAIL, [`super::gail`]; an off-policy or AIRL variant adds a
+//! [`Generator`] or a [`RewardForm`], not a copy). One iteration (the paper's Algorithm 1):
+//!
+//! 1. the generator collects transitions; their `(s, a)` pairs (with windows for the attention
+//!    discriminator, [`super::windows`]) go into the FIFO replay buffer R (lines 4-7);
+//! 2. the discriminator trains on balanced minibatches: policy pairs from R (label 1) and expert
+//!    pairs (label 0), loss Eq. (2) (lines 8-10; [`discriminator_step`]);
+//! 3. the collected pairs are relabelled with the reward form and the generator learns from
+//!    them (line 11);
+//! 4. with residual state normalization, its statistics are refreshed from R (expert states plus
+//!    the policy states held) and the new input map goes to the networks (lines 12-13). The
+//!    statistics stay fixed within an iteration; the first come from the expert alone (line 1).
+
+mod checkpoint;
+mod discriminator_step;
+mod generator;
+mod reward;
+
+pub use generator::{Generator, Transitions};
+pub use reward::RewardForm;
+
+use super::discriminator::{Batch, Discriminator, DiscriminatorSpec};
+use super::gail::GailConfig;
+use super::replay::ReplayBuffer;
+use super::residual_state_norm::{compute_stats_of, NormStats};
+use super::windows::{policy_pairs, ExpertPairs, History};
+use super::Demonstrations;
+use crate::nn::{Adam, AdamConfig};
+use crate::trainer::{Row, Trainer};
+use crate::Result;
+use candle_core::Tensor;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// A discriminator trained against the generator `G`.
+pub struct Adversarial<G: Generator> {
+    /// Hyperparameters (the discriminator's, the replay's and the state normalization's; the
+    /// generator was built from the rest).
+    pub config: GailConfig,
+    /// The reinforcement learner.
+    pub generator: G,
+    /// The discriminator.
+    pub disc: Discriminator,
+    disc_opt: Adam,
+    /// How logits become rewards.
+    pub reward: RewardForm,
+    /// Policy samples R.
+    pub replay: ReplayBuffer,
+    expert: ExpertPairs,
+    /// The running episodes' recent steps, for the windows of the next transitions.
+    history: History,
+    /// The normalization statistics in force, if normalization is on.
+    pub norm: Option<NormStats>,
+}
+
+impl<G: Generator> Adversarial<G> {
+    /// Imitates `demos` with `generator` as the learner; the discriminator is initialised from
+    /// the generator's random stream.
+    pub fn with_generator(
+        mut generator: G,
+        demos: &Demonstrations,
+        config: GailConfig,
+    ) -> Result<Self> {
+        config.validate()?;
+        let space = generator.action_space().clone();
+        let spec = DiscriminatorSpec {
+            obs_dim: generator.obs_dim(),
+            n_actions: match &space {
+                imitate_envs::Space::Discrete { n } => *n,
+                imitate_envs::Space::Box { low, .. } => low.len(),
+            },
+            discrete: space.discrete_n().is_some(),
+            hidden: config.disc_hidden.clone(),
+            activation: config.disc_activation,
+            kind: config.disc,
+            history: config.history,
+            attn_dim: config.attn_dim,
+        };
+        let disc = Discriminator::new(spec, generator.rng_mut())?;
+        let disc_opt = Adam::new(&disc.params, AdamConfig::with_lr(config.disc_lr));
+        let (d, k, w) = (generator.obs_dim(), disc.history(), disc.spec.act_width());
+        let mut base = Self {
+            replay: ReplayBuffer::new(config.replay_capacity, d, k, w),
+            expert: ExpertPairs::new(demos, d, w, k),
+            history: History::new(generator.n_envs(), k),
+            reward: RewardForm::Gail,
+            config,
+            generator,
+            disc,
+            disc_opt,
+            norm: None,
+        };
+        base.refresh_normalization()?;
+        Ok(base)
+    }
+
+    /// The first `n` expert pairs (for exporting attention weights).
+    pub fn expert_batch(&self, n: usize) -> Batch {
+        self.expert.first(n)
+    }
+
+    /// Recomputes the normalization statistics from expert states plus the replay buffer's
+    /// policy states (Algorithm 1, lines 12-13) and gives the networks the new input map.
+    fn refresh_normalization(&mut self) -> Result<()> {
+        let cfg = self.config.state_norm;
+        if !cfg.enabled() {
+            return Ok(());
+        }
+        let parts = [self.expert.states(), self.replay.states()];
+        let stats = compute_stats_of(&parts, self.generator.obs_dim(), &cfg)?;
+        self.apply_normalization(stats)
+    }
+
+    fn apply_normalization(&mut self, stats: NormStats) -> Result<()> {
+        let cfg = self.config.state_norm;
+        let t = stats.transform(cfg.residual)?;
+        self.generator
+            .set_input_transform(t.clone(), cfg.inputs.policy, cfg.inputs.value)?;
+        self.disc.set_input_transform(cfg.inputs.disc.then_some(t));
+        self.norm = Some(stats);
+        Ok(())
+    }
+
+    /// The state normalization's columns: guards hit, the largest network input over the
+    /// policy's latest states (how far Eq. 5 stretches them) and the smallest mid-range.
+    fn normalization_columns(&self, batch: &Batch, row: &mut Row) -> Result<()> {
+        let Some(s) = &self.norm else {
+            return Ok(());
+        };
+        row.push("norm_guarded_scale", s.guarded_scale as f64);
+        row.push("norm_guarded_midrange", s.guarded_midrange as f64);
+        let t = s.transform(self.config.state_norm.residual)?;
+        let max = batch
+            .obs
+            .chunks(self.generator.obs_dim())
+            .flat_map(|s| {
+                s.iter()
+                    .enumerate()
+                    .map(|(i, &x)| (x * t.mul()[i] + t.add()[i]).abs())
+            })
+            .fold(0.0f32, f32::max);
+        row.push("norm_input_absmax", max as f64);
+        let min_mid = s
+            .midrange
+            .iter()
+            .map(|m| m.abs())
+            .fold(f64::INFINITY, f64::min);
+        row.push("norm_min_abs_midrange", min_mid);
+        Ok(())
+    }
+}
+
+impl<G: Generator> Trainer for Adversarial<G> {
+    fn iterate(&mut self) -> Result<Row> {
+        self.generator.collect()?;
+        let batch = policy_pairs(&self.generator.transitions(), &mut self.history);
+        self.replay.push(&batch);
+        let d = self.train_discriminator()?;
+        let rewards = self.reward.rewards(&self.disc.logits(&batch)?)?;
+        let mut row = self.generator.learn(&rewards)?;
+        self.refresh_normalization()?;
+        let n = rewards.len().max(1) as f64;
+        let mean_reward = rewards.iter().map(|&r| r as f64).sum::<f64>() / n;
+        d.write_to(&mut row, mean_reward);
+        self.normalization_columns(&batch, &mut row)?;
+        Ok(row)
+    }
+
+    fn env_steps(&self) -> u64 {
+        self.generator.env_steps()
+    }
+
+    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+        self.save_state()
+    }
+
+    fn restore(
+        &mut self,
+        t: &HashMap<String, Tensor>,
+        state: &serde_json::Value,
+        file: &Path,
+    ) -> Result<()> {
+        self.load_state(t, state, file)
+    }
+}

@@ -677,26 +677,4 @@ pub fn run_pipeline(
     Ok(summary)
 }
 
-/// Reads `(env_steps, column)` pairs from a run's `metrics.csv`, skipping empty cells.
-pub fn read_curve(metrics: &Path, column: &str) -> Result<Vec<(f64, f64)>> {
-    let text = std::fs::read_to_string(metrics).map_err(|e| Error::io(metrics, e))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let find = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| Error::bad_file(metrics, format!("no column `{name}`")))
-    };
-    let (xi, yi) = (find("env_steps")?, find(column)?);
-    let mut out = Vec::new();
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        if let (Some(x), Some(y)) = (cells.get(xi), cells.get(yi)) {
-            if let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) {
-                out.push((x, y));
-            }
-        }
-    }
-    Ok(out)
-}
+pub use crate::run::read_curve;

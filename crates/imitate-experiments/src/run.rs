@@ -14,7 +14,6 @@ use imitate::trainer::{Row, Trainer};
 use imitate::{Error, Result};
 use serde::Serialize;
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -117,39 +116,34 @@ impl RunDir {
         }
     }
 
-    /// Appends a row to `metrics.csv`, writing the header first when the file is new.
+    /// Appends a row to `metrics.csv`, writing the header first when the file is new. Numbers
+    /// are written as Rust's shortest round-trip form; NaN as an empty cell.
     pub fn append_metrics(&self, row: &Row) -> Result<()> {
         let p = self.path.join(METRICS);
         let new = !p.exists();
-        let mut f = std::fs::OpenOptions::new()
+        let f = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(&p)
             .map_err(|e| Error::io(&p, e))?;
-        let mut text = String::new();
+        let mut w = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(f);
+        let bad = |e: csv::Error| Error::bad_file(&p, format!("cannot write: {e}"));
         if new {
-            text += &row
-                .0
-                .iter()
-                .map(|(n, _)| n.as_str())
-                .collect::<Vec<_>>()
-                .join(",");
-            text.push('\n');
+            w.write_record(row.0.iter().map(|(n, _)| n.as_str()))
+                .map_err(bad)?;
         }
-        let cells: Vec<String> = row
-            .0
-            .iter()
-            .map(|(_, v)| {
-                if v.is_nan() {
-                    String::new()
-                } else {
-                    format!("{v}")
-                }
-            })
-            .collect();
-        text += &cells.join(",");
-        text.push('\n');
-        f.write_all(text.as_bytes()).map_err(|e| Error::io(&p, e))
+        let cell = |v: f64| {
+            if v.is_nan() {
+                String::new()
+            } else {
+                format!("{v}")
+            }
+        };
+        w.write_record(row.0.iter().map(|(_, v)| cell(*v)))
+            .map_err(bad)?;
+        w.flush().map_err(|e| Error::io(&p, e))
     }
 
     /// Keeps the header and the first `rows` rows of `metrics.csv` (used when resuming from a
@@ -253,4 +247,31 @@ pub fn train(
     let wall = wall_before + start.elapsed().as_secs_f64();
     save(iteration, wall, trainer)?;
     Ok((rows, wall))
+}
+
+/// Reads `(env_steps, column)` pairs from a run's `metrics.csv`, skipping empty cells.
+pub fn read_curve(metrics: &Path, column: &str) -> Result<Vec<(f64, f64)>> {
+    let bad = |e: csv::Error| Error::bad_file(metrics, e.to_string());
+    let mut r = csv::ReaderBuilder::new()
+        .flexible(true)
+        .from_path(metrics)
+        .map_err(bad)?;
+    let header = r.headers().map_err(bad)?.clone();
+    let find = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| Error::bad_file(metrics, format!("no column `{name}`")))
+    };
+    let (xi, yi) = (find("env_steps")?, find(column)?);
+    let mut out = Vec::new();
+    for record in r.records() {
+        let record = record.map_err(bad)?;
+        if let (Some(x), Some(y)) = (record.get(xi), record.get(yi)) {
+            if let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) {
+                out.push((x, y));
+            }
+        }
+    }
+    Ok(out)
 }

@@ -692,8 +692,9 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Bench(a) => bench::run(a)?,
         Command::Reproduce(a) => {
-            use imitate_experiments::reproduce::{self, Budget, Event, Figure};
-            let budgets = reproduce::Budgets::load(&a.config)?;
+            use imitate_experiments::layout::{Budget, Budgets};
+            use imitate_experiments::reproduce::{self, Event, Figure};
+            let budgets = Budgets::load(&a.config)?;
             let figures: Vec<Figure> = match a.figure {
                 FigArg::Fig6 => vec![Figure::Fig6],
                 FigArg::Fig7 => vec![Figure::Fig7],
@@ -758,7 +759,7 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::Report(a) => {
-            let budgets = imitate_experiments::reproduce::Budgets::load(&a.config)?;
+            let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
             // The commands that made the runs, as `reproduce` recorded them.
             let command = std::fs::read_to_string(a.out.join("COMMAND"))
                 .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());

@@ -3,10 +3,12 @@
 //! * [`run`]: run directories (`config.json`, `metrics.csv`, atomic checkpoints) and the loop
 //!   that drives any [`imitate::trainer::Trainer`] through them, resumably.
 //! * [`pipeline`]: the `expert`, `demos`, `train` and `eval` jobs, end to end.
+//! * [`layout`]: the results directory of `reproduce` and `report`, and the budgets file.
 //! * [`reproduce`]: the paper's figures over several seeds, in parallel, resumable.
 //! * [`report`]: `REPORT.md`, `runs.csv` and the plots from a results directory.
 //! * [`plot`]: learning-curve and bar plots (PNG and SVG).
 
+pub mod layout;
 pub mod pipeline;
 pub mod plot;
 pub mod report;

@@ -1,13 +1,10 @@
-//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable.
+//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable,
+//! into a results directory ([`crate::layout`]).
 //!
-//! ```text
-//! OUT/demos/<task>.npz                       50 episodes of the committed expert, seed 0
-//! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
-//! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
-//! ```
 //! A run whose `policy.json` exists is finished and never recomputed; one with only a
 //! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
 
+use crate::layout::{commit, demos_path, unavailable, Budget, Budgets, RUN_COMMIT};
 use crate::pipeline::{self, Algo, OutputMode, TrainConfig};
 use crate::{Error, Result};
 use imitate::imitation::bc::BcConfig;
@@ -16,54 +13,10 @@ use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
 use imitate::rl::PpoConfig;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-
-/// One task's budget (`experiments/budgets.toml`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TaskBudget {
-    /// Directory of the committed expert.
-    pub expert: PathBuf,
-    /// PPO preset of the GAIL learner.
-    pub preset: String,
-    /// Environment steps per run, full budget.
-    pub full: u64,
-    /// Environment steps per run, quick budget.
-    pub quick: u64,
-    /// Evaluation episodes at the end of each run.
-    pub eval_episodes: usize,
-}
-
-/// The budgets file.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Budgets {
-    /// By Gymnasium id.
-    pub tasks: BTreeMap<String, TaskBudget>,
-}
-
-impl Budgets {
-    /// Reads and checks the budgets file.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let b: Budgets = toml::from_str(&text)
-            .map_err(|e| Error::bad_file(path, format!("invalid budgets: {e}")))?;
-        for (task, t) in &b.tasks {
-            if t.full == 0 || t.quick == 0 || t.eval_episodes == 0 {
-                return Err(Error::bad_file(
-                    path,
-                    format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
-                ));
-            }
-            PpoConfig::preset(&t.preset)
-                .map_err(|e| Error::bad_file(path, format!("tasks.\"{task}\".preset: {e}")))?;
-        }
-        Ok(b)
-    }
-}
 
 /// A method of the paper's figures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -215,25 +168,6 @@ impl Figure {
     }
 }
 
-/// Which budget.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Budget {
-    /// The full budgets.
-    Full,
-    /// The scaled-down budgets.
-    Quick,
-}
-
-impl Budget {
-    /// `full` or `quick`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Budget::Full => "full",
-            Budget::Quick => "quick",
-        }
-    }
-}
-
 /// One run.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct RunKey {
@@ -278,20 +212,6 @@ pub enum Event {
         /// Estimated seconds until the plan is done.
         eta_seconds: f64,
     },
-}
-
-/// Why a task cannot run here, if it cannot.
-pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
-    let Some(b) = budgets.tasks.get(task) else {
-        return Some("no budget in the budgets file".into());
-    };
-    if let Err(e) = imitate_envs::make(task) {
-        return Some(e.to_string());
-    }
-    if !b.expert.join(imitate::policy::POLICY_META).exists() {
-        return Some(format!("no committed expert at {}", b.expert.display()));
-    }
-    None
 }
 
 /// Runs (or resumes) every run of `figures` with `seeds` seeds, `jobs` at a time, into `out`.
@@ -396,18 +316,10 @@ pub fn reproduce(
     }
 }
 
-/// The demonstrations of `task` in a results directory.
-pub fn demos_path(out: &Path, task: &str) -> PathBuf {
-    out.join("demos").join(format!("{task}.npz"))
-}
-
 fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Result<()> {
     let b = &budgets.tasks[&key.task];
     let dir = run_dir(out, key, budget);
-    let steps = match budget {
-        Budget::Full => b.full,
-        Budget::Quick => b.quick,
-    };
+    let steps = b.steps(budget);
     let ppo = PpoConfig::preset(&b.preset)?;
     let cfg = TrainConfig {
         algo: if key.method == Method::Bc {
@@ -432,9 +344,6 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
     };
     pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
     // The commit that made the run, for `runs.csv` (a resumed run: the commit that finished it).
-    imitate::io::write_atomic(
-        &dir.join(crate::report::RUN_COMMIT),
-        format!("{}\n", crate::report::commit()).as_bytes(),
-    )?;
+    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{}\n", commit()).as_bytes())?;
     Ok(())
 }

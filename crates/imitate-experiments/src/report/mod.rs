@@ -1,0 +1,90 @@
+//! `imitate report`: tables with bootstrap confidence intervals and IQMs, the paper's claims
+//! with verdicts, `runs.csv`, and plots, rebuilt from the finished runs of a results directory
+//! ([`crate::layout`]).
+//!
+//! * `scan`: the finished runs, each task's expert and random returns, the budget reported.
+//! * `curves`: training curves of several runs on one grid.
+//! * `tables`: `runs.csv`, the header, the tasks and the figures' tables.
+//! * `settings`: the GAIL settings, from the runs' `config.json`.
+//! * `plots`: the figures' plots and the diagnostics.
+//! * `claims`: the claims as a table of rows, and the one function that evaluates a row.
+
+mod claims;
+mod curves;
+mod plots;
+mod scan;
+mod settings;
+mod tables;
+
+pub use scan::{RunResult, Scale};
+
+use crate::reproduce::Figure;
+use crate::Result;
+use std::path::{Path, PathBuf};
+
+/// The methods: the report's one import of them (from [`crate::reproduce`]).
+use crate::reproduce::Method;
+
+/// Resamples of every confidence interval of the tables and claims.
+const RESAMPLES: usize = 10_000;
+
+/// What [`report`] wrote.
+#[derive(Debug, Clone)]
+pub struct ReportSummary {
+    /// `REPORT.md`.
+    pub report: PathBuf,
+    /// `runs.csv`.
+    pub csv: PathBuf,
+    /// The plots.
+    pub plots: Vec<PathBuf>,
+    /// Runs found.
+    pub runs: usize,
+}
+
+/// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs. `commands`
+/// are the `imitate reproduce` commands that made them, one a line, oldest first.
+pub fn report(
+    out: &Path,
+    budgets: &crate::layout::Budgets,
+    commands: &str,
+) -> Result<ReportSummary> {
+    let results = scan::Results::scan(out)?;
+    let csv_path = out.join("runs.csv");
+    tables::write_runs_csv(&csv_path, &results.all)?;
+
+    let mut md = String::new();
+    tables::header(&mut md, out, &results, commands, &crate::layout::commit());
+    tables::tasks(&mut md, &results, budgets);
+    let mut plots = Vec::new();
+    for fig in Figure::ALL {
+        let tasks: Vec<&str> = fig
+            .tasks()
+            .iter()
+            .copied()
+            .filter(|t| results.has(t))
+            .collect();
+        tables::figure(&mut md, fig, &tasks, &results);
+        if !tasks.is_empty() {
+            plots.extend(plots::figure(out, fig, &tasks, &results)?);
+        }
+    }
+    settings::gail_settings(&mut md, &results)?;
+    md.push_str("\n## Gradients and the discriminator\n\n");
+    let diagnostics = plots::diagnostics(out, &results)?;
+    tables::file_list(&mut md, &diagnostics, &|name| format!("- `{name}`"));
+    plots.extend(diagnostics);
+    claims::sections(&mut md, &results);
+    md.push_str("\n## Plots\n\n");
+    tables::file_list(&mut md, &plots, &|name| {
+        format!("- [{name}]({name}) (and `.svg`)")
+    });
+
+    let report_path = out.join("REPORT.md");
+    imitate::io::write_atomic(&report_path, md.as_bytes())?;
+    Ok(ReportSummary {
+        report: report_path,
+        csv: csv_path,
+        plots,
+        runs: results.all.len(),
+    })
+}

@@ -1,0 +1,211 @@
+//! Reading a results directory: its finished runs, each task's expert and random returns, and
+//! the budget the report covers.
+
+use super::Method;
+use crate::layout::{demos_path, Budget, RUN_COMMIT};
+use crate::pipeline::FINAL_EVAL_SEED;
+use crate::reproduce::RunKey;
+use crate::{Error, Result};
+use imitate::eval;
+use imitate::imitation::Demonstrations;
+use imitate::policy::{PolicyMeta, POLICY_META};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One finished run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Which run.
+    pub key: RunKey,
+    /// `full` or `quick`.
+    pub budget: String,
+    /// Environment steps used.
+    pub env_steps: u64,
+    /// Mean evaluation return.
+    pub eval_return: f64,
+    /// Normalized evaluation score.
+    pub score: f64,
+    /// Wall-clock seconds.
+    pub wall_seconds: f64,
+    /// The commit the run was made at (its `COMMIT` file), `unrecorded` where it has none.
+    pub commit: String,
+    /// Its directory.
+    pub dir: PathBuf,
+}
+
+/// Expert and random returns of a task.
+#[derive(Debug, Clone, Copy)]
+pub struct Scale {
+    /// The demonstrations' mean return.
+    pub expert: f64,
+    /// The uniform random policy's mean return (100 episodes).
+    pub random: f64,
+}
+
+impl Scale {
+    /// `r` normalized: expert = 1, random = 0.
+    pub fn norm(&self, r: f64) -> f64 {
+        eval::normalized_score(r, self.expert, self.random)
+    }
+}
+
+/// What a results directory holds: every finished run, and the runs of the budget reported.
+#[derive(Debug, Clone)]
+pub struct Results {
+    /// Every finished run, by task, method and run directory name.
+    pub all: Vec<RunResult>,
+    /// The scale of every task with a run directory.
+    pub scales: BTreeMap<String, Scale>,
+    /// The budget reported: the full one where any full run exists, else the quick one.
+    pub budget: Budget,
+}
+
+impl Results {
+    /// Reads the finished runs below `out/runs`; an error if there is none.
+    pub fn scan(out: &Path) -> Result<Self> {
+        let mut all = Vec::new();
+        let mut scales = BTreeMap::new();
+        for task_dir in subdirs(&out.join("runs")) {
+            let task = file_name(&task_dir);
+            let scale = scale(out, &task, &task_dir)?;
+            scales.insert(task.clone(), scale);
+            for method_dir in subdirs(&task_dir) {
+                let Some(method) = Method::from_name(&file_name(&method_dir)) else {
+                    continue;
+                };
+                for run_dir in subdirs(&method_dir) {
+                    all.extend(finished_run(&run_dir, &task, method, scale)?);
+                }
+            }
+        }
+        if all.is_empty() {
+            return Err(Error::Config(format!(
+                "{} holds no finished run",
+                out.join("runs").display()
+            )));
+        }
+        let budget = if all.iter().any(|r| r.budget == Budget::Full.name()) {
+            Budget::Full
+        } else {
+            Budget::Quick
+        };
+        Ok(Results {
+            all,
+            scales,
+            budget,
+        })
+    }
+
+    /// The runs of `task` and `m` at the reported budget.
+    pub fn runs(&self, task: &str, m: Method) -> Vec<&RunResult> {
+        self.all
+            .iter()
+            .filter(|r| r.budget == self.budget.name() && r.key.task == task && r.key.method == m)
+            .collect()
+    }
+
+    /// Their normalized scores.
+    pub fn scores(&self, task: &str, m: Method) -> Vec<f64> {
+        self.runs(task, m).iter().map(|r| r.score).collect()
+    }
+
+    /// Whether `task` has a run directory.
+    pub fn has(&self, task: &str) -> bool {
+        self.scales.contains_key(task)
+    }
+}
+
+/// The directories in `p`, sorted (none where `p` cannot be read).
+fn subdirs(p: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+        .map(|it| {
+            it.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_dir())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// The scale of `task`: the expert's return as its runs recorded it (else from the
+/// demonstrations) and the random policy's (cached in `out/cache`).
+fn scale(out: &Path, task: &str, task_dir: &Path) -> Result<Scale> {
+    let random = eval::random_baseline(task, 100, FINAL_EVAL_SEED, &out.join("cache"))?.mean_return;
+    let expert = match expert_return_of(task_dir)? {
+        Some(e) => e,
+        None => {
+            Demonstrations::load(&demos_path(out, task), Some(task))?
+                .meta
+                .expert_return
+        }
+    };
+    Ok(Scale { expert, random })
+}
+
+/// The `expert_return` in the first finished run's `policy.json` below a task directory.
+fn expert_return_of(task_dir: &Path) -> Result<Option<f64>> {
+    for m in std::fs::read_dir(task_dir)
+        .map_err(|e| Error::io(task_dir, e))?
+        .flatten()
+    {
+        for r in std::fs::read_dir(m.path()).into_iter().flatten().flatten() {
+            let p = r.path().join(POLICY_META);
+            if p.exists() {
+                let meta: PolicyMeta = imitate::io::read_json(&p)?;
+                if meta.expert_return.is_some() {
+                    return Ok(meta.expert_return);
+                }
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// The run in `run_dir` (`<budget>-seed<k>`), if it is finished.
+fn finished_run(
+    run_dir: &Path,
+    task: &str,
+    method: Method,
+    scale: Scale,
+) -> Result<Option<RunResult>> {
+    let meta_path = run_dir.join(POLICY_META);
+    if !meta_path.exists() {
+        return Ok(None); // unfinished
+    }
+    let name = file_name(run_dir);
+    let Some((budget, seed)) = name.split_once("-seed") else {
+        return Ok(None);
+    };
+    let seed: u64 = seed
+        .parse()
+        .map_err(|_| Error::bad_file(run_dir, "run directory name must end in -seed<k>"))?;
+    let meta: PolicyMeta = imitate::io::read_json(&meta_path)?;
+    let r = meta
+        .eval_return
+        .ok_or_else(|| Error::bad_file(&meta_path, "field `eval_return` is empty"))?;
+    Ok(Some(RunResult {
+        key: RunKey {
+            task: task.to_string(),
+            method,
+            seed,
+        },
+        budget: budget.to_string(),
+        env_steps: meta.env_steps,
+        eval_return: r,
+        score: scale.norm(r),
+        wall_seconds: meta.wall_seconds,
+        commit: std::fs::read_to_string(run_dir.join(RUN_COMMIT))
+            .map(|c| c.trim().to_string())
+            .ok()
+            .filter(|c| !c.is_empty())
+            .unwrap_or_else(|| "unrecorded".into()),
+        dir: run_dir.to_path_buf(),
+    }))
+}

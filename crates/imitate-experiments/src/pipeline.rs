@@ -647,7 +647,7 @@ pub fn run_pipeline(
     timed("eval", &mut stages, t);
 
     let plot = out.join("learning_curves.png");
-    let curve = read_curve(&gail_dir.join(run::METRICS), "ep_return_mean")?;
+    let curve = run::read_curve(&gail_dir.join(run::METRICS), "ep_return_mean")?;
     let (expert, bc, gail) = (&results[0], &results[1], &results[2]);
     crate::plot::learning_curves(
         &plot,
@@ -676,5 +676,3 @@ pub fn run_pipeline(
     imitate::io::write_json_atomic(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }
-
-pub use crate::run::read_curve;

@@ -1,166 +1,19 @@
-//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable.
+//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable,
+//! into a results directory ([`crate::layout`]).
 //!
-//! ```text
-//! OUT/demos/<task>.npz                       50 episodes of the committed expert, seed 0
-//! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
-//! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
-//! ```
 //! A run whose `policy.json` exists is finished and never recomputed; one with only a
 //! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
 
+use crate::layout::{
+    commit, demos_path, run_dir, unavailable, Budget, Budgets, Figure, RunKey, RUN_COMMIT,
+};
 use crate::pipeline::{self, OutputMode, TrainConfig};
 use crate::{Error, Result};
 use imitate::imitation::Method;
-use imitate::rl::PpoPreset;
-use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, VecDeque};
-use std::path::{Path, PathBuf};
+use std::collections::VecDeque;
+use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
-
-/// One task's budget (`experiments/budgets.toml`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TaskBudget {
-    /// Directory of the committed expert.
-    pub expert: PathBuf,
-    /// PPO preset of the GAIL learner.
-    pub preset: PpoPreset,
-    /// Environment steps per run, full budget.
-    pub full: u64,
-    /// Environment steps per run, quick budget.
-    pub quick: u64,
-    /// Evaluation episodes at the end of each run.
-    pub eval_episodes: usize,
-}
-
-/// The budgets file.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Budgets {
-    /// By Gymnasium id.
-    pub tasks: BTreeMap<String, TaskBudget>,
-}
-
-impl Budgets {
-    /// Reads and checks the budgets file.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let b: Budgets = toml::from_str(&text)
-            .map_err(|e| Error::bad_file(path, format!("invalid budgets: {e}")))?;
-        for (task, t) in &b.tasks {
-            if t.full == 0 || t.quick == 0 || t.eval_episodes == 0 {
-                return Err(Error::bad_file(
-                    path,
-                    format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
-                ));
-            }
-        }
-        Ok(b)
-    }
-}
-
-/// A figure of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Figure {
-    /// GAIL against GAIL-norm learning curves on LunarLander.
-    Fig6,
-    /// BC, GAIL and GAIL-norm on CartPole, HalfCheetah and Humanoid.
-    Fig7,
-    /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
-    Fig8,
-    /// Not in the paper: which normalization helps GAIL, on every task: the paper's
-    /// (GAIL-norm), the paper's without its mid-range step (which is what breaks it on CartPole;
-    /// see the README), or the learner's running observation normalization.
-    Normalization,
-}
-
-impl Figure {
-    /// The paper's three figures and the normalization check.
-    pub const ALL: [Figure; 4] = [
-        Figure::Fig6,
-        Figure::Fig7,
-        Figure::Fig8,
-        Figure::Normalization,
-    ];
-
-    /// `fig6`, `fig7`, `fig8`, `normalization`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Figure::Fig6 => "fig6",
-            Figure::Fig7 => "fig7",
-            Figure::Fig8 => "fig8",
-            Figure::Normalization => "normalization",
-        }
-    }
-
-    /// The tasks it covers.
-    pub fn tasks(self) -> &'static [&'static str] {
-        match self {
-            Figure::Fig6 => &["LunarLander-v3"],
-            Figure::Fig7 | Figure::Fig8 => &["CartPole-v1", "HalfCheetah-v5", "Humanoid-v5"],
-            Figure::Normalization => &[
-                "CartPole-v1",
-                "LunarLander-v3",
-                "HalfCheetah-v5",
-                "Humanoid-v5",
-            ],
-        }
-    }
-
-    /// The methods it compares (GAIL appears in Fig. 8 as the reference of the ablation).
-    pub fn methods(self) -> &'static [Method] {
-        match self {
-            Figure::Fig6 => &[Method::Gail, Method::GailNorm],
-            Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
-            Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
-            Figure::Normalization => &[
-                Method::Gail,
-                Method::GailNorm,
-                Method::GailNormRobust,
-                Method::GailObsNorm,
-            ],
-        }
-    }
-}
-
-/// Which budget.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Budget {
-    /// The full budgets.
-    Full,
-    /// The scaled-down budgets.
-    Quick,
-}
-
-impl Budget {
-    /// `full` or `quick`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Budget::Full => "full",
-            Budget::Quick => "quick",
-        }
-    }
-}
-
-/// One run.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-pub struct RunKey {
-    /// Gymnasium id.
-    pub task: String,
-    /// Method.
-    pub method: Method,
-    /// Seed.
-    pub seed: u64,
-}
-
-/// Where a run lives.
-pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
-    out.join("runs")
-        .join(&key.task)
-        .join(key.method.name())
-        .join(format!("{}-seed{}", budget.name(), key.seed))
-}
 
 /// What `reproduce` reports as it goes.
 #[derive(Debug, Clone)]
@@ -187,20 +40,6 @@ pub enum Event {
         /// Estimated seconds until the plan is done.
         eta_seconds: f64,
     },
-}
-
-/// Why a task cannot run here, if it cannot.
-pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
-    let Some(b) = budgets.tasks.get(task) else {
-        return Some("no budget in the budgets file".into());
-    };
-    if let Err(e) = imitate_envs::make(task) {
-        return Some(e.to_string());
-    }
-    if !b.expert.join(imitate::policy::POLICY_META).exists() {
-        return Some(format!("no committed expert at {}", b.expert.display()));
-    }
-    None
 }
 
 /// Runs (or resumes) every run of `figures` with `seeds` seeds, `jobs` at a time, into `out`.
@@ -305,18 +144,10 @@ pub fn reproduce(
     }
 }
 
-/// The demonstrations of `task` in a results directory.
-pub fn demos_path(out: &Path, task: &str) -> PathBuf {
-    out.join("demos").join(format!("{task}.npz"))
-}
-
 fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Result<()> {
     let b = &budgets.tasks[&key.task];
     let dir = run_dir(out, key, budget);
-    let steps = match budget {
-        Budget::Full => b.full,
-        Budget::Quick => b.quick,
-    };
+    let steps = b.steps(budget);
     let cfg = TrainConfig {
         method: key.method,
         env_id: key.task.clone(),
@@ -336,9 +167,6 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
     };
     pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
     // The commit that made the run, for `runs.csv` (a resumed run: the commit that finished it).
-    imitate::io::write_atomic(
-        &dir.join(crate::report::RUN_COMMIT),
-        format!("{}\n", crate::report::commit()).as_bytes(),
-    )?;
+    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{}\n", commit()).as_bytes())?;
     Ok(())
 }

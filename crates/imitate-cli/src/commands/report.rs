@@ -15,7 +15,7 @@ pub struct Args {
 
 /// Runs `imitate report`.
 pub fn run(a: Args) -> Result<()> {
-    let budgets = imitate_experiments::reproduce::Budgets::load(&a.config)?;
+    let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
     // The commands that made the runs, as `reproduce` recorded them.
     let command = std::fs::read_to_string(a.out.join("COMMAND"))
         .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());

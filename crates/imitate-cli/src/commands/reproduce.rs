@@ -51,8 +51,9 @@ pub struct Args {
 
 /// Runs `imitate reproduce`.
 pub fn run(a: Args) -> Result<()> {
-    use imitate_experiments::reproduce::{self, Budget, Event, Figure};
-    let budgets = reproduce::Budgets::load(&a.config)?;
+    use imitate_experiments::layout::{Budget, Budgets, Figure};
+    use imitate_experiments::reproduce::{self, Event};
+    let budgets = Budgets::load(&a.config)?;
     let figures: Vec<Figure> = match a.figure {
         FigArg::Fig6 => vec![Figure::Fig6],
         FigArg::Fig7 => vec![Figure::Fig7],

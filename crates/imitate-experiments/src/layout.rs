@@ -1,0 +1,203 @@
+//! The results directory that `imitate reproduce` fills and `imitate report` reads, and the
+//! budgets file both take.
+//!
+//! ```text
+//! OUT/demos/<task>.npz                       50 episodes of the committed expert, seed 0
+//! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
+//! OUT/runs/.../COMMIT                        the commit that made the run (RUN_COMMIT)
+//! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
+//! ```
+
+use crate::{Error, Result};
+use imitate::imitation::Method;
+use imitate::rl::PpoPreset;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One task's budget (`experiments/budgets.toml`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskBudget {
+    /// Directory of the committed expert.
+    pub expert: PathBuf,
+    /// PPO preset of the GAIL learner.
+    pub preset: PpoPreset,
+    /// Environment steps per run, full budget.
+    pub full: u64,
+    /// Environment steps per run, quick budget.
+    pub quick: u64,
+    /// Evaluation episodes at the end of each run.
+    pub eval_episodes: usize,
+}
+
+impl TaskBudget {
+    /// Environment steps per run at `budget`.
+    pub fn steps(&self, budget: Budget) -> u64 {
+        match budget {
+            Budget::Full => self.full,
+            Budget::Quick => self.quick,
+        }
+    }
+}
+
+/// The budgets file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budgets {
+    /// By Gymnasium id.
+    pub tasks: BTreeMap<String, TaskBudget>,
+}
+
+impl Budgets {
+    /// Reads and checks the budgets file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let b: Budgets = toml::from_str(&text)
+            .map_err(|e| Error::bad_file(path, format!("invalid budgets: {e}")))?;
+        for (task, t) in &b.tasks {
+            if t.full == 0 || t.quick == 0 || t.eval_episodes == 0 {
+                return Err(Error::bad_file(
+                    path,
+                    format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
+                ));
+            }
+        }
+        Ok(b)
+    }
+}
+
+/// Which budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Budget {
+    /// The full budgets.
+    Full,
+    /// The scaled-down budgets.
+    Quick,
+}
+
+impl Budget {
+    /// `full` or `quick`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Budget::Full => "full",
+            Budget::Quick => "quick",
+        }
+    }
+}
+
+/// Why a task cannot run here, if it cannot.
+pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
+    let Some(b) = budgets.tasks.get(task) else {
+        return Some("no budget in the budgets file".into());
+    };
+    if let Err(e) = imitate_envs::make(task) {
+        return Some(e.to_string());
+    }
+    if !b.expert.join(imitate::policy::POLICY_META).exists() {
+        return Some(format!("no committed expert at {}", b.expert.display()));
+    }
+    None
+}
+
+/// The demonstrations of `task` in a results directory.
+pub fn demos_path(out: &Path, task: &str) -> PathBuf {
+    out.join("demos").join(format!("{task}.npz"))
+}
+
+/// The file in a run's directory that names the commit it was made at.
+pub const RUN_COMMIT: &str = "COMMIT";
+
+/// The repository's commit now (`git rev-parse --short HEAD`), `unknown` outside a repository.
+pub fn commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// A figure of the paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Figure {
+    /// GAIL against GAIL-norm learning curves on LunarLander.
+    Fig6,
+    /// BC, GAIL and GAIL-norm on CartPole, HalfCheetah and Humanoid.
+    Fig7,
+    /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
+    Fig8,
+    /// Not in the paper: which normalization helps GAIL, on every task: the paper's
+    /// (GAIL-norm), the paper's without its mid-range step (which is what breaks it on CartPole;
+    /// see the README), or the learner's running observation normalization.
+    Normalization,
+}
+
+impl Figure {
+    /// The paper's three figures and the normalization check.
+    pub const ALL: [Figure; 4] = [
+        Figure::Fig6,
+        Figure::Fig7,
+        Figure::Fig8,
+        Figure::Normalization,
+    ];
+
+    /// `fig6`, `fig7`, `fig8`, `normalization`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Figure::Fig6 => "fig6",
+            Figure::Fig7 => "fig7",
+            Figure::Fig8 => "fig8",
+            Figure::Normalization => "normalization",
+        }
+    }
+
+    /// The tasks it covers.
+    pub fn tasks(self) -> &'static [&'static str] {
+        match self {
+            Figure::Fig6 => &["LunarLander-v3"],
+            Figure::Fig7 | Figure::Fig8 => &["CartPole-v1", "HalfCheetah-v5", "Humanoid-v5"],
+            Figure::Normalization => &[
+                "CartPole-v1",
+                "LunarLander-v3",
+                "HalfCheetah-v5",
+                "Humanoid-v5",
+            ],
+        }
+    }
+
+    /// The methods it compares (GAIL appears in Fig. 8 as the reference of the ablation).
+    pub fn methods(self) -> &'static [Method] {
+        match self {
+            Figure::Fig6 => &[Method::Gail, Method::GailNorm],
+            Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
+            Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
+            Figure::Normalization => &[
+                Method::Gail,
+                Method::GailNorm,
+                Method::GailNormRobust,
+                Method::GailObsNorm,
+            ],
+        }
+    }
+}
+
+/// One run.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct RunKey {
+    /// Gymnasium id.
+    pub task: String,
+    /// Method.
+    pub method: Method,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// Where a run lives.
+pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
+    out.join("runs")
+        .join(&key.task)
+        .join(key.method.name())
+        .join(format!("{}-seed{}", budget.name(), key.seed))
+}

@@ -10,6 +10,7 @@
 //! ```
 
 use candle_core::Tensor;
+use imitate::checkpoint::{Checkpoint, Restore};
 use imitate::trainer::{Row, Trainer};
 use imitate::{Error, Result};
 use serde::Serialize;
@@ -158,26 +159,44 @@ impl RunDir {
         imitate::io::write_atomic(&p, (kept.join("\n") + "\n").as_bytes())
     }
 
-    /// Writes the checkpoint atomically: tensors plus `state` as the file's metadata.
-    pub fn save_checkpoint(
-        &self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-    ) -> Result<()> {
+    /// Writes `ck` atomically: its tensors, and its JSON state as the file's metadata.
+    pub fn save_checkpoint(&self, ck: Checkpoint) -> Result<()> {
+        let (tensors, state) = ck.into_parts();
         let meta = HashMap::from([("state".to_string(), state.to_string())]);
-        imitate::io::save_tensors(&self.path.join(CHECKPOINT), tensors, Some(meta))
+        imitate::io::save_tensors(&self.path.join(CHECKPOINT), &tensors, Some(meta))
     }
 
     /// Reads the checkpoint.
-    pub fn load_checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value, PathBuf)> {
-        let p = self.path.join(CHECKPOINT);
-        let (tensors, meta) = imitate::io::load_tensors(&p)?;
+    pub fn load_checkpoint(&self) -> Result<CheckpointFile> {
+        let path = self.path.join(CHECKPOINT);
+        let (tensors, meta) = imitate::io::load_tensors(&path)?;
         let state = meta
             .get("state")
-            .ok_or_else(|| Error::bad_file(&p, "metadata lacks `state`"))?;
+            .ok_or_else(|| Error::bad_file(&path, "metadata lacks `state`"))?;
         let state: serde_json::Value = serde_json::from_str(state)
-            .map_err(|e| Error::bad_file(&p, format!("metadata `state` is not JSON: {e}")))?;
-        Ok((tensors, state, p))
+            .map_err(|e| Error::bad_file(&path, format!("metadata `state` is not JSON: {e}")))?;
+        Ok(CheckpointFile {
+            tensors,
+            state,
+            path,
+        })
+    }
+}
+
+/// A checkpoint file's contents.
+pub struct CheckpointFile {
+    /// Its tensors.
+    pub tensors: HashMap<String, Tensor>,
+    /// Its JSON state.
+    pub state: serde_json::Value,
+    /// Where it was read from.
+    pub path: PathBuf,
+}
+
+impl CheckpointFile {
+    /// A reader of it, naming the file in every error.
+    pub fn reader(&self) -> Restore<'_> {
+        Restore::new(&self.tensors, &self.state, &self.path)
     }
 }
 
@@ -206,11 +225,9 @@ pub fn train(
     let mut iteration = 0u64;
     let mut wall_before = 0.0;
     if resume {
-        let (t, state, file) = run.load_checkpoint()?;
-        let inner = state
-            .get("trainer")
-            .ok_or_else(|| Error::bad_file(&file, "checkpoint lacks `trainer`"))?;
-        trainer.restore(&t, inner, &file)?;
+        let file = run.load_checkpoint()?;
+        trainer.restore(&file.reader().nested("trainer")?)?;
+        let state = &file.state;
         iteration = state.get("iteration").and_then(|v| v.as_u64()).unwrap_or(0);
         wall_before = state
             .get("wall_seconds")
@@ -220,9 +237,11 @@ pub fn train(
     }
     let start = Instant::now();
     let save = |it: u64, wall: f64, trainer: &dyn Trainer| -> Result<()> {
-        let (t, inner) = trainer.checkpoint()?;
-        let state = serde_json::json!({"iteration": it, "wall_seconds": wall, "trainer": inner});
-        run.save_checkpoint(&t, &state)
+        let mut ck = Checkpoint::new();
+        ck.set("iteration", it)?;
+        ck.set("wall_seconds", wall)?;
+        ck.nest("trainer", trainer.checkpoint()?);
+        run.save_checkpoint(ck)
     };
     let mut rows = Vec::new();
     while trainer.env_steps() < total_steps {

@@ -63,9 +63,10 @@ fn normalized_ppo_resumes_exactly_and_saves_its_statistics() {
         Some(&rms.transform().expect("map")),
         "the policy sees the current statistics"
     );
-    let (t, s) = a.checkpoint().expect("checkpoint");
+    let (t, s) = a.checkpoint().expect("checkpoint").into_parts();
     let mut b = Ppo::new("CartPole-v1", normalized(), 99, 10_000).expect("ppo");
-    b.restore(&t, &s, Path::new("mem")).expect("restore");
+    b.restore(&imitate::checkpoint::Restore::new(&t, &s, Path::new("mem")))
+        .expect("restore");
     assert_eq!(b.obs_rms(), a.obs_rms());
     for p in [&mut a, &mut b] {
         p.collect().expect("collect");

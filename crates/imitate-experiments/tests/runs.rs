@@ -199,7 +199,9 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
             .gail_config(imitate::rl::PpoConfig::default())
             .expect("adversarial"),
     );
-    let (tensors, mut state) = imitate::trainer::Trainer::checkpoint(&g).expect("checkpoint");
+    let (tensors, mut state) = imitate::trainer::Trainer::checkpoint(&g)
+        .expect("checkpoint")
+        .into_parts();
     state["norm"]["center"] = serde_json::json!([0.0, 0.0]);
     let mut h = gail_with(
         &demos,
@@ -209,10 +211,12 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
             .gail_config(imitate::rl::PpoConfig::default())
             .expect("adversarial"),
     );
-    let err =
-        imitate::trainer::Trainer::restore(&mut h, &tensors, &state, Path::new("ckpt.safetensors"))
-            .expect_err("rejected")
-            .to_string();
+    let err = imitate::trainer::Trainer::restore(
+        &mut h,
+        &imitate::checkpoint::Restore::new(&tensors, &state, Path::new("ckpt.safetensors")),
+    )
+    .expect_err("rejected")
+    .to_string();
     assert!(
         err.contains("norm") && err.contains("ckpt.safetensors"),
         "{err}"
@@ -275,9 +279,10 @@ fn ppo_checkpoint_restores_weights_and_counters() {
     a.collect().expect("collect");
     let rewards = a.rollout().env_rewards.clone();
     a.update(&rewards).expect("update");
-    let (t, s) = a.checkpoint().expect("checkpoint");
+    let (t, s) = a.checkpoint().expect("checkpoint").into_parts();
     let mut b = Ppo::new("CartPole-v1", PpoConfig::default(), 1234, 10_000).expect("ppo");
-    b.restore(&t, &s, Path::new("mem")).expect("restore");
+    b.restore(&imitate::checkpoint::Restore::new(&t, &s, Path::new("mem")))
+        .expect("restore");
     assert_eq!(b.env_steps(), a.env_steps());
     for p in [&mut a, &mut b] {
         p.collect().expect("collect");
@@ -286,7 +291,11 @@ fn ppo_checkpoint_restores_weights_and_counters() {
     assert_eq!(a.rollout().values, b.rollout().values);
     let bad = serde_json::json!({"env_steps": 1});
     let err = b
-        .restore(&t, &bad, Path::new("ckpt.safetensors"))
+        .restore(&imitate::checkpoint::Restore::new(
+            &t,
+            &bad,
+            Path::new("ckpt.safetensors"),
+        ))
         .expect_err("bad state");
     assert!(err.to_string().contains("ckpt.safetensors"));
 }
@@ -299,4 +308,58 @@ fn nan_rewards_stop_training_with_an_error() {
     r[3] = f32::NAN;
     let err = p.update(&r).expect_err("NaN reward refused");
     assert!(matches!(err, Error::NonFinite(_)), "{err}");
+}
+
+/// The checkpoint's layout (tensor names, JSON fields) is the one every earlier version wrote,
+/// so runs checkpointed before the checkpoint mechanism was unified still resume.
+#[test]
+fn checkpoint_layout_is_the_one_earlier_versions_wrote() {
+    use imitate::trainer::Trainer;
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let cfg = Method::GailNorm
+        .gail_config(PpoConfig::default())
+        .expect("adversarial");
+    let mut g = gail_with(&demos, 1, 1000, cfg);
+    g.iterate().expect("iterate");
+    let (tensors, state) = Trainer::checkpoint(&g).expect("checkpoint").into_parts();
+    let keys = |v: &serde_json::Value| -> Vec<String> {
+        let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(
+        keys(&state),
+        ["disc_opt_t", "history", "norm", "ppo", "replay_head"]
+    );
+    assert_eq!(
+        keys(&state["ppo"]),
+        [
+            "actor_opt_t",
+            "critic_opt_t",
+            "env_steps",
+            "iteration",
+            "obs_rms",
+            "recent_lengths",
+            "recent_returns",
+            "rng",
+            "venv"
+        ]
+    );
+    for name in [
+        "actor/actor.l0.weight",
+        "critic/critic.l0.weight",
+        "actor_opt/m.actor.l0.weight",
+        "critic_opt/v.critic.l0.bias",
+        "replay/obs",
+        "replay/actions",
+        "replay/hist_obs",
+        "replay/hist_actions",
+        "replay/hist_len",
+    ] {
+        assert!(tensors.contains_key(name), "{name} in {:?}", tensors.keys());
+    }
+    assert!(tensors.keys().any(|k| k.starts_with("disc/disc.")));
+    assert!(tensors.keys().any(|k| k.starts_with("disc_opt/m.disc.")));
+    assert_eq!(tensors["replay/obs"].dims(), &[256, 4]);
 }

@@ -268,8 +268,8 @@ mod mujoco {
             metrics_without_time(&path)
         );
         assert!(a.replay == c.replay, "replay buffers differ");
-        let (ta, sa) = a.checkpoint().expect("a");
-        let (tc, sc) = c.checkpoint().expect("c");
+        let (ta, sa) = a.checkpoint().expect("a").into_parts();
+        let (tc, sc) = c.checkpoint().expect("c").into_parts();
         assert_eq!(sa, sc);
         for (k, t) in &ta {
             let x = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
@@ -284,7 +284,7 @@ mod mujoco {
     #[test]
     fn sac_stopped_and_resumed_equals_straight_through() {
         let c = stopped_and_resumed_equals_straight_through(small());
-        let (t, state) = c.checkpoint().expect("checkpoint");
+        let (t, state) = c.checkpoint().expect("checkpoint").into_parts();
         assert_eq!(state["replay"], "actions");
         assert!(!t.contains_key("replay/obs"));
         assert_eq!(t["replay/actions"].dims(), &[900, 6]);
@@ -299,7 +299,7 @@ mod mujoco {
             ..small()
         };
         let c = stopped_and_resumed_equals_straight_through(config);
-        let (t, state) = c.checkpoint().expect("checkpoint");
+        let (t, state) = c.checkpoint().expect("checkpoint").into_parts();
         assert_eq!(state["replay"], "full");
         assert_eq!(t["replay/obs"].dims(), &[300, 17]);
     }
@@ -312,10 +312,12 @@ mod mujoco {
         for _ in 0..2 {
             imitate::trainer::Trainer::iterate(&mut a).expect("iterate");
         }
-        let (mut t, state) = a.checkpoint().expect("checkpoint");
+        let (mut t, state) = a.checkpoint().expect("checkpoint").into_parts();
         let file = std::path::Path::new("ckpt.safetensors");
         let mut fresh = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
-        fresh.restore(&t, &state, file).expect("the right actions");
+        fresh
+            .restore(&imitate::checkpoint::Restore::new(&t, &state, file))
+            .expect("the right actions");
         assert!(fresh.replay == a.replay);
 
         let mut v = t["replay/actions"]
@@ -327,7 +329,9 @@ mod mujoco {
         let bad = candle_core::Tensor::from_vec(v, (200, 6), &candle_core::Device::Cpu).unwrap();
         t.insert("replay/actions".into(), bad);
         let mut fresh = Sac::new("HalfCheetah-v5", small(), 7).expect("sac");
-        let err = fresh.restore(&t, &state, file).expect_err("wrong actions");
+        let err = fresh
+            .restore(&imitate::checkpoint::Restore::new(&t, &state, file))
+            .expect_err("wrong actions");
         let msg = err.to_string();
         assert!(
             msg.contains("ckpt.safetensors") && msg.contains("did not reproduce"),
@@ -335,7 +339,9 @@ mod mujoco {
         );
 
         t.remove("replay/actions");
-        let err = fresh.restore(&t, &state, file).expect_err("no actions");
+        let err = fresh
+            .restore(&imitate::checkpoint::Restore::new(&t, &state, file))
+            .expect_err("no actions");
         assert!(err.to_string().contains("replay/actions"), "{err}");
     }
 }

@@ -14,6 +14,7 @@
 //! The core holds no run directories, plotting, reports or thread pools: those live in
 //! `imitate-experiments`, over this crate.
 
+pub mod checkpoint;
 pub mod distributions;
 mod error;
 pub mod eval;

@@ -2,9 +2,8 @@
 //! it: [`Trainer`], its metrics [`Row`], and [`StateReader`] for its checkpoint state. The loop
 //! itself and the run directory it writes live in the experiments layer (`imitate-experiments`).
 
+use crate::checkpoint::{Checkpoint, Restore};
 use crate::{Error, Result};
-use candle_core::Tensor;
-use std::collections::HashMap;
 use std::path::Path;
 
 /// A metrics row: named numbers in column order (NaN is written as an empty cell).
@@ -33,14 +32,9 @@ pub trait Trainer {
     /// Environment steps taken so far.
     fn env_steps(&self) -> u64;
     /// Everything a resume needs.
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)>;
+    fn checkpoint(&self) -> Result<Checkpoint>;
     /// Restores a checkpoint.
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()>;
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()>;
 }
 
 /// Reads the fields of a checkpoint's JSON state, naming the file and field in every error.

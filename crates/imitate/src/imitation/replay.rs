@@ -46,6 +46,21 @@ impl ReplayBuffer {
         self.capacity
     }
 
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Window length of each pair.
+    pub fn history(&self) -> usize {
+        self.history
+    }
+
+    /// Floats per action row.
+    pub fn act_width(&self) -> usize {
+        self.act_width
+    }
+
     fn overwrite(&mut self, slot: usize, src: &Batch, i: usize) {
         let (d, k, w) = (self.obs_dim, self.history, self.act_width);
         let b = &mut self.data;

@@ -8,17 +8,17 @@
 use super::recent::RecentEpisodes;
 use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
+use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::{self, Activation, Adam, AdamConfig, InputTransform};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
-use crate::trainer::{Row, StateReader, Trainer};
+use crate::trainer::{Row, Trainer};
 use crate::{Error, Result};
 use candle_core::Tensor;
 use imitate_envs::VecEnv;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
 /// A named starting point for [`PpoConfig`] (`--preset`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -626,56 +626,44 @@ impl Ppo {
         self.recent.mean_length()
     }
 
-    /// Everything needed to resume exactly: tensors (weights and optimiser moments) and a JSON
-    /// document (counters, generator, environments).
-    pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
-        let mut t = self.actor.params.tensors("actor/");
-        t.extend(self.critic.params.tensors("critic/"));
-        t.extend(self.actor_opt.state_tensors("actor_opt/")?);
-        t.extend(self.critic_opt.state_tensors("critic_opt/")?);
-        let mut state = serde_json::json!({
-            "env_steps": self.env_steps,
-            "iteration": self.iteration,
-            "actor_opt_t": self.actor_opt.steps(),
-            "critic_opt_t": self.critic_opt.steps(),
-            "rng": self.rng,
-            "venv": self.venv.save_state(),
-            "obs_rms": self.obs_rms(),
-        });
-        self.recent.save(&mut state);
-        Ok((t, state))
+    /// Everything needed to resume exactly: weights, optimiser moments, counters, the
+    /// generator, the environments, the recent episodes and the running statistics.
+    pub fn checkpoint(&self) -> Result<Checkpoint> {
+        let mut ck = Checkpoint::new();
+        ck.put("actor", &self.actor.params)?;
+        ck.put("critic", &self.critic.params)?;
+        ck.put("actor_opt", &self.actor_opt)?;
+        ck.put("critic_opt", &self.critic_opt)?;
+        ck.set("env_steps", self.env_steps)?;
+        ck.set("iteration", self.iteration)?;
+        ck.put("rng", &self.rng)?;
+        ck.put("venv", &self.venv)?;
+        ck.set("obs_rms", self.obs_rms())?;
+        ck.put("recent", &self.recent)?;
+        Ok(ck)
     }
 
-    /// Restores what [`Ppo::checkpoint`] produced; `file` names the source in errors.
-    pub fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &std::path::Path,
-    ) -> Result<()> {
-        let st = StateReader::new(state, file);
-        self.actor.params.load(tensors, "actor/", file)?;
-        self.critic.params.load(tensors, "critic/", file)?;
-        self.actor_opt
-            .load_state(tensors, "actor_opt/", st.u64("actor_opt_t")?, file)?;
-        self.critic_opt
-            .load_state(tensors, "critic_opt/", st.u64("critic_opt_t")?, file)?;
-        self.env_steps = st.u64("env_steps")?;
-        self.iteration = st.u64("iteration")?;
-        self.rng = st.parse("rng")?;
-        self.recent.restore(&st)?;
+    /// Restores what [`Ppo::checkpoint`] wrote.
+    pub fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        ck.take("actor", &mut self.actor.params)?;
+        ck.take("critic", &mut self.critic.params)?;
+        ck.take("actor_opt", &mut self.actor_opt)?;
+        ck.take("critic_opt", &mut self.critic_opt)?;
+        self.env_steps = ck.u64("env_steps")?;
+        self.iteration = ck.u64("iteration")?;
+        ck.take("rng", &mut self.rng)?;
+        ck.take("recent", &mut self.recent)?;
         if let InputSlot::Running(_) = self.input {
-            let rms: RunningMeanStd = st.parse("obs_rms")?;
+            let rms: RunningMeanStd = ck.parse("obs_rms")?;
             if rms.mean.len() != self.venv.obs_dim() || rms.var.len() != self.venv.obs_dim() {
-                return Err(Error::bad_file(
-                    file,
-                    "checkpoint field `obs_rms` does not match the observation width",
-                ));
+                return Err(
+                    ck.bad("checkpoint field `obs_rms` does not match the observation width")
+                );
             }
             self.input = InputSlot::Running(rms);
             self.apply_obs_rms()?;
         }
-        super::restore_venv(&mut self.venv, &st, self.env_steps, file)
+        ck.take("venv", &mut self.venv)
     }
 }
 
@@ -719,16 +707,11 @@ impl Trainer for Ppo {
     fn env_steps(&self) -> u64 {
         Ppo::env_steps(self)
     }
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+    fn checkpoint(&self) -> Result<Checkpoint> {
         Ppo::checkpoint(self)
     }
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &std::path::Path,
-    ) -> Result<()> {
-        Ppo::restore(self, tensors, state, file)
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        Ppo::restore(self, ck)
     }
 }
 

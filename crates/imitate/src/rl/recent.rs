@@ -1,8 +1,6 @@
 //! The window of most recently finished episodes behind the `ep_return_mean` and
 //! `ep_length_mean` metrics of PPO and SAC (as SB3's `ep_info_buffer`).
 
-use crate::trainer::StateReader;
-use crate::Result;
 use imitate_envs::EpisodeStats;
 use std::collections::VecDeque;
 
@@ -48,17 +46,19 @@ impl RecentEpisodes {
         (!v.is_empty()).then(|| crate::stats::mean(&v))
     }
 
-    /// Writes the window into a checkpoint's JSON `state` as `recent_returns` and
-    /// `recent_lengths`.
-    pub fn save(&self, state: &mut serde_json::Value) {
-        state["recent_returns"] = serde_json::json!(self.returns);
-        state["recent_lengths"] = serde_json::json!(self.lengths);
+    /// The returns in the window, oldest first.
+    pub fn returns(&self) -> &VecDeque<f64> {
+        &self.returns
     }
 
-    /// Reads back what [`RecentEpisodes::save`] wrote.
-    pub fn restore(&mut self, st: &StateReader<'_>) -> Result<()> {
-        self.returns = st.parse("recent_returns")?;
-        self.lengths = st.parse("recent_lengths")?;
-        Ok(())
+    /// The lengths in the window, oldest first.
+    pub fn lengths(&self) -> &VecDeque<usize> {
+        &self.lengths
+    }
+
+    /// Replaces the window (a checkpoint's).
+    pub fn set(&mut self, returns: VecDeque<f64>, lengths: VecDeque<usize>) {
+        self.returns = returns;
+        self.lengths = lengths;
     }
 }

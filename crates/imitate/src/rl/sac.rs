@@ -8,16 +8,16 @@
 
 use super::recent::RecentEpisodes;
 use super::replay_buffer::ReplayBuffer;
+use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
 use crate::policy::{Actor, ActorSpec};
-use crate::trainer::{Row, StateReader, Trainer};
+use crate::trainer::{Row, Trainer};
 use crate::{Error, Result};
 use candle_core::{Tensor, D};
 use imitate_envs::{Space, VecActions, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// SAC's hyperparameters (defaults: CleanRL's `sac_continuous_action.py`).
@@ -455,86 +455,72 @@ impl Sac {
     /// "actions"`): stepping the environment again from its first reset with them regenerates
     /// every transition, so a Humanoid-v5 checkpoint at 1M steps is 75 MB instead of 2.9 GB and
     /// small enough to carry from machine to machine. After the ring wraps it is saved whole.
-    pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
-        let mut t = self.actor.params.tensors("actor/");
-        t.extend(self.q.params.tensors("q/"));
-        t.extend(self.q_target.params.tensors("q_target/"));
-        t.extend(self.log_alpha.tensors("alpha/"));
-        t.extend(self.actor_opt.state_tensors("actor_opt/")?);
-        t.extend(self.q_opt.state_tensors("q_opt/")?);
-        t.extend(self.alpha_opt.state_tensors("alpha_opt/")?);
+    pub fn checkpoint(&self) -> Result<Checkpoint> {
+        let mut ck = Checkpoint::new();
+        ck.put("actor", &self.actor.params)?;
+        ck.put("q", &self.q.params)?;
+        ck.put("q_target", &self.q_target.params)?;
+        ck.put("alpha", &self.log_alpha)?;
+        ck.put("actor_opt", &self.actor_opt)?;
+        ck.put("q_opt", &self.q_opt)?;
+        ck.put("alpha_opt", &self.alpha_opt)?;
         let compact = self.replay.holds_all(self.env_steps);
         let pos = if compact {
-            t.extend(self.replay.action_tensors("replay/")?);
+            ck.tensors.extend(self.replay.action_tensors("replay/")?);
             0
         } else {
             let (rt, pos) = self.replay.state_tensors("replay/")?;
-            t.extend(rt);
+            ck.tensors.extend(rt);
             pos
         };
-        let mut state = serde_json::json!({
-            "replay": if compact { "actions" } else { "full" },
-            "venv_seed": self.venv_seed,
-            "env_steps": self.env_steps,
-            "updates": self.updates,
-            "actor_opt_t": self.actor_opt.steps(),
-            "q_opt_t": self.q_opt.steps(),
-            "alpha_opt_t": self.alpha_opt.steps(),
-            "replay_pos": pos,
-            "rng": self.rng,
-            "venv": self.venv.save_state(),
-        });
-        self.recent.save(&mut state);
-        Ok((t, state))
+        ck.set("replay", if compact { "actions" } else { "full" })?;
+        ck.set("replay_pos", pos)?;
+        ck.set("venv_seed", self.venv_seed)?;
+        ck.set("env_steps", self.env_steps)?;
+        ck.set("updates", self.updates)?;
+        ck.put("rng", &self.rng)?;
+        ck.put("venv", &self.venv)?;
+        ck.put("recent", &self.recent)?;
+        Ok(ck)
     }
 
-    /// Restores what [`Sac::checkpoint`] produced; `file` names the source in errors.
-    pub fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()> {
-        let st = StateReader::new(state, file);
-        self.actor.params.load(tensors, "actor/", file)?;
-        self.q.params.load(tensors, "q/", file)?;
-        self.q_target.params.load(tensors, "q_target/", file)?;
-        self.log_alpha.load(tensors, "alpha/", file)?;
-        self.actor_opt
-            .load_state(tensors, "actor_opt/", st.u64("actor_opt_t")?, file)?;
-        self.q_opt
-            .load_state(tensors, "q_opt/", st.u64("q_opt_t")?, file)?;
-        self.alpha_opt
-            .load_state(tensors, "alpha_opt/", st.u64("alpha_opt_t")?, file)?;
-        self.env_steps = st.u64("env_steps")?;
-        // Checkpoints from before the compact form hold the whole buffer and no `replay` field.
-        match state
-            .get("replay")
-            .and_then(|v| v.as_str())
-            .unwrap_or("full")
-        {
+    /// Restores what [`Sac::checkpoint`] produced.
+    pub fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        ck.take("actor", &mut self.actor.params)?;
+        ck.take("q", &mut self.q.params)?;
+        ck.take("q_target", &mut self.q_target.params)?;
+        ck.take("alpha", &mut self.log_alpha)?;
+        ck.take("actor_opt", &mut self.actor_opt)?;
+        ck.take("q_opt", &mut self.q_opt)?;
+        ck.take("alpha_opt", &mut self.alpha_opt)?;
+        self.env_steps = ck.u64("env_steps")?;
+        self.restore_replay(ck)?;
+        self.updates = ck.u64("updates")?;
+        ck.take("rng", &mut self.rng)?;
+        ck.take("recent", &mut self.recent)?;
+        ck.take("venv", &mut self.venv)
+    }
+
+    /// The replay buffer: whole (`replay = "full"`, and checkpoints from before the compact form,
+    /// which have no `replay` field), or regenerated from its actions (`"actions"`).
+    fn restore_replay(&mut self, ck: &Restore<'_>) -> Result<()> {
+        let fields = ck.fields();
+        let form = fields.field("replay").ok().and_then(|v| v.as_str());
+        match form.unwrap_or("full") {
             "full" => {
+                let pos = ck.u64("replay_pos")? as usize;
                 self.replay
-                    .load_state(tensors, "replay/", st.u64("replay_pos")? as usize, file)?
+                    .load_state(ck.tensors(), "replay/", pos, ck.file())
             }
             "actions" => {
-                self.venv_seed = st.u64("venv_seed")?;
-                let actions = tensors
-                    .get("replay/actions")
-                    .ok_or_else(|| Error::bad_file(file, "missing tensor `replay/actions`"))?;
-                self.regenerate_replay(actions, st.field("venv")?, file)?;
+                self.venv_seed = ck.u64("venv_seed")?;
+                let actions = ck.tensor("replay/actions")?;
+                self.regenerate_replay(actions, fields.field("venv")?, ck.file())
             }
-            other => {
-                return Err(Error::bad_file(
-                    file,
-                    format!("checkpoint field `replay` is `{other}`, not `full` or `actions`"),
-                ))
-            }
+            other => Err(ck.bad(format!(
+                "checkpoint field `replay` is `{other}`, not `full` or `actions`"
+            ))),
         }
-        self.updates = st.u64("updates")?;
-        self.rng = st.parse("rng")?;
-        self.recent.restore(&st)?;
-        super::restore_venv(&mut self.venv, &st, self.env_steps, file)
     }
 }
 
@@ -569,15 +555,10 @@ impl Trainer for Sac {
     fn env_steps(&self) -> u64 {
         self.env_steps
     }
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+    fn checkpoint(&self) -> Result<Checkpoint> {
         Sac::checkpoint(self)
     }
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()> {
-        Sac::restore(self, tensors, state, file)
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        Sac::restore(self, ck)
     }
 }

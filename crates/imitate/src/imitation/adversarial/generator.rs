@@ -2,16 +2,14 @@
 //! discriminator tells from the expert, and which learns from the discriminator's rewards.
 //! PPO is one ([`Ppo`]); an off-policy learner implements the same trait.
 
+use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::InputTransform;
 use crate::policy::Actor;
 use crate::rl::Ppo;
 use crate::trainer::Row;
 use crate::Result;
-use candle_core::Tensor;
 use imitate_envs::Space;
 use rand_chacha::ChaCha8Rng;
-use std::collections::HashMap;
-use std::path::Path;
 
 /// The transitions a generator collected last, time-major (row `t * n_envs + env`).
 pub struct Transitions<'a> {
@@ -70,14 +68,9 @@ pub trait Generator {
     /// The policy, keeping nothing else.
     fn into_actor(self) -> Actor;
     /// Everything a resume needs.
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)>;
+    fn checkpoint(&self) -> Result<Checkpoint>;
     /// Restores a checkpoint.
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()>;
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()>;
 }
 
 impl Generator for Ppo {
@@ -127,15 +120,10 @@ impl Generator for Ppo {
     fn into_actor(self) -> Actor {
         Ppo::into_actor(self)
     }
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+    fn checkpoint(&self) -> Result<Checkpoint> {
         Ppo::checkpoint(self)
     }
-    fn restore(
-        &mut self,
-        tensors: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()> {
-        Ppo::restore(self, tensors, state, file)
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        Ppo::restore(self, ck)
     }
 }

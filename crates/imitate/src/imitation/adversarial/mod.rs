@@ -26,12 +26,10 @@ use super::replay::ReplayBuffer;
 use super::residual_state_norm::{compute_stats_of, NormStats};
 use super::windows::{policy_pairs, ExpertPairs, History};
 use super::Demonstrations;
+use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::{Adam, AdamConfig};
 use crate::trainer::{Row, Trainer};
 use crate::Result;
-use candle_core::Tensor;
-use std::collections::HashMap;
-use std::path::Path;
 
 /// A discriminator trained against the generator `G`.
 pub struct Adversarial<G: Generator> {
@@ -171,16 +169,11 @@ impl<G: Generator> Trainer for Adversarial<G> {
         self.generator.env_steps()
     }
 
-    fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+    fn checkpoint(&self) -> Result<Checkpoint> {
         self.save_state()
     }
 
-    fn restore(
-        &mut self,
-        t: &HashMap<String, Tensor>,
-        state: &serde_json::Value,
-        file: &Path,
-    ) -> Result<()> {
-        self.load_state(t, state, file)
+    fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
+        self.load_state(ck)
     }
 }

@@ -52,6 +52,50 @@ pub fn reproduce(
     budgets: &Budgets,
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<()> {
+    let keys = plan(figures, seeds, budgets, on_event);
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    record_missing_demos(&keys, out, budgets)?;
+    let finished = |k: &RunKey| {
+        run_dir(out, k, budget)
+            .join(imitate::policy::POLICY_META)
+            .exists()
+    };
+    let todo: VecDeque<RunKey> = keys.iter().filter(|k| !finished(k)).cloned().collect();
+    let done = keys.len() - todo.len();
+    on_event(Event::Planned {
+        done,
+        todo: todo.len(),
+    });
+    let pool = Pool {
+        queue: Mutex::new(todo),
+        progress: Mutex::new(Progress {
+            done,
+            running: 0,
+            durations: Vec::new(),
+        }),
+        first_error: Mutex::new(None),
+        total: keys.len(),
+        jobs: jobs.max(1),
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..pool.jobs {
+            scope.spawn(|| pool.work(&|key| run_one(key, budget, out, budgets), on_event));
+        }
+    });
+    match pool.first_error.into_inner() {
+        Ok(Some(e)) => Err(e),
+        _ => Ok(()),
+    }
+}
+
+/// Every run of `figures` over `seeds` seeds, sorted and without repeats; tasks that cannot
+/// run here are reported and left out.
+fn plan(
+    figures: &[Figure],
+    seeds: u64,
+    budgets: &Budgets,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Vec<RunKey> {
     let mut keys = Vec::new();
     for fig in figures {
         for task in fig.tasks() {
@@ -60,87 +104,89 @@ pub fn reproduce(
                 continue;
             }
             for &method in fig.methods() {
-                for seed in 0..seeds {
-                    keys.push(RunKey {
-                        task: task.to_string(),
-                        method,
-                        seed,
-                    });
-                }
+                keys.extend((0..seeds).map(|seed| RunKey {
+                    task: task.to_string(),
+                    method,
+                    seed,
+                }));
             }
         }
     }
     keys.sort();
     keys.dedup();
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    // Demonstrations, once per task.
-    for task in keys
-        .iter()
-        .map(|k| k.task.clone())
-        .collect::<std::collections::BTreeSet<_>>()
-    {
-        let path = demos_path(out, &task);
+    keys
+}
+
+/// The demonstrations of each task of `keys` (50 episodes of its committed expert, seed 0),
+/// where they are not recorded yet.
+fn record_missing_demos(keys: &[RunKey], out: &Path, budgets: &Budgets) -> Result<()> {
+    let tasks: std::collections::BTreeSet<&String> = keys.iter().map(|k| &k.task).collect();
+    for task in tasks {
+        let path = demos_path(out, task);
         if !path.exists() {
-            pipeline::record_demos(&budgets.tasks[&task].expert, 50, 0, false, &path, false)?;
+            pipeline::record_demos(&budgets.tasks[task].expert, 50, 0, false, &path, false)?;
         }
     }
-    let finished = |k: &RunKey| {
-        run_dir(out, k, budget)
-            .join(imitate::policy::POLICY_META)
-            .exists()
-    };
-    let total = keys.len();
-    let todo: VecDeque<RunKey> = keys.iter().filter(|k| !finished(k)).cloned().collect();
-    let done0 = total - todo.len();
-    on_event(Event::Planned {
-        done: done0,
-        todo: todo.len(),
-    });
-    let queue = Mutex::new(todo);
-    let state = Mutex::new((done0, 0usize, Vec::<f64>::new())); // done, running, durations
-    let first_error: Mutex<Option<Error>> = Mutex::new(None);
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.max(1) {
-            scope.spawn(|| loop {
-                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
-                    return;
+    Ok(())
+}
+
+/// The runs still to do and how far they are, shared by the worker threads.
+struct Pool {
+    queue: Mutex<VecDeque<RunKey>>,
+    progress: Mutex<Progress>,
+    first_error: Mutex<Option<Error>>,
+    total: usize,
+    jobs: usize,
+}
+
+/// Runs finished and running, and how long each finished one took.
+struct Progress {
+    done: usize,
+    running: usize,
+    durations: Vec<f64>,
+}
+
+impl Pool {
+    /// One worker: takes runs from the queue until it is empty or some run failed.
+    fn work(&self, run: &dyn Fn(&RunKey) -> Result<()>, on_event: &(dyn Fn(Event) + Sync)) {
+        loop {
+            if self.first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                return;
+            }
+            let Some(key) = self.queue.lock().ok().and_then(|mut q| q.pop_front()) else {
+                return;
+            };
+            if let Ok(mut p) = self.progress.lock() {
+                p.running += 1;
+            }
+            let t = Instant::now();
+            if let Err(e) = run(&key) {
+                if let Ok(mut slot) = self.first_error.lock() {
+                    slot.get_or_insert(e);
                 }
-                let Some(key) = queue.lock().ok().and_then(|mut q| q.pop_front()) else {
-                    return;
-                };
-                if let Ok(mut s) = state.lock() {
-                    s.1 += 1;
-                }
-                let t = Instant::now();
-                let result = run_one(&key, budget, out, budgets);
-                let secs = t.elapsed().as_secs_f64();
-                if let Err(e) = result {
-                    if let Ok(mut slot) = first_error.lock() {
-                        slot.get_or_insert(e);
-                    }
-                    return;
-                }
-                let remaining = queue.lock().map(|q| q.len()).unwrap_or(0);
-                if let Ok(mut s) = state.lock() {
-                    s.0 += 1;
-                    s.1 -= 1;
-                    s.2.push(secs);
-                    let per_run = s.2.iter().sum::<f64>() / s.2.len() as f64;
-                    let eta = per_run * (remaining + s.1) as f64 / jobs.max(1) as f64;
-                    on_event(Event::Finished {
-                        key: key.clone(),
-                        done: s.0,
-                        total,
-                        running: s.1,
-                        eta_seconds: eta,
-                    });
-                }
+                return;
+            }
+            self.finished(key, t.elapsed().as_secs_f64(), on_event);
+        }
+    }
+
+    /// Records that `key` finished after `secs` and reports it with an estimate of the rest.
+    fn finished(&self, key: RunKey, secs: f64, on_event: &(dyn Fn(Event) + Sync)) {
+        let remaining = self.queue.lock().map(|q| q.len()).unwrap_or(0);
+        if let Ok(mut p) = self.progress.lock() {
+            p.done += 1;
+            p.running -= 1;
+            p.durations.push(secs);
+            let per_run = p.durations.iter().sum::<f64>() / p.durations.len() as f64;
+            let eta = per_run * (remaining + p.running) as f64 / self.jobs as f64;
+            on_event(Event::Finished {
+                key,
+                done: p.done,
+                total: self.total,
+                running: p.running,
+                eta_seconds: eta,
             });
         }
-    });
-    match first_error.into_inner() {
-        Ok(Some(e)) => Err(e),
-        _ => Ok(()),
     }
 }
 

@@ -6,7 +6,7 @@
 //! checkpoint is its parts under their names, plus its counters.
 
 use crate::imitation::discriminator::Batch;
-use crate::imitation::replay::ReplayBuffer as PairReplay;
+use crate::imitation::replay::PairReplay;
 use crate::nn::{Adam, ParamStore};
 use crate::rl::RecentEpisodes;
 use crate::trainer::StateReader;

@@ -5,7 +5,7 @@ use candle_core::{Device, Tensor};
 use imitate::eval::normalized_score;
 use imitate::imitation::discriminator::Batch;
 use imitate::imitation::discriminator::{bce_with_logits, reward_from_logits};
-use imitate::imitation::replay::ReplayBuffer;
+use imitate::imitation::replay::PairReplay;
 use imitate::nn::{Adam, AdamConfig, ParamStore};
 use imitate::rl::{gae, Rollout};
 use rand::SeedableRng;
@@ -252,7 +252,7 @@ fn pairs(obs: &[f32], actions: &[usize]) -> Batch {
 
 #[test]
 fn replay_buffer_is_fifo_with_capacity() {
-    let mut r = ReplayBuffer::new(3, 2, 0, 1);
+    let mut r = PairReplay::new(3, 2, 0, 1);
     r.push(&pairs(&[0.0, 0.0, 1.0, 1.0], &[0, 1]));
     assert_eq!(r.len(), 2);
     r.push(&pairs(&[2.0, 2.0, 3.0, 3.0, 4.0, 4.0], &[2, 3, 4]));
@@ -272,10 +272,10 @@ fn replay_buffer_is_fifo_with_capacity() {
         assert_eq!(s.obs[2 * i], *a, "pairs stay together");
     }
     let (raw, head) = r.raw();
-    let back = ReplayBuffer::from_raw(3, 2, 0, 1, raw.clone(), head).expect("fits");
+    let back = PairReplay::from_raw(3, 2, 0, 1, raw.clone(), head).expect("fits");
     assert_eq!(back.ordered(), r.ordered());
     assert!(
-        ReplayBuffer::from_raw(2, 2, 0, 1, raw.clone(), head).is_none(),
+        PairReplay::from_raw(2, 2, 0, 1, raw.clone(), head).is_none(),
         "over capacity"
     );
 }
@@ -283,7 +283,7 @@ fn replay_buffer_is_fifo_with_capacity() {
 #[test]
 fn replay_buffer_keeps_windows_with_their_pairs() {
     // history 2, obs width 1: pair value v has window [v-2, v-1] and hist_len v.min(2).
-    let mut r = ReplayBuffer::new(4, 1, 2, 1);
+    let mut r = PairReplay::new(4, 1, 2, 1);
     let mut b = Batch::default();
     for v in 0..6usize {
         b.obs.push(v as f32);

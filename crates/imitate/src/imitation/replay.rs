@@ -1,4 +1,5 @@
-//! The FIFO replay buffer of policy samples (Algorithm 1, lines 4-7).
+//! The FIFO replay buffer of policy pairs (Algorithm 1, lines 4-7): `(s, a)` with their windows,
+//! what the discriminator trains on (SAC's buffer of transitions is [`crate::rl::ReplayBuffer`]).
 
 use super::discriminator::Batch;
 use rand::Rng;
@@ -7,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 /// Holds at most `capacity` recent policy pairs (with their windows of past steps, for the
 /// attention discriminator); pushing more drops the oldest.
 #[derive(Debug, Clone)]
-pub struct ReplayBuffer {
+pub struct PairReplay {
     capacity: usize,
     obs_dim: usize,
     history: usize,
@@ -17,7 +18,7 @@ pub struct ReplayBuffer {
     head: usize,
 }
 
-impl ReplayBuffer {
+impl PairReplay {
     /// An empty buffer for pairs of observation width `obs_dim` and action width `act_width`,
     /// with windows of `history` steps.
     pub fn new(capacity: usize, obs_dim: usize, history: usize, act_width: usize) -> Self {
@@ -123,7 +124,7 @@ impl ReplayBuffer {
         (&self.data, self.head)
     }
 
-    /// Rebuilds a buffer from [`ReplayBuffer::raw`]'s parts; `None` if they do not fit.
+    /// Rebuilds a buffer from [`PairReplay::raw`]'s parts; `None` if they do not fit.
     pub fn from_raw(
         capacity: usize,
         obs_dim: usize,

@@ -22,7 +22,7 @@ pub use reward::RewardForm;
 
 use super::discriminator::{Batch, Discriminator, DiscriminatorSpec};
 use super::gail::GailConfig;
-use super::replay::ReplayBuffer;
+use super::replay::PairReplay;
 use super::residual_state_norm::{compute_stats_of, NormStats};
 use super::windows::{policy_pairs, ExpertPairs, History};
 use super::Demonstrations;
@@ -44,7 +44,7 @@ pub struct Adversarial<G: Generator> {
     /// How logits become rewards.
     pub reward: RewardForm,
     /// Policy samples R.
-    pub replay: ReplayBuffer,
+    pub replay: PairReplay,
     expert: ExpertPairs,
     /// The running episodes' recent steps, for the windows of the next transitions.
     history: History,
@@ -79,7 +79,7 @@ impl<G: Generator> Adversarial<G> {
         let disc_opt = Adam::new(&disc.params, AdamConfig::with_lr(config.disc_lr));
         let (d, k, w) = (generator.obs_dim(), disc.history(), disc.spec.act_width());
         let mut base = Self {
-            replay: ReplayBuffer::new(config.replay_capacity, d, k, w),
+            replay: PairReplay::new(config.replay_capacity, d, k, w),
             expert: ExpertPairs::new(demos, d, w, k),
             history: History::new(generator.n_envs(), k),
             reward: RewardForm::Gail,

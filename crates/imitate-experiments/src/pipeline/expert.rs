@@ -1,0 +1,188 @@
+//! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
+
+use super::{env_steps_tick, finish, OnTick, OutputMode, TrainOutcome};
+use crate::run::{self, RunDir};
+use crate::{Error, Result};
+use imitate::policy::{Actor, PolicyMeta};
+use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
+use imitate::trainer::Trainer;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The resolved configuration of `imitate expert`, saved as the run's `config.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpertConfig {
+    /// Gymnasium id.
+    pub env_id: String,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Environment-step budget.
+    pub total_steps: u64,
+    /// Episodes of the final evaluation (greedy actions, seeds `10_000 + k`).
+    pub eval_episodes: usize,
+    /// Iterations between checkpoints.
+    pub checkpoint_every: u64,
+    /// The learner when it is PPO (exactly one of `ppo` and `sac` is set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ppo: Option<PpoConfig>,
+    /// The learner when it is SAC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sac: Option<SacConfig>,
+    /// Version of `imitate` that ran it.
+    pub imitate_version: String,
+}
+
+impl ExpertConfig {
+    /// A PPO expert's configuration, with 50 evaluation episodes and a checkpoint every 50
+    /// iterations.
+    pub fn ppo(env_id: &str, seed: u64, total_steps: u64, ppo: PpoConfig) -> Self {
+        Self {
+            env_id: env_id.into(),
+            seed,
+            total_steps,
+            eval_episodes: 50,
+            checkpoint_every: 50,
+            ppo: Some(ppo),
+            sac: None,
+            imitate_version: imitate::VERSION.into(),
+        }
+    }
+
+    /// A SAC expert's configuration, as [`ExpertConfig::ppo`].
+    pub fn sac(env_id: &str, seed: u64, total_steps: u64, sac: SacConfig) -> Self {
+        Self {
+            ppo: None,
+            sac: Some(sac),
+            ..Self::ppo(env_id, seed, total_steps, PpoConfig::default())
+        }
+    }
+
+    /// The learner's name, `ppo` or `sac`.
+    pub fn algo(&self) -> &'static str {
+        if self.sac.is_some() {
+            "sac"
+        } else {
+            "ppo"
+        }
+    }
+}
+
+/// The learner of an expert run.
+enum Learner {
+    Ppo(Box<Ppo>),
+    Sac(Box<Sac>),
+}
+
+impl Learner {
+    /// The learner `config` names (exactly one of `ppo` and `sac`); `file` is where the
+    /// configuration lives, for the error.
+    fn new(config: &ExpertConfig, file: &Path) -> Result<Self> {
+        match (&config.ppo, &config.sac) {
+            (Some(p), None) => Ok(Learner::Ppo(Box::new(Ppo::new(
+                &config.env_id,
+                p.clone(),
+                config.seed,
+                config.total_steps,
+            )?))),
+            (None, Some(s)) => Ok(Learner::Sac(Box::new(Sac::new(
+                &config.env_id,
+                s.clone(),
+                config.seed,
+            )?))),
+            _ => Err(Error::Config(format!(
+                "{}: an expert configuration names exactly one learner, `ppo` or `sac`",
+                file.display()
+            ))),
+        }
+    }
+
+    fn trainer(&mut self) -> &mut dyn Trainer {
+        match self {
+            Learner::Ppo(p) => p.as_mut(),
+            Learner::Sac(s) => s.as_mut(),
+        }
+    }
+
+    /// The policy and the environment steps taken.
+    fn into_actor(self) -> (Actor, u64) {
+        match self {
+            Learner::Ppo(p) => {
+                let steps = p.env_steps();
+                (p.into_actor(), steps)
+            }
+            Learner::Sac(s) => (s.actor, s.env_steps),
+        }
+    }
+
+    /// `ppo` or `sac`, and the preset its hyperparameters started from.
+    fn names(&self) -> (&'static str, String) {
+        match self {
+            Learner::Ppo(p) => ("ppo", p.config().preset.name().to_string()),
+            Learner::Sac(s) => ("sac", s.config.preset.clone()),
+        }
+    }
+}
+
+/// The configuration to run: `config`, or, resuming, the saved one with `config.total_steps`
+/// (unless 0) as its budget (more trains on; no more than is done ends the run at its
+/// checkpoint, policy and evaluation).
+fn resolved(config: ExpertConfig, resumed: Option<&RunDir>) -> Result<ExpertConfig> {
+    let Some(run) = resumed else {
+        return Ok(config);
+    };
+    let mut saved: ExpertConfig = run.read_config()?;
+    if config.total_steps > 0 {
+        saved.total_steps = config.total_steps;
+    }
+    Ok(saved)
+}
+
+/// Trains an expert (PPO or SAC) on the environment's reward and saves it (with its
+/// evaluation) in `out`. With `mode.resume`, the run in `out` continues with its saved
+/// configuration; `config.total_steps`, unless 0, becomes its budget (SAC's training does not
+/// depend on the budget, so a run resumed to `N` steps equals one run straight to `N`; PPO's
+/// learning-rate annealing follows the new budget from then on).
+pub fn train_expert(
+    config: ExpertConfig,
+    out: &Path,
+    mode: OutputMode,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
+    let resumed = match mode.resume {
+        true => Some(RunDir::open(out, false, true)?),
+        false => None,
+    };
+    let config = resolved(config, resumed.as_ref())?;
+    // The learner first: a configuration it refuses leaves no run directory behind.
+    let mut learner = Learner::new(&config, &out.join(run::CONFIG))?;
+    let run = match resumed {
+        Some(run) => run,
+        None => RunDir::open(out, mode.force, false)?,
+    };
+    run.write_config(&config)?;
+    let (_, wall) = run::train(
+        learner.trainer(),
+        &run,
+        config.total_steps,
+        config.checkpoint_every,
+        mode.resume,
+        &mut env_steps_tick(on_tick),
+    )?;
+    let (algo, preset) = learner.names();
+    let (actor, env_steps) = learner.into_actor();
+    let meta = PolicyMeta {
+        env_id: config.env_id.clone(),
+        spec: actor.spec.clone(),
+        algo: algo.into(),
+        preset: Some(preset),
+        seed: config.seed,
+        env_steps,
+        wall_seconds: wall,
+        expert_return: None,
+        eval_return: None,
+        imitate_version: imitate::VERSION.into(),
+        source: Some(out.to_path_buf()),
+    };
+    finish(&actor, meta, config.eval_episodes, out)
+}

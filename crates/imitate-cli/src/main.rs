@@ -1,5 +1,5 @@
 //! `imitate`: the command line. Each command is one file in `commands/`, thin over
-//! `imitate_experiments` (`bench` is `bench.rs`).
+//! `imitate_experiments` (`bench` is `bench/`).
 
 mod bench;
 mod commands;

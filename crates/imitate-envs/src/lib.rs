@@ -10,6 +10,8 @@
 //!   `"LunarLanderContinuous-v3"`; with the cargo feature `mujoco`, `"HalfCheetah-v5"` and
 //!   `"Humanoid-v5"`).
 
+#![warn(missing_docs)]
+
 mod env;
 mod registry;
 mod space;

@@ -8,6 +8,8 @@
 //! * [`report`]: `REPORT.md`, `runs.csv` and the plots from a results directory.
 //! * [`plot`]: learning-curve and bar plots (PNG and SVG).
 
+#![warn(missing_docs)]
+
 pub mod layout;
 pub mod pipeline;
 pub mod plot;

@@ -14,6 +14,8 @@
 //! The core holds no run directories, plotting, reports or thread pools: those live in
 //! `imitate-experiments`, over this crate.
 
+#![warn(missing_docs)]
+
 pub mod checkpoint;
 pub mod distributions;
 mod error;

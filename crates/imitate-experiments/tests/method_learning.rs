@@ -13,10 +13,10 @@
 //! reproducible kernels (`cargo run --release -p imitate-experiments --example cartpole_learning_seeds`) are
 //! in the comments below.
 
-use imitate::imitation::discriminator::DiscKind;
-use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use imitate::imitation::gail::GailConfig;
 use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
 use imitate::imitation::Method;
+use imitate::rl::PpoConfig;
 use imitate_experiments::pipeline::{self, OutputMode, TrainConfig, TrainOutcome};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -127,11 +127,9 @@ fn last_row(dir: &Path) -> std::collections::HashMap<String, f64> {
 
 #[test]
 fn gail_1_attention_only_learns() {
-    let g = GailConfig {
-        disc: DiscKind::Attention,
-        history: DEFAULT_HISTORY,
-        ..GailConfig::default()
-    };
+    let g = Method::Gail1
+        .gail_config(PpoConfig::default())
+        .expect("adversarial");
     for dir in learns_on_most_seeds("GAIL-1", g) {
         assert!(
             dir.path().join(pipeline::ATTENTION_FILE).exists(),
@@ -165,10 +163,11 @@ fn assert_paper_mode_collapses(gail: GailConfig) {
         assert!(row["norm_input_absmax"] > 1e3, "seed {seed}: {row:?}");
         // A near-deterministic policy whose pole falls early: entropy below 0.25 nats (p > 0.93;
         // uniform is ln 2 = 0.69) and episodes of at most a fifth of the expert's 500 steps
-        // (random actions last 22). Seeds 0-4 on the reproducible kernels: GAIL-2 entropy 0.092,
-        // 0.133, 1e-3, 4e-6, 4e-3, episodes of 9, 51, 9, 9, 9 steps, inputs 1e5..2e6, smallest
-        // mid-range 1e-5..3e-4; GAIL-norm entropy 3e-5, 1e-3, 6e-6, 2e-3, 1e-4, episodes of 47,
-        // 41, 9, 9, 9, inputs 1e5..5e6. (Plain GAIL, which learns, also ends at 0.13-0.20 nats:
+        // (random actions last 22). Seeds 0-4 on the reproducible kernels (Intel Xeon, after
+        // acting's log-probabilities moved to the training formula): GAIL-2 entropy 0.023, 3e-3,
+        // 3e-3, 5e-4, 1e-3, episodes of 39, 9, 9, 9, 9 steps, inputs 1e5..1e6, smallest mid-range
+        // 3e-5..2e-4; GAIL-norm entropy 3e-5, 2e-5, 0.029, 2e-5, 2e-6, episodes of 27, 9, 9, 9, 9,
+        // inputs 9e4..2e6. (Plain GAIL, which learns, also ends at 0.13-0.20 nats:
         // the inputs and the episodes tell the collapse, the entropy only that it is decided.)
         // The old bounds (entropy < 0.1, episodes < 20) were one trajectory's: an AMD EPYC's
         // native kernels gave GAIL-norm seed 0 episodes of 40 steps.

@@ -258,11 +258,31 @@ impl LunarLander {
     fn build(&mut self) -> Result<Sim, EnvError> {
         let mut world = b2::World::<Tags>::new(&v2(0.0, GRAVITY));
         world.set_contact_listener(Box::new(ContactDetector));
+        let (chunk_x, smooth_y, helipad_y) = self.terrain()?;
+        create_moon(&mut world, &chunk_x, &smooth_y);
+        let initial_y = VIEWPORT_H / SCALE;
+        let initial_x = VIEWPORT_W / SCALE / 2.0;
+        let lander = create_lander(&mut world, initial_x, initial_y);
+        let fx = self.draw(-INITIAL_RANDOM, INITIAL_RANDOM)?;
+        let fy = self.draw(-INITIAL_RANDOM, INITIAL_RANDOM)?;
+        world
+            .body_mut(lander)
+            .apply_force_to_center(&v2(fx, fy), true);
+        let legs = [-1.0f64, 1.0].map(|i| create_leg(&mut world, lander, i, initial_x, initial_y));
+        Ok(Sim {
+            world,
+            lander,
+            legs,
+            helipad_y,
+            prev_shaping: None,
+        })
+    }
 
+    /// The terrain: `np_random.uniform(0, H / 2, size=(CHUNKS + 1,))` heights, flattened under
+    /// the helipad and smoothed; returns the chunks' x, their smoothed y and the helipad's y.
+    fn terrain(&mut self) -> Result<(Vec<f64>, Vec<f64>, f64), EnvError> {
         let w = VIEWPORT_W / SCALE;
         let h = VIEWPORT_H / SCALE;
-
-        // Terrain: np_random.uniform(0, H / 2, size=(CHUNKS + 1,)).
         let mut height = [0.0f64; CHUNKS + 1];
         for v in &mut height {
             *v = self.draw(0.0, h / 2.0)?;
@@ -281,135 +301,7 @@ impl LunarLander {
                 0.33 * (prev + height[i] + height[i + 1])
             })
             .collect();
-
-        let moon = world.create_body_with(
-            &b2::BodyDef::new(),
-            Tag {
-                kind: Kind::Moon,
-                contact: false,
-            },
-        );
-        {
-            let mut body = world.body_mut(moon);
-            let floor = b2::EdgeShape::new_with(&v2(0.0, 0.0), &v2(w, 0.0));
-            body.create_fixture(&floor, &mut b2::FixtureDef::new());
-            for i in 0..CHUNKS - 1 {
-                let edge = b2::EdgeShape::new_with(
-                    &v2(chunk_x[i], smooth_y[i]),
-                    &v2(chunk_x[i + 1], smooth_y[i + 1]),
-                );
-                let mut def = b2::FixtureDef {
-                    density: 0.0,
-                    friction: 0.1,
-                    ..b2::FixtureDef::new()
-                };
-                body.create_fixture(&edge, &mut def);
-            }
-        }
-
-        // The lander.
-        let initial_y = VIEWPORT_H / SCALE;
-        let initial_x = VIEWPORT_W / SCALE / 2.0;
-        let lander = world.create_body_with(
-            &b2::BodyDef {
-                body_type: b2::BodyType::Dynamic,
-                position: v2(initial_x, initial_y),
-                angle: 0.0,
-                ..b2::BodyDef::new()
-            },
-            Tag {
-                kind: Kind::Lander,
-                contact: false,
-            },
-        );
-        {
-            let verts: Vec<b2::Vec2> = LANDER_POLY
-                .iter()
-                .map(|&(x, y)| v2(x / SCALE, y / SCALE))
-                .collect();
-            let shape = b2::PolygonShape::new_with(&verts);
-            let mut def = b2::FixtureDef {
-                density: 5.0,
-                friction: 0.1,
-                restitution: 0.0,
-                filter: b2::Filter {
-                    category_bits: 0x0010,
-                    mask_bits: 0x001,
-                    group_index: 0,
-                },
-                ..b2::FixtureDef::new()
-            };
-            world.body_mut(lander).create_fixture(&shape, &mut def);
-        }
-        let fx = self.draw(-INITIAL_RANDOM, INITIAL_RANDOM)?;
-        let fy = self.draw(-INITIAL_RANDOM, INITIAL_RANDOM)?;
-        world
-            .body_mut(lander)
-            .apply_force_to_center(&v2(fx, fy), true);
-
-        // The legs, on motorised revolute joints with limits.
-        let mut legs = [lander; 2];
-        for (slot, i) in [-1.0f64, 1.0].into_iter().enumerate() {
-            let leg = world.create_body_with(
-                &b2::BodyDef {
-                    body_type: b2::BodyType::Dynamic,
-                    position: v2(initial_x - i * LEG_AWAY / SCALE, initial_y),
-                    angle: (i * 0.05) as f32,
-                    ..b2::BodyDef::new()
-                },
-                Tag {
-                    kind: Kind::Leg,
-                    contact: false,
-                },
-            );
-            {
-                let shape =
-                    b2::PolygonShape::new_box((LEG_W / SCALE) as f32, (LEG_H / SCALE) as f32);
-                let mut def = b2::FixtureDef {
-                    density: 1.0,
-                    restitution: 0.0,
-                    filter: b2::Filter {
-                        category_bits: 0x0020,
-                        mask_bits: 0x001,
-                        group_index: 0,
-                    },
-                    ..b2::FixtureDef::new()
-                };
-                world.body_mut(leg).create_fixture(&shape, &mut def);
-            }
-            let (lower, upper) = if i < 0.0 {
-                (0.9 - 0.5, 0.9)
-            } else {
-                (-0.9, -0.9 + 0.5)
-            };
-            // pybox2d: referenceAngle = bodyB.angle - bodyA.angle (float32 angles, float64
-            // difference, stored as float32).
-            let reference_angle = {
-                let a = f64::from(world.body(lander).angle());
-                let b = f64::from(world.body(leg).angle());
-                (b - a) as f32
-            };
-            let mut rjd = b2::RevoluteJointDef::new(lander, leg);
-            rjd.local_anchor_a = v2(0.0, 0.0);
-            rjd.local_anchor_b = v2(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE);
-            rjd.reference_angle = reference_angle;
-            rjd.enable_motor = true;
-            rjd.enable_limit = true;
-            rjd.max_motor_torque = LEG_SPRING_TORQUE as f32;
-            rjd.motor_speed = (0.3 * i) as f32;
-            rjd.lower_angle = lower as f32;
-            rjd.upper_angle = upper as f32;
-            world.create_joint(&rjd);
-            legs[slot] = leg;
-        }
-
-        Ok(Sim {
-            world,
-            lander,
-            legs,
-            helipad_y,
-            prev_shaping: None,
-        })
+        Ok((chunk_x, smooth_y, helipad_y))
     }
 
     /// Gymnasium's `step` on an already validated action: `(main, lateral)` throttles for the
@@ -613,4 +505,124 @@ impl Env for LunarLander {
             self.id()
         )))
     }
+}
+
+/// The moon: a floor edge and one edge per terrain chunk.
+fn create_moon(world: &mut b2::World<Tags>, chunk_x: &[f64], smooth_y: &[f64]) {
+    let w = VIEWPORT_W / SCALE;
+    let moon = world.create_body_with(
+        &b2::BodyDef::new(),
+        Tag {
+            kind: Kind::Moon,
+            contact: false,
+        },
+    );
+    let mut body = world.body_mut(moon);
+    let floor = b2::EdgeShape::new_with(&v2(0.0, 0.0), &v2(w, 0.0));
+    body.create_fixture(&floor, &mut b2::FixtureDef::new());
+    for i in 0..CHUNKS - 1 {
+        let edge = b2::EdgeShape::new_with(
+            &v2(chunk_x[i], smooth_y[i]),
+            &v2(chunk_x[i + 1], smooth_y[i + 1]),
+        );
+        let mut def = b2::FixtureDef {
+            density: 0.0,
+            friction: 0.1,
+            ..b2::FixtureDef::new()
+        };
+        body.create_fixture(&edge, &mut def);
+    }
+}
+
+/// The lander's body at `(x, y)`.
+fn create_lander(world: &mut b2::World<Tags>, x: f64, y: f64) -> b2::BodyHandle {
+    let lander = world.create_body_with(
+        &b2::BodyDef {
+            body_type: b2::BodyType::Dynamic,
+            position: v2(x, y),
+            angle: 0.0,
+            ..b2::BodyDef::new()
+        },
+        Tag {
+            kind: Kind::Lander,
+            contact: false,
+        },
+    );
+    let verts: Vec<b2::Vec2> = LANDER_POLY
+        .iter()
+        .map(|&(x, y)| v2(x / SCALE, y / SCALE))
+        .collect();
+    let shape = b2::PolygonShape::new_with(&verts);
+    let mut def = b2::FixtureDef {
+        density: 5.0,
+        friction: 0.1,
+        restitution: 0.0,
+        filter: b2::Filter {
+            category_bits: 0x0010,
+            mask_bits: 0x001,
+            group_index: 0,
+        },
+        ..b2::FixtureDef::new()
+    };
+    world.body_mut(lander).create_fixture(&shape, &mut def);
+    lander
+}
+
+/// Leg `i` (-1: left, 1: right) on a motorised revolute joint with limits to the lander at
+/// `(x, y)`.
+fn create_leg(
+    world: &mut b2::World<Tags>,
+    lander: b2::BodyHandle,
+    i: f64,
+    x: f64,
+    y: f64,
+) -> b2::BodyHandle {
+    let leg = world.create_body_with(
+        &b2::BodyDef {
+            body_type: b2::BodyType::Dynamic,
+            position: v2(x - i * LEG_AWAY / SCALE, y),
+            angle: (i * 0.05) as f32,
+            ..b2::BodyDef::new()
+        },
+        Tag {
+            kind: Kind::Leg,
+            contact: false,
+        },
+    );
+    let shape = b2::PolygonShape::new_box((LEG_W / SCALE) as f32, (LEG_H / SCALE) as f32);
+    let mut def = b2::FixtureDef {
+        density: 1.0,
+        restitution: 0.0,
+        filter: b2::Filter {
+            category_bits: 0x0020,
+            mask_bits: 0x001,
+            group_index: 0,
+        },
+        ..b2::FixtureDef::new()
+    };
+    world.body_mut(leg).create_fixture(&shape, &mut def);
+    let (lower, upper) = if i < 0.0 {
+        (0.9 - 0.5, 0.9)
+    } else {
+        (-0.9, -0.9 + 0.5)
+    };
+    // pybox2d: referenceAngle = bodyB.angle - bodyA.angle (float32 angles, float64
+    // difference, stored as float32).
+    let reference_angle = {
+        let a = f64::from(world.body(lander).angle());
+        let b = f64::from(world.body(leg).angle());
+        (b - a) as f32
+    };
+    let mut rjd = b2::RevoluteJointDef::new(lander, leg);
+    rjd.local_anchor_a = v2(0.0, 0.0);
+    rjd.local_anchor_b = v2(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE);
+    rjd.reference_angle = reference_angle;
+    rjd.enable_motor = true;
+    rjd.enable_limit = true;
+    rjd.max_motor_torque = LEG_SPRING_TORQUE as f32;
+    rjd.motor_speed = (0.3 * i) as f32;
+    rjd.lower_angle = lower as f32;
+    rjd.upper_angle = upper as f32;
+    world.create_joint(&rjd);
+    leg
 }

@@ -59,80 +59,128 @@ pub fn run_episodes(
             "the number of episodes must be at least 1".into(),
         ));
     }
-    let width = episodes.min(MAX_PARALLEL);
-    let mut envs: Vec<Box<dyn Env>> = (0..width)
-        .map(|_| imitate_envs::make(env_id))
-        .collect::<std::result::Result<_, _>>()?;
-    let d = envs[0].observation_space().flat_dim();
-    let space = envs[0].action_space().clone();
-    let w = space.flat_dim();
+    let mut slots = Slots::start(env_id, episodes, seed)?;
+    let w = slots.space.flat_dim();
     let mut out = Episodes {
         returns: vec![0.0; episodes],
         lengths: vec![0; episodes],
         transitions: vec![Vec::new(); if record { episodes } else { 0 }],
     };
-    // slot -> (episode index, current observation)
-    let mut slots: Vec<Option<(usize, Vec<f32>)>> = Vec::with_capacity(width);
-    let mut next_episode = 0;
-    for env in envs.iter_mut() {
-        slots.push(Some((
-            next_episode,
-            env.reset(Some(seed + next_episode as u64)),
-        )));
-        next_episode += 1;
-    }
-    let mut batch = Vec::with_capacity(width * d);
+    let mut batch = Vec::with_capacity(slots.envs.len() * slots.obs_dim);
     loop {
-        let active: Vec<usize> = (0..width).filter(|&s| slots[s].is_some()).collect();
+        let active = slots.active();
         if active.is_empty() {
             break;
         }
-        batch.clear();
-        for &s in &active {
-            if let Some((_, obs)) = &slots[s] {
-                batch.extend_from_slice(obs);
-            }
-        }
+        slots.gather(&active, &mut batch);
         let rows = policy(&batch)?;
         if rows.len() != active.len() * w {
             return Err(Error::Config(
                 "policy returned the wrong number of actions".into(),
             ));
         }
-        let actions = EnvActions::from_rows(&space, &rows);
+        let actions = EnvActions::from_rows(&slots.space, &rows);
         for (j, &s) in active.iter().enumerate() {
-            let Some((ep, obs)) = slots[s].take() else {
-                continue;
-            };
-            let a = actions.get(j, w);
-            let step = envs[s].step(a)?;
-            out.returns[ep] += step.reward;
-            out.lengths[ep] += 1;
-            let done = step.terminated || step.truncated;
-            if record {
-                let action = match a {
-                    Action::Discrete(i) => vec![i as f32],
-                    Action::Continuous(x) => x.to_vec(),
-                };
-                out.transitions[ep].push(Transition {
-                    obs,
-                    action,
-                    reward: step.reward,
-                    next_obs: step.obs.clone(),
-                    terminated: step.terminated,
-                    truncated: step.truncated,
-                });
-            }
-            if !done {
-                slots[s] = Some((ep, step.obs));
-            } else if next_episode < episodes {
-                let o = envs[s].reset(Some(seed + next_episode as u64));
-                slots[s] = Some((next_episode, o));
-                next_episode += 1;
-            }
+            slots.step(s, actions.get(j, w), record, &mut out)?;
         }
     }
     Ok(out)
+}
+
+/// The environments [`run_episodes`] steps side by side, and the episode each runs.
+struct Slots {
+    envs: Vec<Box<dyn Env>>,
+    /// slot -> (episode index, current observation); `None` once no episode is left for it.
+    current: Vec<Option<(usize, Vec<f32>)>>,
+    /// The next episode to start.
+    next_episode: usize,
+    /// Episodes to run in all.
+    episodes: usize,
+    /// Episode `k` is reset with seed `seed + k`.
+    seed: u64,
+    obs_dim: usize,
+    space: Space,
+}
+
+impl Slots {
+    /// Makes `min(episodes, MAX_PARALLEL)` environments and starts episode `k` in slot `k`.
+    fn start(env_id: &str, episodes: usize, seed: u64) -> Result<Self> {
+        let width = episodes.min(MAX_PARALLEL);
+        let mut envs: Vec<Box<dyn Env>> = (0..width)
+            .map(|_| imitate_envs::make(env_id))
+            .collect::<std::result::Result<_, _>>()?;
+        let obs_dim = envs[0].observation_space().flat_dim();
+        let space = envs[0].action_space().clone();
+        let mut current = Vec::with_capacity(width);
+        for (k, env) in envs.iter_mut().enumerate() {
+            current.push(Some((k, env.reset(Some(seed + k as u64)))));
+        }
+        Ok(Self {
+            envs,
+            current,
+            next_episode: width,
+            episodes,
+            seed,
+            obs_dim,
+            space,
+        })
+    }
+
+    /// The slots running an episode, in slot order.
+    fn active(&self) -> Vec<usize> {
+        (0..self.envs.len())
+            .filter(|&s| self.current[s].is_some())
+            .collect()
+    }
+
+    /// The current observations of the `active` slots, one after another, into `batch`.
+    fn gather(&self, active: &[usize], batch: &mut Vec<f32>) {
+        batch.clear();
+        for &s in active {
+            if let Some((_, obs)) = &self.current[s] {
+                batch.extend_from_slice(obs);
+            }
+        }
+    }
+
+    /// Steps slot `s` with action `a`, adding to its episode's return and length (and, with
+    /// `record`, its transitions) in `out`; once the episode ends, starts the next one there.
+    fn step(&mut self, s: usize, a: Action<'_>, record: bool, out: &mut Episodes) -> Result<()> {
+        let Some((ep, obs)) = self.current[s].take() else {
+            return Ok(());
+        };
+        let step = self.envs[s].step(a)?;
+        out.returns[ep] += step.reward;
+        out.lengths[ep] += 1;
+        let done = step.terminated || step.truncated;
+        if record {
+            out.transitions[ep].push(transition(obs, a, &step));
+        }
+        if !done {
+            self.current[s] = Some((ep, step.obs));
+        } else if self.next_episode < self.episodes {
+            let o = self.envs[s].reset(Some(self.seed + self.next_episode as u64));
+            self.current[s] = Some((self.next_episode, o));
+            self.next_episode += 1;
+        }
+        Ok(())
+    }
+}
+
+/// The recorded transition of taking `a` in `obs`.
+fn transition(obs: Vec<f32>, a: Action<'_>, step: &imitate_envs::Step) -> Transition {
+    let action = match a {
+        Action::Discrete(i) => vec![i as f32],
+        Action::Continuous(x) => x.to_vec(),
+    };
+    Transition {
+        obs,
+        action,
+        reward: step.reward,
+        next_obs: step.obs.clone(),
+        terminated: step.terminated,
+        truncated: step.truncated,
+    }
 }
 
 /// Summary of an evaluation.

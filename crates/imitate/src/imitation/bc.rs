@@ -82,6 +82,44 @@ pub fn train_bc(
     seed: u64,
     on_epoch: &mut dyn FnMut(&Row) -> Result<()>,
 ) -> Result<(Actor, BcReport)> {
+    check_config(demos, config)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let split = Split::draw(demos, config.val_fraction, &mut rng);
+    let actor = Actor::new(actor_spec(demos, config), &mut rng)?;
+    let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));
+    let data = Data::new(demos, &actor, &split.val_rows)?;
+    let discrete = demos.meta.action_space.discrete_n().is_some();
+
+    let mut best = (f64::INFINITY, 0usize, actor.params.snapshot()?);
+    let mut order = split.train_rows.clone();
+    let mut epochs = 0;
+    for epoch in 1..=config.max_epochs {
+        epochs = epoch;
+        shuffle(&mut order, &mut rng);
+        let train_loss = train_epoch(&actor, &mut opt, &data, &order, config.batch_size, epoch)?;
+        let (val_loss, metric) = validate(&actor, &data, discrete)?;
+        on_epoch(&epoch_row(epoch, train_loss, val_loss, discrete, metric))?;
+        if val_loss < best.0 {
+            best = (val_loss, epoch, actor.params.snapshot()?);
+        } else if epoch - best.1 >= config.patience {
+            break;
+        }
+    }
+    actor.params.copy_from(&best.2)?;
+    Ok((
+        actor,
+        BcReport {
+            epochs,
+            best_epoch: best.1,
+            best_val_loss: best.0,
+            train_episodes: split.train_episodes,
+            val_episodes: split.val_episodes,
+        },
+    ))
+}
+
+/// Fails unless the demonstrations hold at least 2 episodes and `config` is usable.
+fn check_config(demos: &Demonstrations, config: &BcConfig) -> Result<()> {
     let e = demos.episode_lengths.len();
     if e < 2 {
         return Err(Error::Config(format!(
@@ -96,96 +134,140 @@ pub fn train_bc(
             "bc.batch_size and bc.max_epochs must be at least 1".into(),
         ));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut episodes: Vec<usize> = (0..e).collect();
-    shuffle(&mut episodes, &mut rng);
-    let n_val = ((e as f64 * config.val_fraction).round() as usize).clamp(1, e - 1);
-    let (val_eps, train_eps) = episodes.split_at(n_val);
-    let train_rows = rows_of(demos, train_eps);
-    let val_rows = rows_of(demos, val_eps);
+    Ok(())
+}
 
-    let spec = ActorSpec {
+/// The split by episode into training and validation rows.
+struct Split {
+    train_rows: Vec<u32>,
+    val_rows: Vec<u32>,
+    train_episodes: usize,
+    val_episodes: usize,
+}
+
+impl Split {
+    /// Shuffles the episodes with `rng` and holds out the first `val_fraction` of them
+    /// (rounded, at least one, leaving at least one for training).
+    fn draw(demos: &Demonstrations, val_fraction: f64, rng: &mut ChaCha8Rng) -> Self {
+        let e = demos.episode_lengths.len();
+        let mut episodes: Vec<usize> = (0..e).collect();
+        shuffle(&mut episodes, rng);
+        let n_val = ((e as f64 * val_fraction).round() as usize).clamp(1, e - 1);
+        let (val_eps, train_eps) = episodes.split_at(n_val);
+        Self {
+            train_rows: rows_of(demos, train_eps),
+            val_rows: rows_of(demos, val_eps),
+            train_episodes: train_eps.len(),
+            val_episodes: val_eps.len(),
+        }
+    }
+}
+
+/// The policy to fit: `config`'s network for the demonstrations' spaces.
+fn actor_spec(demos: &Demonstrations, config: &BcConfig) -> ActorSpec {
+    ActorSpec {
         obs_dim: demos.obs_dim(),
         action_space: demos.meta.action_space.clone(),
         hidden: config.hidden.clone(),
         activation: config.activation,
         input_transform: false,
         squashed: false,
-    };
-    let actor = Actor::new(spec, &mut rng)?;
-    let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));
-    let dev = nn::device();
-    let n = demos.len();
-    let obs = Tensor::from_slice(&demos.obs, (n, demos.obs_dim()), &dev)?;
-    let acts = actor.action_tensor(&demos.actions)?;
-    let val_idx = Tensor::from_slice(&val_rows, val_rows.len(), &dev)?;
-    let (val_obs, val_acts) = (
-        obs.index_select(&val_idx, 0)?,
-        acts.index_select(&val_idx, 0)?,
-    );
-
-    let mut best = (f64::INFINITY, 0usize, actor.params.snapshot()?);
-    let mut order = train_rows.clone();
-    let mut epochs = 0;
-    for epoch in 1..=config.max_epochs {
-        epochs = epoch;
-        shuffle(&mut order, &mut rng);
-        let mut train_loss = 0.0;
-        let mut batches = 0usize;
-        for chunk in order.chunks(config.batch_size) {
-            let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
-            let ev = actor.evaluate(&obs.index_select(&idx, 0)?, &acts.index_select(&idx, 0)?)?;
-            let loss = ev.log_prob.mean_all()?.neg()?;
-            let l = loss.to_scalar::<f32>()? as f64;
-            if !l.is_finite() {
-                return Err(Error::NonFinite(format!("BC loss at epoch {epoch}")));
-            }
-            opt.step(&loss.backward()?)?;
-            train_loss += l;
-            batches += 1;
-        }
-        let val_loss = actor
-            .evaluate(&val_obs, &val_acts)?
-            .log_prob
-            .mean_all()?
-            .neg()?;
-        let val_loss = val_loss.to_scalar::<f32>()? as f64;
-        // Accuracy of the greedy action for discrete spaces; mean squared error of the mean
-        // action for boxes.
-        let out = actor.logits(&val_obs)?;
-        let acc = if demos.meta.action_space.discrete_n().is_some() {
-            let pred = out.argmax(1)?.to_vec1::<u32>()?;
-            let truth = val_acts.to_vec1::<u32>()?;
-            pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64
-        } else {
-            (out - &val_acts)?.sqr()?.mean_all()?.to_scalar::<f32>()? as f64
-        };
-        let mut row = Row::default();
-        row.push("epoch", epoch as f64);
-        row.push("train_loss", train_loss / batches.max(1) as f64);
-        row.push("val_loss", val_loss);
-        let metric = if demos.meta.action_space.discrete_n().is_some() {
-            "val_accuracy"
-        } else {
-            "val_action_mse"
-        };
-        row.push(metric, acc);
-        on_epoch(&row)?;
-        if val_loss < best.0 {
-            best = (val_loss, epoch, actor.params.snapshot()?);
-        } else if epoch - best.1 >= config.patience {
-            break;
-        }
     }
-    actor.params.copy_from(&best.2)?;
-    Ok((
-        actor,
-        BcReport {
-            epochs,
-            best_epoch: best.1,
-            best_val_loss: best.0,
-            train_episodes: train_eps.len(),
-            val_episodes: val_eps.len(),
-        },
-    ))
+}
+
+/// The demonstrations as tensors: every row, and the validation rows.
+struct Data {
+    obs: Tensor,
+    acts: Tensor,
+    val_obs: Tensor,
+    val_acts: Tensor,
+}
+
+impl Data {
+    fn new(demos: &Demonstrations, actor: &Actor, val_rows: &[u32]) -> Result<Self> {
+        let dev = nn::device();
+        let n = demos.len();
+        let obs = Tensor::from_slice(&demos.obs, (n, demos.obs_dim()), &dev)?;
+        let acts = actor.action_tensor(&demos.actions)?;
+        let val_idx = Tensor::from_slice(val_rows, val_rows.len(), &dev)?;
+        let (val_obs, val_acts) = (
+            obs.index_select(&val_idx, 0)?,
+            acts.index_select(&val_idx, 0)?,
+        );
+        Ok(Self {
+            obs,
+            acts,
+            val_obs,
+            val_acts,
+        })
+    }
+}
+
+/// One pass over the training rows in `order`, one Adam step per minibatch; the mean
+/// minibatch loss.
+fn train_epoch(
+    actor: &Actor,
+    opt: &mut Adam,
+    data: &Data,
+    order: &[u32],
+    batch_size: usize,
+    epoch: usize,
+) -> Result<f64> {
+    let dev = nn::device();
+    let mut train_loss = 0.0;
+    let mut batches = 0usize;
+    for chunk in order.chunks(batch_size) {
+        let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
+        let ev = actor.evaluate(
+            &data.obs.index_select(&idx, 0)?,
+            &data.acts.index_select(&idx, 0)?,
+        )?;
+        let loss = ev.log_prob.mean_all()?.neg()?;
+        let l = loss.to_scalar::<f32>()? as f64;
+        if !l.is_finite() {
+            return Err(Error::NonFinite(format!("BC loss at epoch {epoch}")));
+        }
+        opt.step(&loss.backward()?)?;
+        train_loss += l;
+        batches += 1;
+    }
+    Ok(train_loss / batches.max(1) as f64)
+}
+
+/// The validation loss, and the accuracy of the greedy action for discrete spaces or the
+/// mean squared error of the mean action for boxes.
+fn validate(actor: &Actor, data: &Data, discrete: bool) -> Result<(f64, f64)> {
+    let val_loss = actor
+        .evaluate(&data.val_obs, &data.val_acts)?
+        .log_prob
+        .mean_all()?
+        .neg()?;
+    let val_loss = val_loss.to_scalar::<f32>()? as f64;
+    let out = actor.logits(&data.val_obs)?;
+    let acc = if discrete {
+        let pred = out.argmax(1)?.to_vec1::<u32>()?;
+        let truth = data.val_acts.to_vec1::<u32>()?;
+        pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64
+    } else {
+        (out - &data.val_acts)?
+            .sqr()?
+            .mean_all()?
+            .to_scalar::<f32>()? as f64
+    };
+    Ok((val_loss, acc))
+}
+
+/// One epoch's metrics row.
+fn epoch_row(epoch: usize, train_loss: f64, val_loss: f64, discrete: bool, metric: f64) -> Row {
+    let mut row = Row::default();
+    row.push("epoch", epoch as f64);
+    row.push("train_loss", train_loss);
+    row.push("val_loss", val_loss);
+    let name = if discrete {
+        "val_accuracy"
+    } else {
+        "val_action_mse"
+    };
+    row.push(name, metric);
+    row
 }

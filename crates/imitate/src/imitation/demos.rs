@@ -15,8 +15,8 @@
 use crate::eval::Episodes;
 use crate::{Error, Result};
 use imitate_envs::Space;
-use ndarray::{Array1, Array2};
-use ndarray_npy::{NpzReader, NpzWriter};
+use ndarray::{Array, Array1, Array2, Dimension, Ix1, Ix2};
+use ndarray_npy::{NpzReader, NpzWriter, ReadableElement};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -211,192 +211,33 @@ impl Demonstrations {
     /// With `expect_env`, the file must be for that environment. Errors name the file and field.
     pub fn load(path: &Path, expect_env: Option<&str>) -> Result<Self> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let bad = |msg: String| Error::bad_file(path, msg);
         let mut z = NpzReader::new(file)
-            .map_err(|e| bad(format!("not a readable .npz (zip) file: {e}")))?;
-        let names = z.names().map_err(|e| bad(format!("corrupt .npz: {e}")))?;
-        for want in [
-            "obs",
-            "actions",
-            "rewards",
-            "next_obs",
-            "terminated",
-            "truncated",
-            "episode_returns",
-            "episode_lengths",
-            "metadata",
-        ] {
-            if !names.iter().any(|n| n == want) {
-                return Err(bad(format!(
-                    "missing array `{want}` (found: {})",
-                    names.join(", ")
-                )));
-            }
-        }
-        macro_rules! read {
-            ($name:literal, $t:ty, $dim:ty, $what:literal) => {
-                z.by_name::<ndarray::OwnedRepr<$t>, $dim>($name)
-                    .map_err(|e| bad(format!("array `{}` must be {} ({e})", $name, $what)))?
-            };
-        }
-        let meta_bytes = read!("metadata", u8, ndarray::Ix1, "uint8 bytes of JSON");
-        let meta: DemoMeta = serde_json::from_slice(&meta_bytes.to_vec())
-            .map_err(|e| bad(format!("array `metadata` is not valid metadata JSON: {e}")))?;
-        if meta.format_version != FORMAT_VERSION {
-            return Err(bad(format!(
-                "metadata field `format_version` is {}, this version reads {FORMAT_VERSION}",
-                meta.format_version
-            )));
-        }
-        if let Some(env) = expect_env {
-            if meta.env_id != env {
-                return Err(bad(format!(
-                    "metadata field `env_id`: demonstrations are for `{}`, not `{env}`",
-                    meta.env_id
-                )));
-            }
-        }
-        let obs = read!("obs", f32, ndarray::Ix2, "float32 of shape (N, obs_dim)");
-        let next_obs = read!(
-            "next_obs",
-            f32,
-            ndarray::Ix2,
-            "float32 of shape (N, obs_dim)"
-        );
-        let rewards = read!("rewards", f32, ndarray::Ix1, "float32 of shape (N,)");
-        let n = rewards.len();
-        let actions: Vec<f32> = match &meta.action_space {
-            Space::Discrete { n: k } => {
-                let a = read!(
-                    "actions",
-                    i64,
-                    ndarray::Ix1,
-                    "int64 of shape (N,) for a discrete space"
-                );
-                if a.len() != n {
-                    return Err(bad(format!(
-                        "array `actions` has {} entries, `rewards` has {n}",
-                        a.len()
-                    )));
-                }
-                if let Some((i, v)) = a.iter().enumerate().find(|(_, &v)| v < 0 || v >= *k as i64) {
-                    return Err(bad(format!(
-                        "array `actions` holds {v} at index {i}, outside Discrete({k})"
-                    )));
-                }
-                a.iter().map(|&v| v as f32).collect()
-            }
-            Space::Box { low, high } => {
-                let a = read!(
-                    "actions",
-                    f32,
-                    ndarray::Ix2,
-                    "float32 of shape (N, act_dim) for a Box space"
-                );
-                if a.dim() != (n, low.len()) {
-                    return Err(bad(format!(
-                        "array `actions` has shape {:?}, expected ({n}, {})",
-                        a.shape(),
-                        low.len()
-                    )));
-                }
-                let flat: Vec<f32> = a.iter().copied().collect();
-                if let Some((i, v)) = flat.iter().enumerate().find(|(i, v)| {
-                    let j = i % low.len();
-                    !v.is_finite() || **v < low[j] || **v > high[j]
-                }) {
-                    return Err(bad(format!(
-                        "array `actions` holds {v} at flat index {i}, not finite or outside the action bounds"
-                    )));
-                }
-                flat
-            }
-        };
-        let terminated = read!("terminated", bool, ndarray::Ix1, "bool of shape (N,)");
-        let truncated = read!("truncated", bool, ndarray::Ix1, "bool of shape (N,)");
-        let episode_returns = read!(
-            "episode_returns",
-            f64,
-            ndarray::Ix1,
-            "float64 of shape (E,)"
-        );
-        let episode_lengths = read!("episode_lengths", i64, ndarray::Ix1, "int64 of shape (E,)");
+            .map_err(|e| Error::bad_file(path, format!("not a readable .npz (zip) file: {e}")))?;
+        check_array_names(&mut z, path)?;
+        let meta = read_meta(&mut z, path, expect_env)?;
+        let arrays = RawArrays::read(&mut z, path, &meta.action_space)?;
+        arrays.check_lengths(path, meta.obs_dim)?;
+        arrays.check_finite(path)?;
+        let d = arrays.into_demonstrations(meta);
+        d.check_episode_ends(path)?;
+        Ok(d)
+    }
 
-        if n == 0 || episode_lengths.is_empty() {
-            return Err(bad(
-                "the dataset is empty: no transitions or no episodes".into()
-            ));
-        }
-        for (name, arr) in [("obs", &obs), ("next_obs", &next_obs)] {
-            if arr.dim() != (n, meta.obs_dim) {
-                return Err(bad(format!(
-                    "array `{name}` has shape {:?}, expected ({n}, {}) (N from `rewards`, obs_dim from metadata)",
-                    arr.shape(),
-                    meta.obs_dim
-                )));
-            }
-        }
-        for (name, len) in [
-            ("terminated", terminated.len()),
-            ("truncated", truncated.len()),
-        ] {
-            if len != n {
-                return Err(bad(format!(
-                    "array `{name}` has {len} entries, `actions` has {n}"
-                )));
-            }
-        }
-        if episode_returns.len() != episode_lengths.len() {
-            return Err(bad(format!(
-                "array `episode_returns` has {} entries, `episode_lengths` has {}",
-                episode_returns.len(),
-                episode_lengths.len()
-            )));
-        }
-        if let Some(l) = episode_lengths.iter().find(|&&l| l <= 0) {
-            return Err(bad(format!(
-                "array `episode_lengths` holds a non-positive length {l}"
-            )));
-        }
-        let total: i64 = episode_lengths.iter().sum();
-        if total as usize != n {
-            return Err(bad(format!(
-                "array `episode_lengths` sums to {total}, but there are {n} transitions"
-            )));
-        }
-        let check_finite = |name: &str, it: &mut dyn Iterator<Item = f64>| -> Result<()> {
-            if let Some((i, v)) = it.enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(bad(format!("array `{name}` holds {v} at flat index {i}")));
-            }
-            Ok(())
-        };
-        check_finite("obs", &mut obs.iter().map(|&x| x as f64))?;
-        check_finite("next_obs", &mut next_obs.iter().map(|&x| x as f64))?;
-        check_finite("rewards", &mut rewards.iter().map(|&x| x as f64))?;
-        check_finite("episode_returns", &mut episode_returns.iter().copied())?;
-        let d = Demonstrations {
-            meta,
-            obs: obs.iter().copied().collect(),
-            actions,
-            rewards: rewards.to_vec(),
-            next_obs: next_obs.iter().copied().collect(),
-            terminated: terminated.to_vec(),
-            truncated: truncated.to_vec(),
-            episode_returns: episode_returns.to_vec(),
-            episode_lengths: episode_lengths.to_vec(),
-        };
-        for (k, (s, e)) in d.episode_ranges().into_iter().enumerate() {
-            if d.terminated[s..e - 1]
+    /// Checks that every episode ends at its recorded length: no `terminated` or `truncated`
+    /// flag before its last transition.
+    fn check_episode_ends(&self, path: &Path) -> Result<()> {
+        for (k, (s, e)) in self.episode_ranges().into_iter().enumerate() {
+            if self.terminated[s..e - 1]
                 .iter()
-                .chain(&d.truncated[s..e - 1])
+                .chain(&self.truncated[s..e - 1])
                 .any(|&x| x)
             {
-                return Err(bad(format!(
+                return Err(Error::bad_file(path, format!(
                     "episode {k} ends before its recorded length (`terminated`/`truncated` set inside it)"
                 )));
             }
         }
-        Ok(d)
+        Ok(())
     }
 
     /// Checks that these demonstrations fit an environment's spaces.
@@ -411,5 +252,277 @@ impl Demonstrations {
             ));
         }
         Ok(())
+    }
+}
+
+/// The arrays a demonstrations file must hold.
+const ARRAY_NAMES: [&str; 9] = [
+    "obs",
+    "actions",
+    "rewards",
+    "next_obs",
+    "terminated",
+    "truncated",
+    "episode_returns",
+    "episode_lengths",
+    "metadata",
+];
+
+/// A demonstrations file being read.
+type Npz = NpzReader<std::fs::File>;
+
+/// Fails, listing what the file holds, unless every array of [`ARRAY_NAMES`] is present.
+fn check_array_names(z: &mut Npz, path: &Path) -> Result<()> {
+    let names = z
+        .names()
+        .map_err(|e| Error::bad_file(path, format!("corrupt .npz: {e}")))?;
+    for want in ARRAY_NAMES {
+        if !names.iter().any(|n| n == want) {
+            return Err(Error::bad_file(
+                path,
+                format!("missing array `{want}` (found: {})", names.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads array `name` with element type `T` and dimension `D`; `what` describes the expected
+/// dtype and shape in the error.
+fn read_array<T: ReadableElement, D: Dimension>(
+    z: &mut Npz,
+    path: &Path,
+    name: &str,
+    what: &str,
+) -> Result<Array<T, D>> {
+    z.by_name::<ndarray::OwnedRepr<T>, D>(name)
+        .map_err(|e| Error::bad_file(path, format!("array `{name}` must be {what} ({e})")))
+}
+
+/// Reads the `metadata` array and checks its format version and, with `expect_env`, its
+/// environment.
+fn read_meta(z: &mut Npz, path: &Path, expect_env: Option<&str>) -> Result<DemoMeta> {
+    let bad = |msg: String| Error::bad_file(path, msg);
+    let meta_bytes = read_array::<u8, Ix1>(z, path, "metadata", "uint8 bytes of JSON")?;
+    let meta: DemoMeta = serde_json::from_slice(&meta_bytes.to_vec())
+        .map_err(|e| bad(format!("array `metadata` is not valid metadata JSON: {e}")))?;
+    if meta.format_version != FORMAT_VERSION {
+        return Err(bad(format!(
+            "metadata field `format_version` is {}, this version reads {FORMAT_VERSION}",
+            meta.format_version
+        )));
+    }
+    if let Some(env) = expect_env {
+        if meta.env_id != env {
+            return Err(bad(format!(
+                "metadata field `env_id`: demonstrations are for `{}`, not `{env}`",
+                meta.env_id
+            )));
+        }
+    }
+    Ok(meta)
+}
+
+/// Reads the `actions` array of `n` transitions in `space`, as flat rows.
+fn read_actions(z: &mut Npz, path: &Path, space: &Space, n: usize) -> Result<Vec<f32>> {
+    match space {
+        Space::Discrete { n: k } => read_discrete_actions(z, path, *k, n),
+        Space::Box { low, high } => read_box_actions(z, path, low, high, n),
+    }
+}
+
+/// Reads `n` action indices, each below `k`.
+fn read_discrete_actions(z: &mut Npz, path: &Path, k: usize, n: usize) -> Result<Vec<f32>> {
+    let a = read_array::<i64, Ix1>(
+        z,
+        path,
+        "actions",
+        "int64 of shape (N,) for a discrete space",
+    )?;
+    if a.len() != n {
+        return Err(Error::bad_file(
+            path,
+            format!("array `actions` has {} entries, `rewards` has {n}", a.len()),
+        ));
+    }
+    if let Some((i, v)) = a.iter().enumerate().find(|(_, &v)| v < 0 || v >= k as i64) {
+        return Err(Error::bad_file(
+            path,
+            format!("array `actions` holds {v} at index {i}, outside Discrete({k})"),
+        ));
+    }
+    Ok(a.iter().map(|&v| v as f32).collect())
+}
+
+/// Reads `n` action vectors, each finite and inside `low..=high`.
+fn read_box_actions(
+    z: &mut Npz,
+    path: &Path,
+    low: &[f32],
+    high: &[f32],
+    n: usize,
+) -> Result<Vec<f32>> {
+    let a = read_array::<f32, Ix2>(
+        z,
+        path,
+        "actions",
+        "float32 of shape (N, act_dim) for a Box space",
+    )?;
+    if a.dim() != (n, low.len()) {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "array `actions` has shape {:?}, expected ({n}, {})",
+                a.shape(),
+                low.len()
+            ),
+        ));
+    }
+    let flat: Vec<f32> = a.iter().copied().collect();
+    if let Some((i, v)) = flat.iter().enumerate().find(|(i, v)| {
+        let j = i % low.len();
+        !v.is_finite() || **v < low[j] || **v > high[j]
+    }) {
+        return Err(Error::bad_file(
+            path,
+            format!(
+            "array `actions` holds {v} at flat index {i}, not finite or outside the action bounds"
+        ),
+        ));
+    }
+    Ok(flat)
+}
+
+/// Fails naming the first value of `values` (array `name`, flattened) that is not finite.
+fn check_finite(path: &Path, name: &str, values: &mut dyn Iterator<Item = f64>) -> Result<()> {
+    if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::bad_file(
+            path,
+            format!("array `{name}` holds {v} at flat index {i}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The arrays of a demonstrations file as read, each with its dtype and rank checked, the
+/// actions also against the action space, before the others are checked against each other.
+struct RawArrays {
+    obs: Array2<f32>,
+    next_obs: Array2<f32>,
+    rewards: Array1<f32>,
+    actions: Vec<f32>,
+    terminated: Array1<bool>,
+    truncated: Array1<bool>,
+    episode_returns: Array1<f64>,
+    episode_lengths: Array1<i64>,
+}
+
+impl RawArrays {
+    /// Reads every array but `metadata`; N, the number of transitions, is the length of
+    /// `rewards`.
+    fn read(z: &mut Npz, path: &Path, action_space: &Space) -> Result<Self> {
+        let obs = read_array(z, path, "obs", "float32 of shape (N, obs_dim)")?;
+        let next_obs = read_array(z, path, "next_obs", "float32 of shape (N, obs_dim)")?;
+        let rewards: Array1<f32> = read_array(z, path, "rewards", "float32 of shape (N,)")?;
+        let actions = read_actions(z, path, action_space, rewards.len())?;
+        Ok(Self {
+            obs,
+            next_obs,
+            actions,
+            rewards,
+            terminated: read_array(z, path, "terminated", "bool of shape (N,)")?,
+            truncated: read_array(z, path, "truncated", "bool of shape (N,)")?,
+            episode_returns: read_array(z, path, "episode_returns", "float64 of shape (E,)")?,
+            episode_lengths: read_array(z, path, "episode_lengths", "int64 of shape (E,)")?,
+        })
+    }
+
+    /// Checks that the dataset is not empty and that the shapes agree: N transitions of width
+    /// `obs_dim`, E episodes of positive lengths summing to N.
+    fn check_lengths(&self, path: &Path, obs_dim: usize) -> Result<()> {
+        let bad = |msg: String| Error::bad_file(path, msg);
+        let n = self.rewards.len();
+        if n == 0 || self.episode_lengths.is_empty() {
+            return Err(bad(
+                "the dataset is empty: no transitions or no episodes".into()
+            ));
+        }
+        for (name, arr) in [("obs", &self.obs), ("next_obs", &self.next_obs)] {
+            if arr.dim() != (n, obs_dim) {
+                return Err(bad(format!(
+                    "array `{name}` has shape {:?}, expected ({n}, {obs_dim}) (N from `rewards`, obs_dim from metadata)",
+                    arr.shape(),
+                )));
+            }
+        }
+        for (name, len) in [
+            ("terminated", self.terminated.len()),
+            ("truncated", self.truncated.len()),
+        ] {
+            if len != n {
+                return Err(bad(format!(
+                    "array `{name}` has {len} entries, `actions` has {n}"
+                )));
+            }
+        }
+        self.check_episode_lengths(path)
+    }
+
+    /// Checks that there are as many episode returns as lengths, and that the lengths are
+    /// positive and sum to the number of transitions.
+    fn check_episode_lengths(&self, path: &Path) -> Result<()> {
+        let bad = |msg: String| Error::bad_file(path, msg);
+        let (returns, lengths) = (&self.episode_returns, &self.episode_lengths);
+        if returns.len() != lengths.len() {
+            return Err(bad(format!(
+                "array `episode_returns` has {} entries, `episode_lengths` has {}",
+                returns.len(),
+                lengths.len()
+            )));
+        }
+        if let Some(l) = lengths.iter().find(|&&l| l <= 0) {
+            return Err(bad(format!(
+                "array `episode_lengths` holds a non-positive length {l}"
+            )));
+        }
+        let total: i64 = lengths.iter().sum();
+        let n = self.rewards.len();
+        if total as usize != n {
+            return Err(bad(format!(
+                "array `episode_lengths` sums to {total}, but there are {n} transitions"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Checks that the observations, rewards and episode returns are finite.
+    fn check_finite(&self, path: &Path) -> Result<()> {
+        check_finite(path, "obs", &mut self.obs.iter().map(|&x| x as f64))?;
+        check_finite(
+            path,
+            "next_obs",
+            &mut self.next_obs.iter().map(|&x| x as f64),
+        )?;
+        check_finite(path, "rewards", &mut self.rewards.iter().map(|&x| x as f64))?;
+        check_finite(
+            path,
+            "episode_returns",
+            &mut self.episode_returns.iter().copied(),
+        )
+    }
+
+    /// The demonstrations these arrays hold, flattened row-major.
+    fn into_demonstrations(self, meta: DemoMeta) -> Demonstrations {
+        Demonstrations {
+            meta,
+            obs: self.obs.iter().copied().collect(),
+            actions: self.actions,
+            rewards: self.rewards.to_vec(),
+            next_obs: self.next_obs.iter().copied().collect(),
+            terminated: self.terminated.to_vec(),
+            truncated: self.truncated.to_vec(),
+            episode_returns: self.episode_returns.to_vec(),
+            episode_lengths: self.episode_lengths.to_vec(),
+        }
     }
 }

@@ -191,22 +191,7 @@ pub fn compute_stats_of(
     dim: usize,
     config: &StateNormConfig,
 ) -> Result<NormStats> {
-    let len: usize = parts.iter().map(|p| p.len()).sum();
-    if dim == 0 || len == 0 || parts.iter().any(|p| p.len() % dim != 0) {
-        return Err(Error::Config(format!(
-            "state normalization needs at least one state of width {dim}, got {len} numbers"
-        )));
-    }
-    let rows = || parts.iter().flat_map(|p| p.chunks_exact(dim));
-    if let Some((r, i)) = rows()
-        .enumerate()
-        .find_map(|(r, row)| row.iter().position(|v| !v.is_finite()).map(|i| (r, i)))
-    {
-        return Err(Error::NonFinite(format!(
-            "state {r} feature {i} in the replay buffer"
-        )));
-    }
-    let n = len / dim;
+    let n = check_states(parts, dim)?;
     let mut stats = NormStats {
         center: vec![0.0; dim],
         scale: vec![1.0; dim],
@@ -218,10 +203,57 @@ pub fn compute_stats_of(
     if config.mode == NormMode::None {
         return Ok(stats);
     }
-    let mut column = vec![0.0f64; n];
+    let (all_min, all_max) = feature_stats(parts, dim, config.mode, &mut stats);
+    if config.midrange == MidRange::WholeSet {
+        stats
+            .midrange
+            .iter_mut()
+            .for_each(|m| *m = (all_min + all_max) / 2.0);
+    }
+    if config.mode != NormMode::Paper {
+        stats.midrange.iter_mut().for_each(|m| *m = 1.0);
+    }
+    guard(&mut stats, config);
+    Ok(stats)
+}
+
+/// The rows (states) of `parts`, one part after another.
+fn rows<'a>(parts: &'a [&'a [f32]], dim: usize) -> impl Iterator<Item = &'a [f32]> + 'a {
+    parts.iter().flat_map(move |p| p.chunks_exact(dim))
+}
+
+/// The number of states in `parts`, which must hold at least one, whole rows of width `dim`
+/// only, every value finite.
+fn check_states(parts: &[&[f32]], dim: usize) -> Result<usize> {
+    let len: usize = parts.iter().map(|p| p.len()).sum();
+    if dim == 0 || len == 0 || parts.iter().any(|p| p.len() % dim != 0) {
+        return Err(Error::Config(format!(
+            "state normalization needs at least one state of width {dim}, got {len} numbers"
+        )));
+    }
+    if let Some((r, i)) = rows(parts, dim)
+        .enumerate()
+        .find_map(|(r, row)| row.iter().position(|v| !v.is_finite()).map(|i| (r, i)))
+    {
+        return Err(Error::NonFinite(format!(
+            "state {r} feature {i} in the replay buffer"
+        )));
+    }
+    Ok(len / dim)
+}
+
+/// Fills each feature's center, scale and per-feature mid-range into `stats` (whose `n` is
+/// the number of states), unguarded; returns the minimum and maximum over all features.
+fn feature_stats(
+    parts: &[&[f32]],
+    dim: usize,
+    mode: NormMode,
+    stats: &mut NormStats,
+) -> (f64, f64) {
+    let mut column = vec![0.0f64; stats.n];
     let (mut all_min, mut all_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for i in 0..dim {
-        for (c, row) in column.iter_mut().zip(rows()) {
+        for (c, row) in column.iter_mut().zip(rows(parts, dim)) {
             *c = row[i] as f64;
         }
         let (lo, hi) = column
@@ -232,30 +264,34 @@ pub fn compute_stats_of(
         all_min = all_min.min(lo);
         all_max = all_max.max(hi);
         stats.midrange[i] = (lo + hi) / 2.0;
-        let (center, scale) = match config.mode {
-            NormMode::Zscore => {
-                let mean = column.iter().sum::<f64>() / n as f64;
-                let var = column.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
-                (mean, var.sqrt())
-            }
-            _ => {
-                let median = quantile(&mut column, 0.5);
-                let iqr = quantile(&mut column, 0.75) - quantile(&mut column, 0.25);
-                (median, iqr)
-            }
-        };
+        let (center, scale) = center_and_scale(&mut column, mode);
         stats.center[i] = center;
         stats.scale[i] = scale;
     }
-    if config.midrange == MidRange::WholeSet {
-        stats
-            .midrange
-            .iter_mut()
-            .for_each(|m| *m = (all_min + all_max) / 2.0);
+    (all_min, all_max)
+}
+
+/// One feature's center and scale: mean and standard deviation (divided by `n`) for
+/// `zscore`, else median and interquartile range. Reorders `column`.
+fn center_and_scale(column: &mut [f64], mode: NormMode) -> (f64, f64) {
+    let n = column.len();
+    match mode {
+        NormMode::Zscore => {
+            let mean = column.iter().sum::<f64>() / n as f64;
+            let var = column.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+            (mean, var.sqrt())
+        }
+        _ => {
+            let median = quantile(column, 0.5);
+            let iqr = quantile(column, 0.75) - quantile(column, 0.25);
+            (median, iqr)
+        }
     }
-    if config.mode != NormMode::Paper {
-        stats.midrange.iter_mut().for_each(|m| *m = 1.0);
-    }
+}
+
+/// Replaces by 1 every scale, and in `paper` mode every mid-range, at most `eps` in magnitude,
+/// counting them.
+fn guard(stats: &mut NormStats, config: &StateNormConfig) {
     for s in &mut stats.scale {
         if s.abs() <= config.eps {
             *s = 1.0;
@@ -270,7 +306,6 @@ pub fn compute_stats_of(
             }
         }
     }
-    Ok(stats)
 }
 
 impl NormStats {

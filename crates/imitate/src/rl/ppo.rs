@@ -9,7 +9,7 @@ use super::recent::RecentEpisodes;
 use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
 use crate::checkpoint::{Checkpoint, Restore};
-use crate::nn::{self, Activation, Adam, AdamConfig, InputTransform};
+use crate::nn::{self, Activation, Adam, AdamConfig, InputTransform, StepStats};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
 use crate::trainer::{Row, Trainer};
@@ -506,114 +506,123 @@ impl Ppo {
 
     /// One PPO update on the last rollout, learning from `rewards` (one per transition).
     pub fn update(&mut self, rewards: &[f32]) -> Result<UpdateStats> {
-        let cfg = self.config.clone();
-        let ro = &self.rollout;
-        if rewards.len() != ro.len() {
+        self.check_rewards(rewards)?;
+        self.anneal_lr();
+        let (n_epochs, minibatch_size) = (self.config.n_epochs, self.config.minibatch_size);
+        let (batch, explained_variance) = self.update_batch(rewards)?;
+        let mut stats = UpdateStats {
+            explained_variance,
+            ..Default::default()
+        };
+        let mut layer_sums: Vec<(String, f64)> = Vec::new();
+        let mut n_mb = 0usize;
+        let mut idx: Vec<u32> = (0..self.rollout.len() as u32).collect();
+        for _epoch in 0..n_epochs {
+            shuffle(&mut idx, &mut self.rng);
+            for chunk in idx.chunks(minibatch_size) {
+                let mb = self.minibatch_step(&batch, chunk)?;
+                stats.add(&mb, &mut layer_sums);
+                n_mb += 1;
+            }
+        }
+        stats.average(layer_sums, n_mb);
+        self.iteration += 1;
+        self.apply_obs_rms()?;
+        Ok(stats)
+    }
+
+    /// Fails unless there is one finite reward per transition of the last rollout.
+    fn check_rewards(&self, rewards: &[f32]) -> Result<()> {
+        if rewards.len() != self.rollout.len() {
             return Err(Error::Config(format!(
                 "{} rewards for {} transitions",
                 rewards.len(),
-                ro.len()
+                self.rollout.len()
             )));
         }
         if let Some(i) = rewards.iter().position(|r| !r.is_finite()) {
             return Err(Error::NonFinite(format!("reward of transition {i}")));
         }
+        Ok(())
+    }
+
+    /// With `anneal_lr`, sets both learning rates to their configured values times the
+    /// fraction of the step budget left before the last rollout.
+    fn anneal_lr(&mut self) {
+        let cfg = &self.config;
         if cfg.anneal_lr && self.total_steps > 0 {
             let frac = (1.0
-                - self.env_steps.saturating_sub(ro.len() as u64) as f64 / self.total_steps as f64)
+                - self.env_steps.saturating_sub(self.rollout.len() as u64) as f64
+                    / self.total_steps as f64)
                 .max(0.0);
             self.actor_opt.config.lr = frac * cfg.actor_lr;
             self.critic_opt.config.lr = frac * cfg.critic_lr;
         }
-        let (adv, ret) = gae(ro, rewards, cfg.gamma, cfg.gae_lambda);
+    }
+
+    /// The last rollout as tensors, with its advantages and returns under `rewards`; and the
+    /// explained variance of those returns by the rollout's values.
+    fn update_batch(&self, rewards: &[f32]) -> Result<(UpdateBatch, f64)> {
+        let ro = &self.rollout;
+        let (adv, ret) = gae(ro, rewards, self.config.gamma, self.config.gae_lambda);
         let len = ro.len();
         let dev = nn::device();
-        let obs = Tensor::from_slice(&ro.obs, (len, ro.obs_dim), &dev)?;
-        let acts = self.actor.action_tensor(&ro.actions)?;
-        let old_logp = Tensor::from_slice(&ro.log_probs, len, &dev)?;
-        let adv_t = Tensor::from_slice(&adv, len, &dev)?;
-        let ret_t = Tensor::from_slice(&ret, len, &dev)?;
-
-        let mut stats = UpdateStats {
-            explained_variance: explained_variance(&ro.values, &ret),
-            ..Default::default()
+        let batch = UpdateBatch {
+            obs: Tensor::from_slice(&ro.obs, (len, ro.obs_dim), &dev)?,
+            acts: self.actor.action_tensor(&ro.actions)?,
+            old_logp: Tensor::from_slice(&ro.log_probs, len, &dev)?,
+            adv: Tensor::from_slice(&adv, len, &dev)?,
+            ret: Tensor::from_slice(&ret, len, &dev)?,
         };
-        let mut layer_sums: Vec<(String, f64)> = Vec::new();
-        let mut n_mb = 0usize;
-        let mut idx: Vec<u32> = (0..len as u32).collect();
-        for _epoch in 0..cfg.n_epochs {
-            shuffle(&mut idx, &mut self.rng);
-            for chunk in idx.chunks(cfg.minibatch_size) {
-                let mb = Tensor::from_slice(chunk, chunk.len(), &dev)?;
-                let (o, a) = (obs.index_select(&mb, 0)?, acts.index_select(&mb, 0)?);
-                let mut mb_adv = adv_t.index_select(&mb, 0)?;
-                if cfg.normalize_advantage && chunk.len() > 1 {
-                    let mean = mb_adv.mean_all()?;
-                    let centred = mb_adv.broadcast_sub(&mean)?;
-                    let std = (centred.sqr()?.sum_all()? / (chunk.len() - 1) as f64)?.sqrt()?;
-                    mb_adv = centred.broadcast_div(&(std + 1e-8)?)?;
-                }
-                let ev = self.actor.evaluate(&o, &a)?;
-                let log_ratio = (&ev.log_prob - old_logp.index_select(&mb, 0)?)?;
-                let ratio = log_ratio.exp()?;
-                let clipped = ratio.clamp(1.0 - cfg.clip_range, 1.0 + cfg.clip_range)?;
-                let surr1 = (&mb_adv * &ratio)?;
-                let surr2 = (&mb_adv * &clipped)?;
-                let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
-                let entropy = ev.entropy.mean_all()?;
-                let actor_loss = (&policy_loss - (&entropy * cfg.ent_coef)?)?;
-                let v = self.critic.forward(&o)?;
-                let value_loss = (v - ret_t.index_select(&mb, 0)?)?.sqr()?.mean_all()?;
-                let total = (&actor_loss + &value_loss)?;
-                let pl = policy_loss.to_scalar::<f32>()? as f64;
-                let vl = value_loss.to_scalar::<f32>()? as f64;
-                if !pl.is_finite() || !vl.is_finite() {
-                    return Err(Error::NonFinite(format!(
-                        "PPO loss at update {} (policy {pl}, value {vl})",
-                        self.iteration
-                    )));
-                }
-                let grads = total.backward()?;
-                let sa = self.actor_opt.step(&grads)?;
-                let sc = self.critic_opt.step(&grads)?;
-                // Diagnostics, without gradients.
-                let r = ratio.detach();
-                let kl = ((&r - 1.0)? - log_ratio.detach())?.mean_all()?;
-                let clip_frac = (&r - 1.0)?
-                    .abs()?
-                    .gt(cfg.clip_range)?
-                    .to_dtype(candle_core::DType::F32)?
-                    .mean_all()?;
-                stats.policy_loss += pl;
-                stats.value_loss += vl;
-                stats.entropy += entropy.to_scalar::<f32>()? as f64;
-                stats.approx_kl += kl.to_scalar::<f32>()? as f64;
-                stats.clip_fraction += clip_frac.to_scalar::<f32>()? as f64;
-                stats.actor_grad_norm += sa.grad_norm;
-                stats.critic_grad_norm += sc.grad_norm;
-                accumulate(
-                    &mut layer_sums,
-                    sa.layer_norms.iter().chain(&sc.layer_norms),
-                );
-                n_mb += 1;
-            }
+        Ok((batch, explained_variance(&ro.values, &ret)))
+    }
+
+    /// One gradient step of both networks on the rows `chunk` of `batch`: the clipped
+    /// surrogate with the entropy bonus, plus the value MSE. Fails on a non-finite loss.
+    fn minibatch_step(&mut self, batch: &UpdateBatch, chunk: &[u32]) -> Result<MinibatchStats> {
+        let cfg = &self.config;
+        let mb = Tensor::from_slice(chunk, chunk.len(), &nn::device())?;
+        let (o, a) = (
+            batch.obs.index_select(&mb, 0)?,
+            batch.acts.index_select(&mb, 0)?,
+        );
+        let mut mb_adv = batch.adv.index_select(&mb, 0)?;
+        if cfg.normalize_advantage && chunk.len() > 1 {
+            mb_adv = normalize_advantages(&mb_adv, chunk.len())?;
         }
-        let k = n_mb.max(1) as f64;
-        for v in [
-            &mut stats.policy_loss,
-            &mut stats.value_loss,
-            &mut stats.entropy,
-            &mut stats.approx_kl,
-            &mut stats.clip_fraction,
-            &mut stats.actor_grad_norm,
-            &mut stats.critic_grad_norm,
-        ] {
-            *v /= k;
+        let ev = self.actor.evaluate(&o, &a)?;
+        let log_ratio = (&ev.log_prob - batch.old_logp.index_select(&mb, 0)?)?;
+        let ratio = log_ratio.exp()?;
+        let clipped = ratio.clamp(1.0 - cfg.clip_range, 1.0 + cfg.clip_range)?;
+        let surr1 = (&mb_adv * &ratio)?;
+        let surr2 = (&mb_adv * &clipped)?;
+        let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
+        let entropy = ev.entropy.mean_all()?;
+        let actor_loss = (&policy_loss - (&entropy * cfg.ent_coef)?)?;
+        let v = self.critic.forward(&o)?;
+        let value_loss = (v - batch.ret.index_select(&mb, 0)?)?.sqr()?.mean_all()?;
+        let total = (&actor_loss + &value_loss)?;
+        let pl = policy_loss.to_scalar::<f32>()? as f64;
+        let vl = value_loss.to_scalar::<f32>()? as f64;
+        if !pl.is_finite() || !vl.is_finite() {
+            return Err(Error::NonFinite(format!(
+                "PPO loss at update {} (policy {pl}, value {vl})",
+                self.iteration
+            )));
         }
-        stats.layer_grad_norms = layer_sums.into_iter().map(|(n, s)| (n, s / k)).collect();
-        self.iteration += 1;
-        self.apply_obs_rms()?;
-        Ok(stats)
+        let grads = total.backward()?;
+        let actor_step = self.actor_opt.step(&grads)?;
+        let critic_step = self.critic_opt.step(&grads)?;
+        let (approx_kl, clip_fraction) = ratio_diagnostics(&ratio, &log_ratio, cfg.clip_range)?;
+        Ok(MinibatchStats {
+            policy_loss: pl,
+            value_loss: vl,
+            entropy: entropy.to_scalar::<f32>()? as f64,
+            approx_kl,
+            clip_fraction,
+            actor_step,
+            critic_step,
+        })
     }
 
     /// Mean return over the most recent finished episodes, if any finished.
@@ -713,6 +722,89 @@ impl Trainer for Ppo {
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
         Ppo::restore(self, ck)
     }
+}
+
+/// The last rollout as the tensors [`Ppo::update`] learns from.
+struct UpdateBatch {
+    obs: Tensor,
+    acts: Tensor,
+    old_logp: Tensor,
+    adv: Tensor,
+    ret: Tensor,
+}
+
+/// What one minibatch step of [`Ppo::update`] measured.
+struct MinibatchStats {
+    policy_loss: f64,
+    value_loss: f64,
+    entropy: f64,
+    approx_kl: f64,
+    clip_fraction: f64,
+    actor_step: StepStats,
+    critic_step: StepStats,
+}
+
+impl UpdateStats {
+    /// Adds one minibatch's measurements to the sums, the per-layer gradient norms to
+    /// `layer_sums`.
+    fn add(&mut self, mb: &MinibatchStats, layer_sums: &mut Vec<(String, f64)>) {
+        self.policy_loss += mb.policy_loss;
+        self.value_loss += mb.value_loss;
+        self.entropy += mb.entropy;
+        self.approx_kl += mb.approx_kl;
+        self.clip_fraction += mb.clip_fraction;
+        self.actor_grad_norm += mb.actor_step.grad_norm;
+        self.critic_grad_norm += mb.critic_step.grad_norm;
+        accumulate(
+            layer_sums,
+            mb.actor_step
+                .layer_norms
+                .iter()
+                .chain(&mb.critic_step.layer_norms),
+        );
+    }
+
+    /// Turns the sums over `n_mb` minibatches into means (all but the explained variance).
+    fn average(&mut self, layer_sums: Vec<(String, f64)>, n_mb: usize) {
+        let k = n_mb.max(1) as f64;
+        for v in [
+            &mut self.policy_loss,
+            &mut self.value_loss,
+            &mut self.entropy,
+            &mut self.approx_kl,
+            &mut self.clip_fraction,
+            &mut self.actor_grad_norm,
+            &mut self.critic_grad_norm,
+        ] {
+            *v /= k;
+        }
+        self.layer_grad_norms = layer_sums.into_iter().map(|(n, s)| (n, s / k)).collect();
+    }
+}
+
+/// A minibatch's advantages centred and divided by their sample standard deviation (`n - 1`
+/// in the denominator) plus 1e-8; `n > 1` rows.
+fn normalize_advantages(adv: &Tensor, n: usize) -> Result<Tensor> {
+    let mean = adv.mean_all()?;
+    let centred = adv.broadcast_sub(&mean)?;
+    let std = (centred.sqr()?.sum_all()? / (n - 1) as f64)?.sqrt()?;
+    Ok(centred.broadcast_div(&(std + 1e-8)?)?)
+}
+
+/// Diagnostics of the probability ratios, without gradients: the approximate KL
+/// `mean((r - 1) - log r)` and the fraction of ratios outside `1 ± clip_range`.
+fn ratio_diagnostics(ratio: &Tensor, log_ratio: &Tensor, clip_range: f64) -> Result<(f64, f64)> {
+    let r = ratio.detach();
+    let kl = ((&r - 1.0)? - log_ratio.detach())?.mean_all()?;
+    let clip_frac = (&r - 1.0)?
+        .abs()?
+        .gt(clip_range)?
+        .to_dtype(candle_core::DType::F32)?
+        .mean_all()?;
+    Ok((
+        kl.to_scalar::<f32>()? as f64,
+        clip_frac.to_scalar::<f32>()? as f64,
+    ))
 }
 
 /// Adds per-layer values into running sums, keeping first-seen order.

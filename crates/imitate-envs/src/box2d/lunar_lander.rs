@@ -316,118 +316,10 @@ impl LunarLander {
         let dispersion = [d0, d1];
         let sim = self.sim.as_mut().expect("checked above");
 
-        let (m_power, s_power) = {
-            let mut lander = sim.world.body_mut(sim.lander);
-            let angle = f64::from(lander.angle());
-            let tip = (angle.sin(), angle.cos());
-            let side = (-tip.1, tip.0);
-
-            let main = match action {
-                Control::Continuous(a0, _) if a0 > 0.0 => Some((a0.clamp(0.0, 1.0) + 1.0) * 0.5),
-                Control::Discrete(2) => Some(1.0),
-                _ => None,
-            };
-            let mut m_power = 0.0;
-            if let Some(p) = main {
-                m_power = p;
-                let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0])
-                    + side.0 * dispersion[1];
-                let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0])
-                    - side.1 * dispersion[1];
-                let pos = *lander.position();
-                let impulse_pos = (f64::from(pos.x) + ox, f64::from(pos.y) + oy);
-                lander.apply_linear_impulse(
-                    &v2(
-                        -ox * MAIN_ENGINE_POWER * m_power,
-                        -oy * MAIN_ENGINE_POWER * m_power,
-                    ),
-                    &v2(impulse_pos.0, impulse_pos.1),
-                    true,
-                );
-            }
-
-            let lateral = match action {
-                Control::Continuous(_, a1) if a1.abs() > 0.5 => {
-                    Some((a1.signum(), a1.abs().clamp(0.5, 1.0)))
-                }
-                Control::Discrete(a @ (1 | 3)) => Some((a as f64 - 2.0, 1.0)),
-                _ => None,
-            };
-            let mut s_power = 0.0;
-            if let Some((direction, p)) = lateral {
-                s_power = p;
-                let ox = tip.0 * dispersion[0]
-                    + side.0 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
-                let oy = -tip.1 * dispersion[0]
-                    - side.1 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
-                // Gymnasium uses 17 here where SIDE_ENGINE_HEIGHT (14) seems meant; kept.
-                let pos = *lander.position();
-                let impulse_pos = (
-                    f64::from(pos.x) + ox - tip.0 * 17.0 / SCALE,
-                    f64::from(pos.y) + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
-                );
-                lander.apply_linear_impulse(
-                    &v2(
-                        -ox * SIDE_ENGINE_POWER * s_power,
-                        -oy * SIDE_ENGINE_POWER * s_power,
-                    ),
-                    &v2(impulse_pos.0, impulse_pos.1),
-                    true,
-                );
-            }
-            (m_power, s_power)
-        };
-
+        let powers = fire_engines(sim, action, dispersion);
         sim.world.step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
-
-        let lander = sim.world.body(sim.lander);
-        let pos = *lander.position();
-        let vel = *lander.linear_velocity();
-        let (px, py) = (f64::from(pos.x), f64::from(pos.y));
-        let (vx, vy) = (f64::from(vel.x), f64::from(vel.y));
-        let contact = |leg: b2::BodyHandle| {
-            if sim.world.body(leg).user_data().contact {
-                1.0
-            } else {
-                0.0
-            }
-        };
-        let state = [
-            (px - VIEWPORT_W / SCALE / 2.0) / (VIEWPORT_W / SCALE / 2.0),
-            (py - (sim.helipad_y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2.0),
-            vx * (VIEWPORT_W / SCALE / 2.0) / FPS,
-            vy * (VIEWPORT_H / SCALE / 2.0) / FPS,
-            f64::from(lander.angle()),
-            20.0 * f64::from(lander.angular_velocity()) / FPS,
-            contact(sim.legs[0]),
-            contact(sim.legs[1]),
-        ];
-        let game_over = lander.user_data().contact;
-        let awake = lander.is_awake();
-        drop(lander);
-
-        let shaping = -100.0 * (state[0] * state[0] + state[1] * state[1]).sqrt()
-            - 100.0 * (state[2] * state[2] + state[3] * state[3]).sqrt()
-            - 100.0 * state[4].abs()
-            + 10.0 * state[6]
-            + 10.0 * state[7];
-        let mut reward = match sim.prev_shaping {
-            Some(prev) => shaping - prev,
-            None => 0.0,
-        };
-        sim.prev_shaping = Some(shaping);
-        reward -= m_power * 0.30;
-        reward -= s_power * 0.03;
-
-        let mut terminated = false;
-        if game_over || state[0].abs() >= 1.0 {
-            terminated = true;
-            reward = -100.0;
-        }
-        if !awake {
-            terminated = true;
-            reward = 100.0;
-        }
+        let (state, game_over, awake) = observe(sim);
+        let (reward, terminated) = step_reward(sim, &state, powers, game_over, awake);
         Ok(Step {
             obs: state.iter().map(|&v| v as f32).collect(),
             reward,
@@ -625,4 +517,133 @@ fn create_leg(
     rjd.upper_angle = upper as f32;
     world.create_joint(&rjd);
     leg
+}
+
+/// Fires the engines `action` asks for on the lander (impulses at the engines' positions, moved
+/// by `dispersion`); returns the main and the side engine's power.
+fn fire_engines(sim: &mut Sim, action: Control, dispersion: [f64; 2]) -> (f64, f64) {
+    let mut lander = sim.world.body_mut(sim.lander);
+    let angle = f64::from(lander.angle());
+    let tip = (angle.sin(), angle.cos());
+    let side = (-tip.1, tip.0);
+
+    let main = match action {
+        Control::Continuous(a0, _) if a0 > 0.0 => Some((a0.clamp(0.0, 1.0) + 1.0) * 0.5),
+        Control::Discrete(2) => Some(1.0),
+        _ => None,
+    };
+    let mut m_power = 0.0;
+    if let Some(p) = main {
+        m_power = p;
+        let ox =
+            tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0]) + side.0 * dispersion[1];
+        let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0])
+            - side.1 * dispersion[1];
+        let pos = *lander.position();
+        let impulse_pos = (f64::from(pos.x) + ox, f64::from(pos.y) + oy);
+        lander.apply_linear_impulse(
+            &v2(
+                -ox * MAIN_ENGINE_POWER * m_power,
+                -oy * MAIN_ENGINE_POWER * m_power,
+            ),
+            &v2(impulse_pos.0, impulse_pos.1),
+            true,
+        );
+    }
+
+    let lateral = match action {
+        Control::Continuous(_, a1) if a1.abs() > 0.5 => {
+            Some((a1.signum(), a1.abs().clamp(0.5, 1.0)))
+        }
+        Control::Discrete(a @ (1 | 3)) => Some((a as f64 - 2.0, 1.0)),
+        _ => None,
+    };
+    let mut s_power = 0.0;
+    if let Some((direction, p)) = lateral {
+        s_power = p;
+        let ox = tip.0 * dispersion[0]
+            + side.0 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+        let oy = -tip.1 * dispersion[0]
+            - side.1 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+        // Gymnasium uses 17 here where SIDE_ENGINE_HEIGHT (14) seems meant; kept.
+        let pos = *lander.position();
+        let impulse_pos = (
+            f64::from(pos.x) + ox - tip.0 * 17.0 / SCALE,
+            f64::from(pos.y) + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
+        );
+        lander.apply_linear_impulse(
+            &v2(
+                -ox * SIDE_ENGINE_POWER * s_power,
+                -oy * SIDE_ENGINE_POWER * s_power,
+            ),
+            &v2(impulse_pos.0, impulse_pos.1),
+            true,
+        );
+    }
+    (m_power, s_power)
+}
+
+/// The observation after a step, whether the lander's body touched the ground (game over), and
+/// whether it is still awake.
+fn observe(sim: &Sim) -> ([f64; 8], bool, bool) {
+    let lander = sim.world.body(sim.lander);
+    let pos = *lander.position();
+    let vel = *lander.linear_velocity();
+    let (px, py) = (f64::from(pos.x), f64::from(pos.y));
+    let (vx, vy) = (f64::from(vel.x), f64::from(vel.y));
+    let contact = |leg: b2::BodyHandle| {
+        if sim.world.body(leg).user_data().contact {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    let state = [
+        (px - VIEWPORT_W / SCALE / 2.0) / (VIEWPORT_W / SCALE / 2.0),
+        (py - (sim.helipad_y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2.0),
+        vx * (VIEWPORT_W / SCALE / 2.0) / FPS,
+        vy * (VIEWPORT_H / SCALE / 2.0) / FPS,
+        f64::from(lander.angle()),
+        20.0 * f64::from(lander.angular_velocity()) / FPS,
+        contact(sim.legs[0]),
+        contact(sim.legs[1]),
+    ];
+    let game_over = lander.user_data().contact;
+    let awake = lander.is_awake();
+    (state, game_over, awake)
+}
+
+/// Gymnasium's reward: the change in shaping, minus the fuel spent; -100 on a crash or leaving
+/// the screen, +100 once the lander rests (falls asleep). Returns it and `terminated`.
+fn step_reward(
+    sim: &mut Sim,
+    state: &[f64; 8],
+    powers: (f64, f64),
+    game_over: bool,
+    awake: bool,
+) -> (f64, bool) {
+    let (m_power, s_power) = powers;
+    let shaping = -100.0 * (state[0] * state[0] + state[1] * state[1]).sqrt()
+        - 100.0 * (state[2] * state[2] + state[3] * state[3]).sqrt()
+        - 100.0 * state[4].abs()
+        + 10.0 * state[6]
+        + 10.0 * state[7];
+    let mut reward = match sim.prev_shaping {
+        Some(prev) => shaping - prev,
+        None => 0.0,
+    };
+    sim.prev_shaping = Some(shaping);
+    reward -= m_power * 0.30;
+    reward -= s_power * 0.03;
+
+    let mut terminated = false;
+    if game_over || state[0].abs() >= 1.0 {
+        terminated = true;
+        reward = -100.0;
+    }
+    if !awake {
+        terminated = true;
+        reward = 100.0;
+    }
+    (reward, terminated)
 }

@@ -1,6 +1,6 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
-use super::output::{bar, out_dir, output_mode, ticker, OutputArgs};
+use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
 use anyhow::{bail, Context, Result};
 use imitate::rl::{PpoPreset, SacConfig};
 use imitate_experiments::pipeline::{self, ExpertConfig};
@@ -78,14 +78,6 @@ pub fn run(a: Args) -> Result<()> {
     )
     .with_context(|| format!("training an expert in {}", dir.display()))?;
     pb.finish_and_clear();
-    println!(
-        "expert saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
-        out.dir.display(),
-        out.env_steps,
-        out.wall_seconds,
-        out.eval.episodes,
-        out.eval.mean_return,
-        out.eval.std_return
-    );
+    print_outcome("expert", &out);
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! `--checkpoint-every`, the progress bar.
 
 use anyhow::{bail, Result};
-use imitate_experiments::pipeline::{OutputMode, Tick};
+use imitate_experiments::pipeline::{OutputMode, Tick, TrainOutcome};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -66,4 +66,17 @@ pub fn out_dir(out: &Option<PathBuf>, o: &OutputArgs) -> Result<PathBuf> {
         (None, Some(Some(b))) => Ok(b.clone()),
         (None, _) => bail!("--out DIR is required (or --resume DIR to continue a run)"),
     }
+}
+
+/// Prints where a training job saved `what` (`expert`, `policy`) and its evaluation.
+pub fn print_outcome(what: &str, out: &TrainOutcome) {
+    println!(
+        "{what} saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
+        out.dir.display(),
+        out.env_steps,
+        out.wall_seconds,
+        out.eval.episodes,
+        out.eval.mean_return,
+        out.eval.std_return
+    );
 }

@@ -21,11 +21,16 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
     let r = imitate_experiments::report::report(&a.out, &budgets, &command)
         .with_context(|| format!("reporting on {}", a.out.display()))?;
+    print_summary(&r);
+    Ok(())
+}
+
+/// Prints what a report wrote.
+pub fn print_summary(r: &imitate_experiments::report::ReportSummary) {
     println!(
         "{} runs; report: {}; raw numbers: {}",
         r.runs,
         r.report.display(),
         r.csv.display()
     );
-    Ok(())
 }

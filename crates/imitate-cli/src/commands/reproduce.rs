@@ -110,11 +110,6 @@ pub fn run(a: Args) -> Result<()> {
         imitate::io::write_atomic(&a.out.join("COMMAND"), commands.as_bytes())?;
     }
     let r = imitate_experiments::report::report(&a.out, &budgets, &commands)?;
-    println!(
-        "{} runs; report: {}; raw numbers: {}",
-        r.runs,
-        r.report.display(),
-        r.csv.display()
-    );
+    super::report::print_summary(&r);
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
-use super::output::{bar, out_dir, output_mode, ticker, OutputArgs};
+use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
 use anyhow::{bail, Context, Result};
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
@@ -232,14 +232,6 @@ pub fn run(a: Args) -> Result<()> {
         pipeline::train_imitation(config, &dir, output_mode(&a.output), &mut ticker(&pb, what))
             .with_context(|| format!("training in {}", dir.display()))?;
     pb.finish_and_clear();
-    println!(
-        "policy saved in {}: {} env steps in {:.1} s; evaluation over {} episodes: {:.1} +- {:.1}",
-        out.dir.display(),
-        out.env_steps,
-        out.wall_seconds,
-        out.eval.episodes,
-        out.eval.mean_return,
-        out.eval.std_return
-    );
+    print_outcome("policy", &out);
     Ok(())
 }

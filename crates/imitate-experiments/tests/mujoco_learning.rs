@@ -13,7 +13,10 @@
 //! numbers, not SAC's ReLU networks), PPO at 300k 1930, 1264, 1276, 1945. On the reproducible
 //! kernels (the test suite's, `IMITATE_KERNELS=reproducible`): PPO at 300k 1235, 1304, -232,
 //! 1571, so one seed in four fails and the PPO test asks a majority of three seeds; SAC at 30k
-//! 3279, 2028, 2355 (seeds 0-2), so SAC stays at seed 0.
+//! 3279, 2028, 2355 (seeds 0-2), so SAC stays at seed 0. After acting's log-probabilities moved
+//! to the formula training uses (`distributions/`, rounding of about 1e-7), this test's own runs
+//! (reproducible kernels, Intel Xeon, 3 greedy episodes): PPO at 300k 2550, 2101, 1121 (seeds
+//! 0-2); SAC at 30k 3284.
 #![cfg(feature = "mujoco")]
 
 use imitate::rl::{PpoConfig, SacConfig};

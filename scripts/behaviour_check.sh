@@ -16,6 +16,10 @@
 # MuJoCo, HalfCheetah-v5 SAC and GAIL. Both recordings must use the same kernel path
 # (IMITATE_KERNELS, default native) on the same kind of CPU: native kernels sum in a CPU-dependent
 # order (README, "Reproducibility across CPUs").
+#
+# One change moved numbers on purpose: 68ac67b (acting's log-probabilities from the formula
+# training uses, `crates/imitate/src/distributions/`) changes the PPO and GAIL runs by rounding;
+# BC and SAC stay. Compare a refactor against a build at or after it, or before it, not across it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

@@ -25,7 +25,8 @@ impl Row {
     }
 }
 
-/// What [`train`] drives: one algorithm that improves in iterations.
+/// What the experiments layer's training loop (`imitate_experiments::run::train`) drives: one
+/// algorithm that improves in iterations.
 pub trait Trainer {
     /// Runs one iteration (collect, learn) and reports its metrics (without wall time).
     fn iterate(&mut self) -> Result<Row>;

@@ -5,7 +5,7 @@
 //! 1. the generator collects transitions; their `(s, a)` pairs (with windows for the attention
 //!    discriminator, [`super::windows`]) go into the FIFO replay buffer R (lines 4-7);
 //! 2. the discriminator trains on balanced minibatches: policy pairs from R (label 1) and expert
-//!    pairs (label 0), loss Eq. (2) (lines 8-10; [`discriminator_step`]);
+//!    pairs (label 0), loss Eq. (2) (lines 8-10; `discriminator_step.rs`);
 //! 3. the collected pairs are relabelled with the reward form and the generator learns from
 //!    them (line 11);
 //! 4. with residual state normalization, its statistics are refreshed from R (expert states plus

@@ -4,12 +4,11 @@
 //! environment states, episode statistics) implements [`Checkpointed`]: it writes itself under a
 //! name and reads itself back from a [`Restore`], which names the file in every error. A learner's
 //! checkpoint is its parts under their names, plus its counters.
+//!
+//! The implementations live beside their types (`nn/params.rs`, `nn/adam.rs`, `rl/recent.rs`,
+//! `imitation/replay.rs`); this file holds those for foreign types (the generator, the
+//! environments), so it imports nothing of the crate but its errors.
 
-use crate::imitation::discriminator::Batch;
-use crate::imitation::replay::PairReplay;
-use crate::nn::{Adam, ParamStore};
-use crate::rl::RecentEpisodes;
-use crate::trainer::StateReader;
 use crate::{Error, Result};
 use candle_core::Tensor;
 use imitate_envs::VecEnv;
@@ -140,30 +139,6 @@ pub trait Checkpointed {
     fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()>;
 }
 
-/// Parameters: tensors `{name}/{parameter}`.
-impl Checkpointed for ParamStore {
-    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
-        ck.tensors.extend(self.tensors(&format!("{name}/")));
-        Ok(())
-    }
-    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
-        self.load(ck.tensors(), &format!("{name}/"), ck.file())
-    }
-}
-
-/// Adam: moments as tensors `{name}/m.{parameter}` and `{name}/v.{parameter}`, the step count
-/// as field `{name}_t`.
-impl Checkpointed for Adam {
-    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
-        ck.tensors.extend(self.state_tensors(&format!("{name}/"))?);
-        ck.set(&format!("{name}_t"), self.steps())
-    }
-    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
-        let t = ck.u64(&format!("{name}_t"))?;
-        self.load_state(ck.tensors(), &format!("{name}/"), t, ck.file())
-    }
-}
-
 /// A random generator: its whole state (seed, stream, position) as field `name`.
 impl Checkpointed for ChaCha8Rng {
     fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
@@ -171,20 +146,6 @@ impl Checkpointed for ChaCha8Rng {
     }
     fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
         *self = ck.parse(name)?;
-        Ok(())
-    }
-}
-
-/// The recent episodes' window: fields `{name}_returns` and `{name}_lengths`.
-impl Checkpointed for RecentEpisodes {
-    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
-        ck.set(&format!("{name}_returns"), self.returns())?;
-        ck.set(&format!("{name}_lengths"), self.lengths())
-    }
-    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
-        let returns = ck.parse(&format!("{name}_returns"))?;
-        let lengths = ck.parse(&format!("{name}_lengths"))?;
-        self.set(returns, lengths);
         Ok(())
     }
 }
@@ -214,58 +175,38 @@ impl Checkpointed for VecEnv {
     }
 }
 
-/// The replay buffer of policy pairs: tensors `{name}/obs`, `{name}/actions`,
-/// `{name}/hist_obs`, `{name}/hist_actions`, `{name}/hist_len` and field `{name}_head`.
-impl Checkpointed for PairReplay {
-    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
-        let (data, head) = self.raw();
-        let dev = crate::nn::device();
-        let (n, d, k, w) = (data.len(), self.obs_dim(), self.history(), self.act_width());
-        let lens: Vec<u32> = data.hist_len.iter().map(|&l| l as u32).collect();
-        let t = &mut ck.tensors;
-        t.insert(
-            format!("{name}/obs"),
-            Tensor::from_slice(&data.obs, (n, d), &dev)?,
-        );
-        t.insert(
-            format!("{name}/actions"),
-            Tensor::from_slice(&data.actions, n * w, &dev)?,
-        );
-        let hist_obs = Tensor::from_slice(&data.hist_obs, n * k * d, &dev)?;
-        t.insert(format!("{name}/hist_obs"), hist_obs);
-        let hist_actions = Tensor::from_slice(&data.hist_actions, n * k * w, &dev)?;
-        t.insert(format!("{name}/hist_actions"), hist_actions);
-        t.insert(format!("{name}/hist_len"), Tensor::from_vec(lens, n, &dev)?);
-        ck.set(&format!("{name}_head"), head)
+/// Reads the fields of a checkpoint's JSON state, naming the file and field in every error.
+pub struct StateReader<'a> {
+    state: &'a serde_json::Value,
+    file: &'a Path,
+}
+
+impl<'a> StateReader<'a> {
+    /// A reader of `state`, which came from `file`.
+    pub fn new(state: &'a serde_json::Value, file: &'a Path) -> Self {
+        Self { state, file }
     }
-    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
-        let floats = |k: &str| -> Result<Vec<f32>> {
-            Ok(ck
-                .tensor(&format!("{name}/{k}"))?
-                .flatten_all()?
-                .to_vec1::<f32>()?)
-        };
-        let lens = ck.tensor(&format!("{name}/hist_len"))?.flatten_all()?;
-        let data = Batch {
-            obs: floats("obs")?,
-            actions: floats("actions")?,
-            hist_obs: floats("hist_obs")?,
-            hist_actions: floats("hist_actions")?,
-            hist_len: lens
-                .to_vec1::<u32>()?
-                .into_iter()
-                .map(|l| l as usize)
-                .collect(),
-        };
-        let head = ck.u64(&format!("{name}_head"))? as usize;
-        let (c, d, k, w) = (
-            self.capacity(),
-            self.obs_dim(),
-            self.history(),
-            self.act_width(),
-        );
-        *self = PairReplay::from_raw(c, d, k, w, data, head)
-            .ok_or_else(|| ck.bad("the saved replay buffer does not fit this configuration"))?;
-        Ok(())
+
+    /// Field `k`, which must be present.
+    pub fn field(&self, k: &str) -> Result<&'a serde_json::Value> {
+        self.state
+            .get(k)
+            .ok_or_else(|| Error::bad_file(self.file, format!("checkpoint lacks `{k}`")))
+    }
+
+    /// Field `k` as an unsigned integer.
+    pub fn u64(&self, k: &str) -> Result<u64> {
+        self.field(k)?.as_u64().ok_or_else(|| {
+            Error::bad_file(
+                self.file,
+                format!("checkpoint field `{k}` is not an integer"),
+            )
+        })
+    }
+
+    /// Field `k` deserialised.
+    pub fn parse<T: serde::de::DeserializeOwned>(&self, k: &str) -> Result<T> {
+        T::deserialize(self.field(k)?)
+            .map_err(|e| Error::bad_file(self.file, format!("checkpoint field `{k}`: {e}")))
     }
 }

@@ -1,10 +1,9 @@
 //! What every iterative algorithm implements so that one loop can drive, checkpoint and resume
-//! it: [`Trainer`], its metrics [`Row`], and [`StateReader`] for its checkpoint state. The loop
+//! it: [`Trainer`] and its metrics [`Row`] (its checkpoint goes through [`crate::checkpoint`]). The loop
 //! itself and the run directory it writes live in the experiments layer (`imitate-experiments`).
 
 use crate::checkpoint::{Checkpoint, Restore};
-use crate::{Error, Result};
-use std::path::Path;
+use crate::Result;
 
 /// A metrics row: named numbers in column order (NaN is written as an empty cell).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -36,40 +35,4 @@ pub trait Trainer {
     fn checkpoint(&self) -> Result<Checkpoint>;
     /// Restores a checkpoint.
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()>;
-}
-
-/// Reads the fields of a checkpoint's JSON state, naming the file and field in every error.
-pub struct StateReader<'a> {
-    state: &'a serde_json::Value,
-    file: &'a Path,
-}
-
-impl<'a> StateReader<'a> {
-    /// A reader of `state`, which came from `file`.
-    pub fn new(state: &'a serde_json::Value, file: &'a Path) -> Self {
-        Self { state, file }
-    }
-
-    /// Field `k`, which must be present.
-    pub fn field(&self, k: &str) -> Result<&'a serde_json::Value> {
-        self.state
-            .get(k)
-            .ok_or_else(|| Error::bad_file(self.file, format!("checkpoint lacks `{k}`")))
-    }
-
-    /// Field `k` as an unsigned integer.
-    pub fn u64(&self, k: &str) -> Result<u64> {
-        self.field(k)?.as_u64().ok_or_else(|| {
-            Error::bad_file(
-                self.file,
-                format!("checkpoint field `{k}` is not an integer"),
-            )
-        })
-    }
-
-    /// Field `k` deserialised.
-    pub fn parse<T: serde::de::DeserializeOwned>(&self, k: &str) -> Result<T> {
-        T::deserialize(self.field(k)?)
-            .map_err(|e| Error::bad_file(self.file, format!("checkpoint field `{k}`: {e}")))
-    }
 }

@@ -2,6 +2,9 @@
 //! what the discriminator trains on (SAC's buffer of transitions is [`crate::rl::ReplayBuffer`]).
 
 use super::discriminator::Batch;
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
+use crate::Result;
+use candle_core::Tensor;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -149,5 +152,61 @@ impl PairReplay {
             data,
             head,
         })
+    }
+}
+
+/// The replay buffer of policy pairs: tensors `{name}/obs`, `{name}/actions`,
+/// `{name}/hist_obs`, `{name}/hist_actions`, `{name}/hist_len` and field `{name}_head`.
+impl Checkpointed for PairReplay {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        let (data, head) = self.raw();
+        let dev = crate::nn::device();
+        let (n, d, k, w) = (data.len(), self.obs_dim(), self.history(), self.act_width());
+        let lens: Vec<u32> = data.hist_len.iter().map(|&l| l as u32).collect();
+        let t = &mut ck.tensors;
+        t.insert(
+            format!("{name}/obs"),
+            Tensor::from_slice(&data.obs, (n, d), &dev)?,
+        );
+        t.insert(
+            format!("{name}/actions"),
+            Tensor::from_slice(&data.actions, n * w, &dev)?,
+        );
+        let hist_obs = Tensor::from_slice(&data.hist_obs, n * k * d, &dev)?;
+        t.insert(format!("{name}/hist_obs"), hist_obs);
+        let hist_actions = Tensor::from_slice(&data.hist_actions, n * k * w, &dev)?;
+        t.insert(format!("{name}/hist_actions"), hist_actions);
+        t.insert(format!("{name}/hist_len"), Tensor::from_vec(lens, n, &dev)?);
+        ck.set(&format!("{name}_head"), head)
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        let floats = |k: &str| -> Result<Vec<f32>> {
+            Ok(ck
+                .tensor(&format!("{name}/{k}"))?
+                .flatten_all()?
+                .to_vec1::<f32>()?)
+        };
+        let lens = ck.tensor(&format!("{name}/hist_len"))?.flatten_all()?;
+        let data = Batch {
+            obs: floats("obs")?,
+            actions: floats("actions")?,
+            hist_obs: floats("hist_obs")?,
+            hist_actions: floats("hist_actions")?,
+            hist_len: lens
+                .to_vec1::<u32>()?
+                .into_iter()
+                .map(|l| l as usize)
+                .collect(),
+        };
+        let head = ck.u64(&format!("{name}_head"))? as usize;
+        let (c, d, k, w) = (
+            self.capacity(),
+            self.obs_dim(),
+            self.history(),
+            self.act_width(),
+        );
+        *self = PairReplay::from_raw(c, d, k, w, data, head)
+            .ok_or_else(|| ck.bad("the saved replay buffer does not fit this configuration"))?;
+        Ok(())
     }
 }

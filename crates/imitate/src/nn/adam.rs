@@ -4,6 +4,7 @@
 //! and defaults to weight decay 0.01; this is plain Adam, as `torch.optim.Adam`.
 
 use super::ParamStore;
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
 use crate::{Error, Result};
 use candle_core::backprop::GradStore;
 use candle_core::{Tensor, Var};
@@ -205,5 +206,18 @@ impl Adam {
         }
         self.t = t;
         Ok(())
+    }
+}
+
+/// Adam: moments as tensors `{name}/m.{parameter}` and `{name}/v.{parameter}`, the step count
+/// as field `{name}_t`.
+impl Checkpointed for Adam {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        ck.tensors.extend(self.state_tensors(&format!("{name}/"))?);
+        ck.set(&format!("{name}_t"), self.steps())
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        let t = ck.u64(&format!("{name}_t"))?;
+        self.load_state(ck.tensors(), &format!("{name}/"), t, ck.file())
     }
 }

@@ -3,6 +3,7 @@
 //! candle-nn's `VarMap` draws initial weights from candle's unseedable CPU generator; runs here
 //! must be reproducible from one seed, so parameters are drawn from the caller's generator.
 
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
 use crate::{Error, Result};
 use candle_core::{DType, Tensor, Var};
 use rand::Rng;
@@ -127,5 +128,16 @@ impl ParamStore {
             out.insert(k, v.as_tensor().copy()?)?;
         }
         Ok(out)
+    }
+}
+
+/// Parameters: tensors `{name}/{parameter}`.
+impl Checkpointed for ParamStore {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        ck.tensors.extend(self.tensors(&format!("{name}/")));
+        Ok(())
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        self.load(ck.tensors(), &format!("{name}/"), ck.file())
     }
 }

@@ -1,6 +1,8 @@
 //! The window of most recently finished episodes behind the `ep_return_mean` and
 //! `ep_length_mean` metrics of PPO and SAC (as SB3's `ep_info_buffer`).
 
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
+use crate::Result;
 use imitate_envs::EpisodeStats;
 use std::collections::VecDeque;
 
@@ -60,5 +62,19 @@ impl RecentEpisodes {
     pub fn set(&mut self, returns: VecDeque<f64>, lengths: VecDeque<usize>) {
         self.returns = returns;
         self.lengths = lengths;
+    }
+}
+
+/// The recent episodes' window: fields `{name}_returns` and `{name}_lengths`.
+impl Checkpointed for RecentEpisodes {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        ck.set(&format!("{name}_returns"), self.returns())?;
+        ck.set(&format!("{name}_lengths"), self.lengths())
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        let returns = ck.parse(&format!("{name}_returns"))?;
+        let lengths = ck.parse(&format!("{name}_lengths"))?;
+        self.set(returns, lengths);
+        Ok(())
     }
 }

@@ -7,6 +7,7 @@ pub mod bc;
 pub mod demos;
 pub mod discriminator;
 pub mod gail;
+pub mod gail_config;
 pub mod method;
 pub mod replay;
 pub mod residual_state_norm;

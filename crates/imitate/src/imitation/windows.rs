@@ -5,7 +5,6 @@
 //! transitions arrive ([`policy_pairs`]); the replay buffer stores pairs with their windows.
 //! With `K = 0` (the MLP discriminator) the windows are empty.
 
-use super::adversarial::Transitions;
 use super::discriminator::Batch;
 use super::Demonstrations;
 use std::collections::VecDeque;
@@ -143,6 +142,36 @@ impl ExpertPairs {
             self.push(i, &mut b);
         }
         b
+    }
+}
+
+/// The transitions a generator collected last, time-major (row `t * n_envs + env`).
+pub struct Transitions<'a> {
+    /// Environments collected from.
+    pub n_envs: usize,
+    /// Observation width.
+    pub obs_dim: usize,
+    /// Floats per action row (1 for a discrete index).
+    pub act_width: usize,
+    /// Observations, `len * obs_dim`.
+    pub obs: &'a [f32],
+    /// Flat action rows, `len * act_width`.
+    pub actions: &'a [f32],
+    /// The episode ended in a terminal state after this step.
+    pub terminated: &'a [bool],
+    /// The episode was truncated after this step.
+    pub truncated: &'a [bool],
+}
+
+impl Transitions<'_> {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.terminated.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.terminated.is_empty()
     }
 }
 

@@ -2,6 +2,8 @@
 //! discriminator tells from the expert, and which learns from the discriminator's rewards.
 //! PPO is one ([`Ppo`]); an off-policy learner implements the same trait.
 
+pub use crate::imitation::windows::Transitions;
+
 use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::InputTransform;
 use crate::policy::Actor;
@@ -10,36 +12,6 @@ use crate::trainer::Row;
 use crate::Result;
 use imitate_envs::Space;
 use rand_chacha::ChaCha8Rng;
-
-/// The transitions a generator collected last, time-major (row `t * n_envs + env`).
-pub struct Transitions<'a> {
-    /// Environments collected from.
-    pub n_envs: usize,
-    /// Observation width.
-    pub obs_dim: usize,
-    /// Floats per action row (1 for a discrete index).
-    pub act_width: usize,
-    /// Observations, `len * obs_dim`.
-    pub obs: &'a [f32],
-    /// Flat action rows, `len * act_width`.
-    pub actions: &'a [f32],
-    /// The episode ended in a terminal state after this step.
-    pub terminated: &'a [bool],
-    /// The episode was truncated after this step.
-    pub truncated: &'a [bool],
-}
-
-impl Transitions<'_> {
-    /// Number of transitions.
-    pub fn len(&self) -> usize {
-        self.terminated.len()
-    }
-
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.terminated.is_empty()
-    }
-}
 
 /// A reinforcement learner driven by adversarial imitation.
 pub trait Generator {

@@ -21,7 +21,7 @@ pub use generator::{Generator, Transitions};
 pub use reward::RewardForm;
 
 use super::discriminator::{Batch, Discriminator, DiscriminatorSpec};
-use super::gail::GailConfig;
+use super::gail_config::GailConfig;
 use super::replay::PairReplay;
 use super::residual_state_norm::{compute_stats_of, NormStats};
 use super::windows::{policy_pairs, ExpertPairs, History};

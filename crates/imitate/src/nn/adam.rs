@@ -66,6 +66,59 @@ fn flush_subnormal(x: f32) -> f32 {
     }
 }
 
+/// The factor a gradient of global norm `grad_norm` is scaled by: `max / (norm + 1e-6)` above
+/// `max_grad_norm` (as `torch.nn.utils.clip_grad_norm_`), else 1.
+pub(crate) fn clip_scale(config: &AdamConfig, grad_norm: f64) -> f32 {
+    match config.max_grad_norm {
+        Some(max) if grad_norm > max => (max / (grad_norm + 1e-6)) as f32,
+        _ => 1.0,
+    }
+}
+
+/// What Adam's update of step `t` multiplies by, in `f32`.
+pub(crate) struct StepConsts {
+    step_size: f32,
+    bc2_sqrt: f32,
+    b1: f32,
+    b2: f32,
+    eps: f32,
+}
+
+impl StepConsts {
+    /// The constants of step `t` (counted from 1) under `c`.
+    pub(crate) fn new(c: &AdamConfig, t: u64) -> Self {
+        let bc1 = 1.0 - c.beta1.powi(t as i32);
+        let bc2 = 1.0 - c.beta2.powi(t as i32);
+        Self {
+            step_size: (c.lr / bc1) as f32,
+            bc2_sqrt: bc2.sqrt() as f32,
+            b1: c.beta1 as f32,
+            b2: c.beta2 as f32,
+            eps: c.eps as f32,
+        }
+    }
+}
+
+/// One Adam update of parameters `p` from gradients `g` scaled by `scale`, with moments `m`
+/// and `v`: `p -= lr/bc1 * m / (sqrt(v)/sqrt(bc2) + eps)`, as `torch.optim.Adam`.
+pub(crate) fn update(
+    k: &StepConsts,
+    scale: f32,
+    p: &mut [f32],
+    g: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+) {
+    // Zipped iterators (no bounds checks) let this loop vectorize; the arithmetic per element is
+    // the same as an indexed loop's.
+    for (((pj, &gj), mj), vj) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let gj = gj * scale;
+        *mj = flush_subnormal(k.b1 * *mj + (1.0 - k.b1) * gj);
+        *vj = flush_subnormal(k.b2 * *vj + (1.0 - k.b2) * gj * gj);
+        *pj -= k.step_size * *mj / (vj.sqrt() / k.bc2_sqrt + k.eps);
+    }
+}
+
 /// Adam over the variables of one [`ParamStore`].
 pub struct Adam {
     /// Hyperparameters; `lr` may be changed between steps (annealing).
@@ -125,31 +178,14 @@ impl Adam {
             gs.push(Some(g));
         }
         let grad_norm = sq.sqrt();
-        let scale = match self.config.max_grad_norm {
-            Some(max) if grad_norm > max => (max / (grad_norm + 1e-6)) as f32,
-            _ => 1.0,
-        };
+        let scale = clip_scale(&self.config, grad_norm);
         self.t += 1;
-        let c = &self.config;
-        let bc1 = 1.0 - c.beta1.powi(self.t as i32);
-        let bc2 = 1.0 - c.beta2.powi(self.t as i32);
-        let step_size = (c.lr / bc1) as f32;
-        let bc2_sqrt = bc2.sqrt() as f32;
-        let (b1, b2, eps) = (c.beta1 as f32, c.beta2 as f32, c.eps as f32);
+        let consts = StepConsts::new(&self.config, self.t);
         for (i, g) in gs.into_iter().enumerate() {
             let Some(g) = g else { continue };
             let var = &self.params[i].1;
             let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            let (m, v) = (&mut self.m[i], &mut self.v[i]);
-            // Zipped iterators (no bounds checks) let this loop vectorize; the arithmetic per
-            // element is the same as an indexed loop's.
-            for (((pj, &gj), mj), vj) in p.iter_mut().zip(&g).zip(m.iter_mut()).zip(v.iter_mut()) {
-                let gj = gj * scale;
-                *mj = flush_subnormal(b1 * *mj + (1.0 - b1) * gj);
-                *vj = flush_subnormal(b2 * *vj + (1.0 - b2) * gj * gj);
-                // torch.optim.Adam: p -= lr/bc1 * m / (sqrt(v)/sqrt(bc2) + eps)
-                *pj -= step_size * *mj / (vj.sqrt() / bc2_sqrt + eps);
-            }
+            update(&consts, scale, &mut p, &g, &mut self.m[i], &mut self.v[i]);
             var.set(&Tensor::from_vec(p, var.dims(), var.device())?)?;
         }
         Ok(StepStats {

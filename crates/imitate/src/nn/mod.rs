@@ -1,7 +1,8 @@
 //! Small neural-network building blocks on candle: seeded parameters, linear layers and MLPs on
 //! a chosen kernel path, Adam.
 
-mod adam;
+pub(crate) mod adam;
+pub mod engine;
 mod input;
 pub mod kernels;
 mod linear;

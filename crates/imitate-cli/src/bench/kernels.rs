@@ -158,3 +158,52 @@ fn matmul_line(
     }
     Ok(line)
 }
+
+/// The matrix-product peak of this machine on `threads` threads, in GFLOP/s: `gemm` on
+/// 1024 x 1024 x 1024 `f32` products (large enough that packing and edges cost nothing),
+/// the best of 5 timings of 2 products each.
+pub(super) fn peak_gflops(threads: usize) -> Result<f64> {
+    let n = 1024usize;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let a: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let b: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut c = vec![0f32; n * n];
+    let parallelism = if threads > 1 {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    };
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        for _ in 0..2 {
+            // SAFETY: three distinct n x n row-major buffers of n * n elements.
+            unsafe {
+                gemm::gemm(
+                    n,
+                    n,
+                    n,
+                    c.as_mut_ptr(),
+                    1,
+                    n as isize,
+                    false,
+                    a.as_ptr(),
+                    1,
+                    n as isize,
+                    b.as_ptr(),
+                    1,
+                    n as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    parallelism,
+                );
+            }
+        }
+        best = best.min(t.elapsed().as_secs_f64() / 2.0);
+    }
+    std::hint::black_box(&c);
+    Ok(2.0 * (n * n * n) as f64 / best / 1e9)
+}

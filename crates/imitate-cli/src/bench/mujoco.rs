@@ -98,21 +98,31 @@ fn gail(
     Ok(())
 }
 
-/// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks.
+/// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks, with its
+/// arithmetic rate against the matrix-product peak measured just before, on one thread and on
+/// the engine's threads ([`imitate::nn::engine::threads`]).
 fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
     let cfg = SacConfig {
         learning_starts: 1_000,
         steps_per_iteration: 1_000,
         ..SacConfig::default()
     };
+    let threads = imitate::nn::engine::threads();
+    let peak = super::kernels::peak_gflops(threads)?;
     let mut sac = Sac::new(id, cfg, seed)?;
     sac.iterate()?;
     let (n, secs) = time_until(&mut sac, steps)?;
+    let gflop = 2.0 * sac.fmas_per_gradient_step() as f64 / 1e9;
+    let rate = gflop * n as f64 / secs;
     report(
         &format!("SAC {id} (default)"),
         n,
         secs,
-        "one gradient step per env step, batch 256",
+        &format!(
+            "one gradient step per env step, batch 256; {gflop:.3} GFLOP per step, {rate:.1} \
+             GFLOP/s = {:.0}% of the {peak:.1} GFLOP/s product peak; {threads} engine thread(s)",
+            100.0 * rate / peak
+        ),
     );
     Ok(())
 }

@@ -105,14 +105,14 @@ impl Learner {
     }
 
     /// The policy and the environment steps taken.
-    fn into_actor(self) -> (Actor, u64) {
-        match self {
+    fn into_actor(self) -> Result<(Actor, u64)> {
+        Ok(match self {
             Learner::Ppo(p) => {
                 let steps = p.env_steps();
                 (p.into_actor(), steps)
             }
-            Learner::Sac(s) => (s.actor, s.env_steps),
-        }
+            Learner::Sac(s) => (s.actor()?, s.env_steps),
+        })
     }
 
     /// `ppo` or `sac`, and the preset its hyperparameters started from.
@@ -170,7 +170,7 @@ pub fn train_expert(
         &mut env_steps_tick(on_tick),
     )?;
     let (algo, preset) = learner.names();
-    let (actor, env_steps) = learner.into_actor();
+    let (actor, env_steps) = learner.into_actor()?;
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
         spec: actor.spec.clone(),

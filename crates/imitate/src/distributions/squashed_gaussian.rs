@@ -76,6 +76,29 @@ impl Squash {
         self.log_scale_sum
     }
 
+    /// One action per row of a squashed policy's network output `out` (`(batch, 2 dim)`
+    /// row-major: means, then raw log-stds): `a_i = scale_i tanh(mu_i + sigma_i z_i) + bias_i`
+    /// in `f64` with `z_i ~ N(0, 1)` drawn in order of row and then dimension
+    /// (`rng.sample(StandardNormal)`), or `z = 0` without `rng` (the squashed mean), and
+    /// `log sigma_i` recomputed in `f64` from the raw output; flat `f32` rows in the box.
+    pub fn draw(&self, out: &[f32], mut rng: Option<&mut ChaCha8Rng>) -> Vec<f32> {
+        let d = self.dim;
+        let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
+        let mut actions = Vec::with_capacity(out.len() / 2);
+        for row in out.chunks_exact(2 * d) {
+            for i in 0..d {
+                let log_std = LOG_STD_MIN + half * ((row[d + i] as f64).tanh() + 1.0);
+                let z: f64 = match rng.as_deref_mut() {
+                    None => 0.0,
+                    Some(r) => r.sample(rand_distr::StandardNormal),
+                };
+                let u = row[i] as f64 + log_std.exp() * z;
+                actions.push((self.scale[i] as f64 * u.tanh() + self.bias[i] as f64) as f32);
+            }
+        }
+        actions
+    }
+
     /// `a = scale * tanh(u) + bias` of pre-squash values `u` `(batch, dim)`, differentiable.
     pub fn squash(&self, u: &Tensor) -> Result<Tensor> {
         let (scale, bias) = self.affine(u)?;
@@ -185,22 +208,8 @@ impl<'a> SquashedGaussian<'a> {
     }
 
     /// `scale tanh(mu + sigma z) + bias` with `z` drawn from `rng`, or `z = 0` without one.
-    fn draw(&self, mut rng: Option<&mut ChaCha8Rng>) -> Result<Vec<f32>> {
-        let (d, sq) = (self.squash.dim, self.squash);
-        let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
-        let rows = finite_rows(&self.out)?;
-        let mut out = Vec::with_capacity(rows.len() * d);
-        for row in &rows {
-            for i in 0..d {
-                let log_std = LOG_STD_MIN + half * ((row[d + i] as f64).tanh() + 1.0);
-                let z: f64 = match rng.as_deref_mut() {
-                    None => 0.0,
-                    Some(r) => r.sample(rand_distr::StandardNormal),
-                };
-                let u = row[i] as f64 + log_std.exp() * z;
-                out.push((sq.scale[i] as f64 * u.tanh() + sq.bias[i] as f64) as f32);
-            }
-        }
-        Ok(out)
+    fn draw(&self, rng: Option<&mut ChaCha8Rng>) -> Result<Vec<f32>> {
+        let rows: Vec<f32> = finite_rows(&self.out)?.into_iter().flatten().collect();
+        Ok(self.squash.draw(&rows, rng))
     }
 }

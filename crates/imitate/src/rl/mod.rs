@@ -12,7 +12,7 @@ pub mod sac;
 pub use gae::gae;
 pub use ppo::{Ppo, PpoConfig, PpoPreset, UpdateStats};
 pub use recent::RecentEpisodes;
-pub use replay_buffer::ReplayBuffer;
+pub use replay_buffer::{Batch, ReplayBuffer};
 pub use rollout::Rollout;
 pub use running_norm::RunningMeanStd;
 pub use sac::{Sac, SacConfig};

@@ -41,6 +41,35 @@ pub struct Sample {
     pub dones: Tensor,
 }
 
+/// A sampled minibatch as flat row-major buffers, shaped as [`Sample`]'s tensors.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// Observations, `(b, obs_dim)`.
+    pub obs: Vec<f32>,
+    /// Actions, `(b, act_dim)`.
+    pub actions: Vec<f32>,
+    /// Rewards, `(b,)`.
+    pub rewards: Vec<f32>,
+    /// Next observations, `(b, obs_dim)`.
+    pub next_obs: Vec<f32>,
+    /// 1 where the episode terminated, `(b,)`.
+    pub dones: Vec<f32>,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        for v in [
+            &mut self.obs,
+            &mut self.actions,
+            &mut self.rewards,
+            &mut self.next_obs,
+            &mut self.dones,
+        ] {
+            v.clear();
+        }
+    }
+}
+
 impl ReplayBuffer {
     /// An empty buffer of `capacity` transitions.
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Result<Self> {
@@ -92,33 +121,40 @@ impl ReplayBuffer {
         }
     }
 
-    /// `batch` transitions drawn uniformly with replacement.
+    /// `batch` transitions drawn uniformly with replacement, as tensors (the draws of
+    /// [`ReplayBuffer::sample_into`]).
     pub fn sample(&self, batch: usize, rng: &mut ChaCha8Rng) -> Result<Sample> {
+        let mut b = Batch::default();
+        self.sample_into(batch, rng, &mut b)?;
+        let (od, ad, dev) = (self.obs_dim, self.act_dim, nn::device());
+        Ok(Sample {
+            obs: Tensor::from_vec(b.obs, (batch, od), &dev)?,
+            actions: Tensor::from_vec(b.actions, (batch, ad), &dev)?,
+            rewards: Tensor::from_vec(b.rewards, batch, &dev)?,
+            next_obs: Tensor::from_vec(b.next_obs, (batch, od), &dev)?,
+            dones: Tensor::from_vec(b.dones, batch, &dev)?,
+        })
+    }
+
+    /// `batch` transitions drawn uniformly with replacement (one `random_range` per row) into
+    /// `out`, whose buffers are reused.
+    pub fn sample_into(&self, batch: usize, rng: &mut ChaCha8Rng, out: &mut Batch) -> Result<()> {
         if self.is_empty() {
             return Err(Error::Config("sampling from an empty replay buffer".into()));
         }
         let (od, ad) = (self.obs_dim, self.act_dim);
-        let mut o = Vec::with_capacity(batch * od);
-        let mut a = Vec::with_capacity(batch * ad);
-        let mut r = Vec::with_capacity(batch);
-        let mut no = Vec::with_capacity(batch * od);
-        let mut d = Vec::with_capacity(batch);
+        out.clear();
         for _ in 0..batch {
             let i = rng.random_range(0..self.len());
-            o.extend_from_slice(&self.obs[i * od..(i + 1) * od]);
-            a.extend_from_slice(&self.actions[i * ad..(i + 1) * ad]);
-            r.push(self.rewards[i]);
-            no.extend_from_slice(&self.next_obs[i * od..(i + 1) * od]);
-            d.push(self.dones[i]);
+            out.obs.extend_from_slice(&self.obs[i * od..(i + 1) * od]);
+            out.actions
+                .extend_from_slice(&self.actions[i * ad..(i + 1) * ad]);
+            out.rewards.push(self.rewards[i]);
+            out.next_obs
+                .extend_from_slice(&self.next_obs[i * od..(i + 1) * od]);
+            out.dones.push(self.dones[i]);
         }
-        let dev = nn::device();
-        Ok(Sample {
-            obs: Tensor::from_vec(o, (batch, od), &dev)?,
-            actions: Tensor::from_vec(a, (batch, ad), &dev)?,
-            rewards: Tensor::from_vec(r, batch, &dev)?,
-            next_obs: Tensor::from_vec(no, (batch, od), &dev)?,
-            dones: Tensor::from_vec(d, batch, &dev)?,
-        })
+        Ok(())
     }
 
     /// The contents as tensors keyed `prefix{obs,actions,rewards,next_obs,dones}`, and the

@@ -337,10 +337,11 @@ fn bias_activation(y: &mut [f32], b: &[f32], act: Option<Activation>) {
     for row in y.chunks_exact_mut(b.len()) {
         match act {
             None => row.iter_mut().zip(b).for_each(|(v, &b)| *v += b),
-            Some(Activation::Relu) => row
-                .iter_mut()
-                .zip(b)
-                .for_each(|(v, &b)| *v = (*v + b).max(0.0)),
+            // Not `max(0.0)`, which turns NaN into 0: a NaN must reach the checks downstream.
+            Some(Activation::Relu) => row.iter_mut().zip(b).for_each(|(v, &b)| {
+                let z = *v + b;
+                *v = if z < 0.0 { 0.0 } else { z };
+            }),
             Some(Activation::Tanh) => row
                 .iter_mut()
                 .zip(b)
@@ -366,5 +367,16 @@ fn bias_grad(db: &mut [f32], g: &[f32], width: usize) {
     db.fill(0.0);
     for row in g.chunks_exact(width) {
         db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
+    }
+}
+
+/// Parameters: tensors `{name}/{parameter}`, as a [`ParamStore`] of the same network writes them.
+impl crate::checkpoint::Checkpointed for Mlp {
+    fn save(&self, name: &str, ck: &mut crate::checkpoint::Checkpoint) -> Result<()> {
+        ck.tensors.extend(self.tensors(&format!("{name}/"))?);
+        Ok(())
+    }
+    fn restore(&mut self, name: &str, ck: &crate::checkpoint::Restore<'_>) -> Result<()> {
+        self.load(ck.tensors(), &format!("{name}/"), ck.file())
     }
 }

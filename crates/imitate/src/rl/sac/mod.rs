@@ -4,156 +4,30 @@
 //! [`SacConfig`]; one [`Sac::iterate`] is `steps_per_iteration` environment steps, each followed
 //! by one gradient step once `learning_starts` steps have been collected.
 //!
-//! This is how the MuJoCo experts are trained: PPO experts on Humanoid are weak.
+//! The networks run on the MLP engine ([`crate::nn::engine`]): [`networks`] holds the policy
+//! and the Q-functions, `update.rs` the gradient step. This is how the MuJoCo experts are
+//! trained: PPO experts on Humanoid are weak.
+
+mod config;
+pub mod networks;
+mod update;
+
+pub use config::SacConfig;
+pub use networks::{PolicySample, SquashedPolicy, TwinQ};
 
 use super::recent::RecentEpisodes;
 use super::replay_buffer::ReplayBuffer;
 use crate::checkpoint::{Checkpoint, Restore};
-use crate::nn::{self, Activation, Adam, AdamConfig, Mlp, MlpSpec, ParamStore};
+use crate::nn::engine::{self, Tape};
+use crate::nn::{Activation, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
 use crate::trainer::{Row, Trainer};
 use crate::{Error, Result};
-use candle_core::{Tensor, D};
+use candle_core::Tensor;
 use imitate_envs::{Space, VecActions, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// SAC's hyperparameters (defaults: CleanRL's `sac_continuous_action.py`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SacConfig {
-    /// Name of the preset these values started from.
-    pub preset: String,
-    /// Replay capacity in transitions.
-    pub buffer_size: usize,
-    /// Minibatch size of every gradient step.
-    pub batch_size: usize,
-    /// Environment steps of uniformly random actions before learning starts.
-    pub learning_starts: u64,
-    /// Discount factor.
-    pub gamma: f64,
-    /// Polyak coefficient of the target networks.
-    pub tau: f64,
-    /// Adam learning rate of the policy.
-    pub policy_lr: f64,
-    /// Adam learning rate of the Q-networks (and of the entropy temperature).
-    pub q_lr: f64,
-    /// The policy is updated `policy_frequency` times every `policy_frequency` steps
-    /// (delayed updates, TD3-style).
-    pub policy_frequency: u64,
-    /// Steps between target-network updates.
-    pub target_network_frequency: u64,
-    /// Initial entropy temperature (the fixed one when `autotune` is off).
-    pub alpha: f64,
-    /// Tune the temperature so that the policy's entropy tracks `target_entropy`.
-    pub autotune: bool,
-    /// Target entropy; `None` means `-dim(A)`.
-    pub target_entropy: Option<f64>,
-    /// Hidden widths of the policy and of each Q-network.
-    pub hidden: Vec<usize>,
-    /// Environment steps per iteration (one metrics row each).
-    pub steps_per_iteration: usize,
-}
-
-impl Default for SacConfig {
-    fn default() -> Self {
-        Self {
-            preset: "default".into(),
-            buffer_size: 1_000_000,
-            batch_size: 256,
-            learning_starts: 5_000,
-            gamma: 0.99,
-            tau: 0.005,
-            policy_lr: 3e-4,
-            q_lr: 1e-3,
-            policy_frequency: 2,
-            target_network_frequency: 1,
-            alpha: 0.2,
-            autotune: true,
-            target_entropy: None,
-            hidden: vec![256, 256],
-            steps_per_iteration: 1_000,
-        }
-    }
-}
-
-impl SacConfig {
-    /// Checks every value, naming the first bad one.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |f: &str, why: &str| Err(Error::Config(format!("sac.{f}: {why}")));
-        if self.buffer_size == 0 || self.batch_size == 0 || self.steps_per_iteration == 0 {
-            return bad(
-                "buffer_size/batch_size/steps_per_iteration",
-                "must be at least 1",
-            );
-        }
-        if self.policy_frequency == 0 || self.target_network_frequency == 0 {
-            return bad(
-                "policy_frequency/target_network_frequency",
-                "must be at least 1",
-            );
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return bad("gamma", "must be in [0, 1]");
-        }
-        if !(self.tau > 0.0 && self.tau <= 1.0) {
-            return bad("tau", "must be in (0, 1]");
-        }
-        for (f, v) in [
-            ("policy_lr", self.policy_lr),
-            ("q_lr", self.q_lr),
-            ("alpha", self.alpha),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(f, "must be a positive number");
-            }
-        }
-        if self.target_entropy.is_some_and(|t| !t.is_finite()) {
-            return bad("target_entropy", "must be finite");
-        }
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad("hidden", "needs at least one layer, each of width >= 1");
-        }
-        Ok(())
-    }
-}
-
-/// Twin Q-functions `Q_k(s, a) = MLP_k([s, a])`, in one parameter store.
-struct TwinQ {
-    params: ParamStore,
-    q1: Mlp,
-    q2: Mlp,
-}
-
-impl TwinQ {
-    fn new(input: usize, hidden: &[usize], rng: &mut ChaCha8Rng) -> Result<Self> {
-        let mut params = ParamStore::new();
-        let spec = MlpSpec {
-            input,
-            hidden: hidden.to_vec(),
-            output: 1,
-            activation: Activation::Relu,
-        };
-        let q1 = Mlp::new(&mut params, "q1", &spec, 1.0, rng)?;
-        let q2 = Mlp::new(&mut params, "q2", &spec, 1.0, rng)?;
-        Ok(Self { params, q1, q2 })
-    }
-
-    /// `(Q1(s, a), Q2(s, a))`, each `(batch,)`; with `frozen`, no gradients for the weights.
-    fn forward(&self, obs: &Tensor, actions: &Tensor, frozen: bool) -> Result<(Tensor, Tensor)> {
-        let x = Tensor::cat(&[obs, actions], D::Minus1)?;
-        let f = |m: &Mlp| {
-            if frozen {
-                m.forward_frozen(&x)
-            } else {
-                m.forward(&x)
-            }
-        };
-        Ok((f(&self.q1)?.squeeze(1)?, f(&self.q2)?.squeeze(1)?))
-    }
-}
 
 /// Averages over one iteration's gradient steps.
 #[derive(Debug, Clone, Default)]
@@ -173,14 +47,13 @@ struct StepSums {
 pub struct Sac {
     /// Hyperparameters.
     pub config: SacConfig,
-    /// The policy (a squashed Gaussian).
-    pub actor: Actor,
+    policy: SquashedPolicy,
     q: TwinQ,
     q_target: TwinQ,
-    log_alpha: ParamStore,
-    actor_opt: Adam,
-    q_opt: Adam,
-    alpha_opt: Adam,
+    log_alpha: Vec<f32>,
+    actor_opt: engine::Adam,
+    q_opt: engine::Adam,
+    alpha_opt: engine::Adam,
     target_entropy: f64,
     /// The transitions learned from.
     pub replay: ReplayBuffer,
@@ -195,10 +68,15 @@ pub struct Sac {
     /// Gradient steps of the Q-networks so far.
     pub updates: u64,
     recent: RecentEpisodes,
+    act_tape: Tape,
+    work: update::Workspace,
 }
 
 /// Finished episodes behind `ep_return_mean`.
 const RECENT: usize = 10;
+
+/// The checkpoint tensor of the temperature's logarithm (the name the candle learner used).
+const LOG_ALPHA: &str = "alpha/log_alpha";
 
 impl Sac {
     /// A learner on `env_id` (continuous actions), seeded with `seed`.
@@ -221,28 +99,27 @@ impl Sac {
             input_transform: false,
             squashed: true,
         };
-        let actor = Actor::new(spec, &mut rng)?;
-        let q = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng)?;
-        let q_target = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng)?;
-        q_target.params.copy_from(&q.params)?;
-        let mut log_alpha = ParamStore::new();
-        log_alpha.insert(
-            "log_alpha",
-            Tensor::new(&[config.alpha.ln() as f32], &nn::device())?,
-        )?;
-        let actor_opt = Adam::new(&actor.params, AdamConfig::with_lr(config.policy_lr));
-        let q_opt = Adam::new(&q.params, AdamConfig::with_lr(config.q_lr));
-        let alpha_opt = Adam::new(&log_alpha, AdamConfig::with_lr(config.q_lr));
+        let policy = SquashedPolicy::new(spec, &mut rng)?;
+        let q = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng);
+        let mut q_target = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng);
+        q_target.clone_from(&q);
+        let actor_opt =
+            engine::Adam::for_nets(&[policy.net()], AdamConfig::with_lr(config.policy_lr));
+        let q_opt = q.adam(AdamConfig::with_lr(config.q_lr));
+        let alpha_opt = engine::Adam::new(
+            vec![("log_alpha".into(), vec![1])],
+            AdamConfig::with_lr(config.q_lr),
+        );
         let target_entropy = config.target_entropy.unwrap_or(-(act_dim as f64));
         let replay = ReplayBuffer::new(config.buffer_size, obs_dim, act_dim)?;
         let venv_seed = rng.random();
         venv.reset(venv_seed);
         Ok(Self {
+            log_alpha: vec![config.alpha.ln() as f32],
             config,
-            actor,
+            policy,
             q,
             q_target,
-            log_alpha,
             actor_opt,
             q_opt,
             alpha_opt,
@@ -254,35 +131,53 @@ impl Sac {
             env_steps: 0,
             updates: 0,
             recent: RecentEpisodes::new(RECENT),
+            act_tape: Tape::new(),
+            work: update::Workspace::default(),
         })
     }
 
     /// The current entropy temperature `alpha = exp(log_alpha)`.
-    pub fn alpha(&self) -> Result<f64> {
-        let (_, v) = self
-            .log_alpha
-            .vars()
-            .next()
-            .ok_or_else(|| Error::Config("SAC lacks log_alpha".into()))?;
-        Ok((v.as_tensor().flatten_all()?.to_vec1::<f32>()?[0] as f64).exp())
+    pub fn alpha(&self) -> f64 {
+        (self.log_alpha[0] as f64).exp()
     }
 
-    fn log_alpha_tensor(&self) -> Result<Tensor> {
-        let (_, v) = self
-            .log_alpha
-            .vars()
-            .next()
-            .ok_or_else(|| Error::Config("SAC lacks log_alpha".into()))?;
-        Ok(v.as_tensor().clone())
+    /// The policy, on the engine.
+    pub fn policy(&self) -> &SquashedPolicy {
+        &self.policy
     }
 
-    /// Standard normal noise `(batch, dim)` from the learner's generator.
-    fn noise(&mut self, batch: usize) -> Result<Tensor> {
-        let dim = self.actor.spec.action_width();
-        let v: Vec<f32> = (0..batch * dim)
-            .map(|_| self.rng.sample::<f32, _>(rand_distr::StandardNormal))
-            .collect();
-        Ok(Tensor::from_vec(v, (batch, dim), &nn::device())?)
+    /// The policy as a candle [`Actor`] (to save and evaluate).
+    pub fn actor(&self) -> Result<Actor> {
+        self.policy.actor()
+    }
+
+    /// The Q-networks.
+    pub fn q(&self) -> &TwinQ {
+        &self.q
+    }
+
+    fn obs_dim(&self) -> usize {
+        self.venv.obs_dim()
+    }
+
+    fn act_dim(&self) -> usize {
+        self.policy.net().output() / 2
+    }
+
+    /// Multiply-adds of one gradient step on average (the TD step, and the policy step once per
+    /// step on average): forward products count once per sample, backward products twice
+    /// (parameter and input gradients), except the first layer's input gradient, which is
+    /// skipped.
+    pub fn fmas_per_gradient_step(&self) -> u64 {
+        let b = self.config.batch_size as u64;
+        let first = |n: &engine::Mlp| (n.layers()[0].fan_in * n.layers()[0].fan_out) as u64;
+        let f = |n: &engine::Mlp| n.fmas_per_sample() as u64;
+        let (pi, q) = (self.policy.net(), &self.q.q1);
+        // TD: pi(s') + 2 Q'(s', a') + 2 Q(s, a) forward, 2 Q backward (parameters, no input).
+        let td = f(pi) + 4 * f(q) + 2 * (2 * f(q) - first(q));
+        // Policy: pi(s) + 2 Q(s, pi) forward, 2 Q input gradients, pi parameter gradients.
+        let policy = f(pi) + 2 * f(q) + 2 * f(q) + (2 * f(pi) - first(pi));
+        b * (td + policy)
     }
 
     /// One environment step: uniform random actions before `learning_starts`, the policy's
@@ -299,7 +194,8 @@ impl Sac {
                 .map(|(&l, &h)| l + (h - l) * self.rng.random::<f32>())
                 .collect::<Vec<f32>>()
         } else {
-            self.actor.act(&obs, Some(&mut self.rng))?.0
+            self.policy
+                .act(&obs, Some(&mut self.rng), &mut self.act_tape)?
         };
         self.step_with(obs, &action)?;
         self.recent.record(self.venv.finished());
@@ -339,7 +235,7 @@ impl Sac {
         saved_venv: &serde_json::Value,
         file: &Path,
     ) -> Result<()> {
-        let width = self.actor.spec.action_width();
+        let width = self.act_dim();
         let a = actions.flatten_all()?.to_vec1::<f32>()?;
         let n = self.env_steps as usize;
         if a.len() != n * width || a.iter().any(|v| !v.is_finite()) {
@@ -374,75 +270,6 @@ impl Sac {
         Ok(())
     }
 
-    /// One gradient step of the Q-networks, the delayed policy and temperature steps, and the
-    /// target update.
-    fn learn(&mut self, sums: &mut StepSums) -> Result<()> {
-        let cfg = self.config.clone();
-        let b = self.replay.sample(cfg.batch_size, &mut self.rng)?;
-        let alpha = self.alpha()?;
-        // y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s')), a' ~ pi(.|s')
-        let noise = self.noise(cfg.batch_size)?;
-        let (next_a, next_logp) = self.actor.rsample(&b.next_obs, &noise)?;
-        let (t1, t2) = self.q_target.forward(&b.next_obs, &next_a.detach(), true)?;
-        let soft = (t1.minimum(&t2)? - (next_logp.detach() * alpha)?)?;
-        let not_done = (1.0 - &b.dones)?;
-        let y = (&b.rewards + ((soft * not_done)? * cfg.gamma)?)?.detach();
-        let (q1, q2) = self.q.forward(&b.obs, &b.actions, false)?;
-        let q_loss = ((&q1 - &y)?.sqr()?.mean_all()? + (&q2 - &y)?.sqr()?.mean_all()?)?;
-        let ql = q_loss.to_scalar::<f32>()? as f64;
-        if !ql.is_finite() {
-            return Err(Error::NonFinite(format!(
-                "SAC Q loss at gradient step {}",
-                self.updates
-            )));
-        }
-        let st = self.q_opt.step(&q_loss.backward()?)?;
-        sums.q_loss += ql;
-        sums.q_value += q1.mean_all()?.to_scalar::<f32>()? as f64;
-        sums.q_grad_norm += st.grad_norm;
-        sums.q_steps += 1;
-        self.updates += 1;
-
-        if self.updates % cfg.policy_frequency == 0 {
-            for _ in 0..cfg.policy_frequency {
-                let alpha = self.alpha()?;
-                let noise = self.noise(cfg.batch_size)?;
-                let (pi, logp) = self.actor.rsample(&b.obs, &noise)?;
-                let (q1, q2) = self.q.forward(&b.obs, &pi, true)?;
-                let actor_loss = ((&logp * alpha)? - q1.minimum(&q2)?)?.mean_all()?;
-                let al = actor_loss.to_scalar::<f32>()? as f64;
-                if !al.is_finite() {
-                    return Err(Error::NonFinite(format!(
-                        "SAC policy loss at gradient step {}",
-                        self.updates
-                    )));
-                }
-                let st = self.actor_opt.step(&actor_loss.backward()?)?;
-                sums.actor_loss += al;
-                sums.actor_grad_norm += st.grad_norm;
-                sums.actor_steps += 1;
-                let logp = logp.detach();
-                sums.entropy -= logp.mean_all()?.to_scalar::<f32>()? as f64;
-                if cfg.autotune {
-                    // J(alpha) = E[-alpha (log pi(a|s) + target_entropy)] (Haarnoja et al.
-                    // 2018b, Eq. 18), on the policy step's sample (as SB3; CleanRL draws anew).
-                    let la = self.log_alpha_tensor()?;
-                    let alpha_loss = (la
-                        .exp()?
-                        .broadcast_mul(&(&logp + self.target_entropy)?)?
-                        .mean_all()?
-                        .neg())?;
-                    sums.alpha_loss += alpha_loss.to_scalar::<f32>()? as f64;
-                    self.alpha_opt.step(&alpha_loss.backward()?)?;
-                }
-            }
-        }
-        if self.updates % cfg.target_network_frequency == 0 {
-            self.q_target.params.polyak_from(&self.q.params, cfg.tau)?;
-        }
-        Ok(())
-    }
-
     /// Mean return over the most recent finished episodes, if any finished.
     pub fn recent_return(&self) -> Option<f64> {
         self.recent.mean_return()
@@ -457,10 +284,11 @@ impl Sac {
     /// small enough to carry from machine to machine. After the ring wraps it is saved whole.
     pub fn checkpoint(&self) -> Result<Checkpoint> {
         let mut ck = Checkpoint::new();
-        ck.put("actor", &self.actor.params)?;
-        ck.put("q", &self.q.params)?;
-        ck.put("q_target", &self.q_target.params)?;
-        ck.put("alpha", &self.log_alpha)?;
+        ck.put("actor", self.policy.net())?;
+        ck.put("q", &self.q)?;
+        ck.put("q_target", &self.q_target)?;
+        let la = Tensor::from_slice(&self.log_alpha, 1, &crate::nn::device())?;
+        ck.tensors.insert(LOG_ALPHA.into(), la);
         ck.put("actor_opt", &self.actor_opt)?;
         ck.put("q_opt", &self.q_opt)?;
         ck.put("alpha_opt", &self.alpha_opt)?;
@@ -486,10 +314,14 @@ impl Sac {
 
     /// Restores what [`Sac::checkpoint`] produced.
     pub fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
-        ck.take("actor", &mut self.actor.params)?;
-        ck.take("q", &mut self.q.params)?;
-        ck.take("q_target", &mut self.q_target.params)?;
-        ck.take("alpha", &mut self.log_alpha)?;
+        ck.take("actor", self.policy.net_mut())?;
+        ck.take("q", &mut self.q)?;
+        ck.take("q_target", &mut self.q_target)?;
+        let la = ck.tensor(LOG_ALPHA)?.flatten_all()?.to_vec1::<f32>()?;
+        if la.len() != 1 || !la[0].is_finite() {
+            return Err(ck.bad(format!("tensor `{LOG_ALPHA}` must hold one finite number")));
+        }
+        self.log_alpha = la;
         ck.take("actor_opt", &mut self.actor_opt)?;
         ck.take("q_opt", &mut self.q_opt)?;
         ck.take("alpha_opt", &mut self.alpha_opt)?;
@@ -543,7 +375,7 @@ impl Trainer for Sac {
         row.push("actor_loss", per(sums.actor_loss, sums.actor_steps));
         row.push("alpha_loss", per(sums.alpha_loss, sums.actor_steps));
         row.push("entropy", per(sums.entropy, sums.actor_steps));
-        row.push("alpha", self.alpha()?);
+        row.push("alpha", self.alpha());
         row.push("grad_norm_q", per(sums.q_grad_norm, sums.q_steps));
         row.push(
             "grad_norm_actor",

@@ -1,0 +1,104 @@
+//! SAC's hyperparameters, with their checks.
+
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// SAC's hyperparameters (defaults: CleanRL's `sac_continuous_action.py`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SacConfig {
+    /// Name of the preset these values started from.
+    pub preset: String,
+    /// Replay capacity in transitions.
+    pub buffer_size: usize,
+    /// Minibatch size of every gradient step.
+    pub batch_size: usize,
+    /// Environment steps of uniformly random actions before learning starts.
+    pub learning_starts: u64,
+    /// Discount factor.
+    pub gamma: f64,
+    /// Polyak coefficient of the target networks.
+    pub tau: f64,
+    /// Adam learning rate of the policy.
+    pub policy_lr: f64,
+    /// Adam learning rate of the Q-networks (and of the entropy temperature).
+    pub q_lr: f64,
+    /// The policy is updated `policy_frequency` times every `policy_frequency` steps
+    /// (delayed updates, TD3-style).
+    pub policy_frequency: u64,
+    /// Steps between target-network updates.
+    pub target_network_frequency: u64,
+    /// Initial entropy temperature (the fixed one when `autotune` is off).
+    pub alpha: f64,
+    /// Tune the temperature so that the policy's entropy tracks `target_entropy`.
+    pub autotune: bool,
+    /// Target entropy; `None` means `-dim(A)`.
+    pub target_entropy: Option<f64>,
+    /// Hidden widths of the policy and of each Q-network.
+    pub hidden: Vec<usize>,
+    /// Environment steps per iteration (one metrics row each).
+    pub steps_per_iteration: usize,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            preset: "default".into(),
+            buffer_size: 1_000_000,
+            batch_size: 256,
+            learning_starts: 5_000,
+            gamma: 0.99,
+            tau: 0.005,
+            policy_lr: 3e-4,
+            q_lr: 1e-3,
+            policy_frequency: 2,
+            target_network_frequency: 1,
+            alpha: 0.2,
+            autotune: true,
+            target_entropy: None,
+            hidden: vec![256, 256],
+            steps_per_iteration: 1_000,
+        }
+    }
+}
+
+impl SacConfig {
+    /// Checks every value, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |f: &str, why: &str| Err(Error::Config(format!("sac.{f}: {why}")));
+        if self.buffer_size == 0 || self.batch_size == 0 || self.steps_per_iteration == 0 {
+            return bad(
+                "buffer_size/batch_size/steps_per_iteration",
+                "must be at least 1",
+            );
+        }
+        if self.policy_frequency == 0 || self.target_network_frequency == 0 {
+            return bad(
+                "policy_frequency/target_network_frequency",
+                "must be at least 1",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma", "must be in [0, 1]");
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return bad("tau", "must be in (0, 1]");
+        }
+        for (f, v) in [
+            ("policy_lr", self.policy_lr),
+            ("q_lr", self.q_lr),
+            ("alpha", self.alpha),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(f, "must be a positive number");
+            }
+        }
+        if self.target_entropy.is_some_and(|t| !t.is_finite()) {
+            return bad("target_entropy", "must be finite");
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden", "needs at least one layer, each of width >= 1");
+        }
+        Ok(())
+    }
+}

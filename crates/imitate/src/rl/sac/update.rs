@@ -1,0 +1,247 @@
+//! One SAC gradient step on the engine: the Q-networks' TD step, the delayed policy and
+//! temperature steps, and the target update (CleanRL's `sac_continuous_action.py`), with every
+//! buffer kept between steps.
+
+use super::networks::{PolicySample, TwinQ};
+use super::{Sac, StepSums};
+use crate::nn::engine::{Grads, Tape};
+use crate::rl::Batch;
+use crate::{Error, Result};
+use rand::Rng;
+
+/// The buffers of a gradient step, sized on first use and reused after.
+#[derive(Default)]
+pub(super) struct Workspace {
+    batch: Batch,
+    noise: Vec<f32>,
+    next: PolicySample,
+    pi: PolicySample,
+    /// `[s | a]` rows, the Q-networks' input.
+    x: Vec<f32>,
+    y: Vec<f32>,
+    dq: Vec<f32>,
+    dx: [Vec<f32>; 2],
+    g_logp: Vec<f32>,
+    g_actions: Vec<f32>,
+    tape_pi: Tape,
+    tape_q: [Tape; 2],
+    grads_q: Option<[Grads; 2]>,
+    grads_pi: Option<Grads>,
+}
+
+/// `[a | b]` row by row into `dst`: `a` has `ad` columns, `b` has `bd`.
+fn concat_rows(dst: &mut Vec<f32>, a: &[f32], ad: usize, b: &[f32], bd: usize) {
+    dst.clear();
+    for (ra, rb) in a.chunks_exact(ad).zip(b.chunks_exact(bd)) {
+        dst.extend_from_slice(ra);
+        dst.extend_from_slice(rb);
+    }
+}
+
+/// `(Q1(x), Q2(x))` of the `[s | a]` rows in `x`, each `(batch,)`, on the workspace's tapes.
+fn twin_forward<'t>(
+    q: &TwinQ,
+    x: &[f32],
+    batch: usize,
+    tapes: &'t mut [Tape; 2],
+) -> (&'t [f32], &'t [f32]) {
+    let [t1, t2] = tapes;
+    (q.q1.forward(x, batch, t1), q.q2.forward(x, batch, t2))
+}
+
+impl Sac {
+    /// Standard normal noise for `batch` rows of the action width, from the learner's generator
+    /// (`f32` draws, row by row).
+    fn fill_noise(&mut self, batch: usize) {
+        let n = batch * self.policy.net().output() / 2;
+        let ws = &mut self.work;
+        ws.noise.clear();
+        ws.noise
+            .extend((0..n).map(|_| self.rng.sample::<f32, _>(rand_distr::StandardNormal)));
+    }
+
+    /// One gradient step of the Q-networks, the delayed policy and temperature steps, and the
+    /// target update.
+    pub(super) fn learn(&mut self, sums: &mut StepSums) -> Result<()> {
+        let batch = self.config.batch_size;
+        self.replay
+            .sample_into(batch, &mut self.rng, &mut self.work.batch)?;
+        self.fill_noise(batch);
+        self.q_step(batch, sums)?;
+        let freq = self.config.policy_frequency;
+        if self.updates % freq == 0 {
+            for _ in 0..freq {
+                self.fill_noise(batch);
+                self.policy_step(batch, sums)?;
+            }
+        }
+        if self.updates % self.config.target_network_frequency == 0 {
+            self.q_target.polyak_from(&self.q, self.config.tau);
+        }
+        Ok(())
+    }
+
+    /// `y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s'))` with
+    /// `a' ~ pi(.|s')`, into the workspace's `y`.
+    fn td_targets(&mut self, batch: usize) -> Result<()> {
+        let alpha = self.alpha() as f32;
+        let gamma = self.config.gamma as f32;
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        let ws = &mut self.work;
+        self.policy
+            .rsample(&ws.batch.next_obs, &ws.noise, &mut ws.tape_pi, &mut ws.next);
+        concat_rows(&mut ws.x, &ws.batch.next_obs, od, &ws.next.actions, ad);
+        let (t1, t2) = twin_forward(&self.q_target, &ws.x, batch, &mut ws.tape_q);
+        ws.y.clear();
+        for b in 0..batch {
+            let soft = t1[b].min(t2[b]) - ws.next.log_prob[b] * alpha;
+            let not_done = 1.0 - ws.batch.dones[b];
+            ws.y.push(ws.batch.rewards[b] + soft * not_done * gamma);
+        }
+        Ok(())
+    }
+
+    /// The TD step: `L = mean (Q1 - y)^2 + mean (Q2 - y)^2`.
+    fn q_step(&mut self, batch: usize, sums: &mut StepSums) -> Result<()> {
+        self.td_targets(batch)?;
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        let ws = &mut self.work;
+        concat_rows(&mut ws.x, &ws.batch.obs, od, &ws.batch.actions, ad);
+        let grads = ws
+            .grads_q
+            .get_or_insert_with(|| [self.q.q1.grads(), self.q.q2.grads()]);
+        let (mut loss, mut q_mean) = (0f64, 0f64);
+        for (k, net) in [&self.q.q1, &self.q.q2].into_iter().enumerate() {
+            let q = net.forward(&ws.x, batch, &mut ws.tape_q[k]);
+            ws.dq.clear();
+            let mut sq = 0f32;
+            for (&q, &y) in q.iter().zip(&ws.y) {
+                sq += (q - y) * (q - y);
+                ws.dq.push(2.0 * (q - y) / batch as f32);
+            }
+            loss += (sq / batch as f32) as f64;
+            if k == 0 {
+                q_mean = (q.iter().sum::<f32>() / batch as f32) as f64;
+            }
+            net.backward(&ws.x, &mut ws.tape_q[k], &ws.dq, Some(&mut grads[k]), None);
+        }
+        if !loss.is_finite() {
+            return Err(Error::NonFinite(format!(
+                "SAC Q loss at gradient step {}",
+                self.updates
+            )));
+        }
+        let g: Vec<&[f32]> = grads.iter().flat_map(|g| g.slices()).collect();
+        let st = self.q_opt.step(self.q.params_mut(), g)?;
+        sums.q_loss += loss;
+        sums.q_value += q_mean;
+        sums.q_grad_norm += st.grad_norm;
+        sums.q_steps += 1;
+        self.updates += 1;
+        Ok(())
+    }
+
+    /// The policy step, `L = mean (alpha log pi(a|s) - min_k Q_k(s, a))` with `a ~ pi(.|s)`
+    /// reparameterised (the Q-networks held fixed), then the temperature step.
+    fn policy_step(&mut self, batch: usize, sums: &mut StepSums) -> Result<()> {
+        let alpha = self.alpha() as f32;
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        let ws = &mut self.work;
+        self.policy
+            .rsample(&ws.batch.obs, &ws.noise, &mut ws.tape_pi, &mut ws.pi);
+        concat_rows(&mut ws.x, &ws.batch.obs, od, &ws.pi.actions, ad);
+        let (q1, q2) = twin_forward(&self.q, &ws.x, batch, &mut ws.tape_q);
+        let inv = 1.0 / batch as f32;
+        let (mut total, mut mask) = (0f32, [Vec::new(), Vec::new()]);
+        for b in 0..batch {
+            total += ws.pi.log_prob[b] * alpha - q1[b].min(q2[b]);
+            // candle's `minimum` gradient: to the smaller, split in half on a tie.
+            let (m1, m2) = match q1[b].partial_cmp(&q2[b]) {
+                Some(std::cmp::Ordering::Less) => (1.0, 0.0),
+                Some(std::cmp::Ordering::Greater) => (0.0, 1.0),
+                _ => (0.5, 0.5),
+            };
+            mask[0].push(-inv * m1);
+            mask[1].push(-inv * m2);
+        }
+        let actor_loss = (total / batch as f32) as f64;
+        if !actor_loss.is_finite() {
+            return Err(Error::NonFinite(format!(
+                "SAC policy loss at gradient step {}",
+                self.updates
+            )));
+        }
+        self.policy_backward(batch, alpha * inv, &mask)?;
+        let st = self.actor_opt_step()?;
+        sums.actor_loss += actor_loss;
+        sums.actor_grad_norm += st;
+        sums.actor_steps += 1;
+        let mean_logp = self.work.pi.log_prob.iter().sum::<f32>() / batch as f32;
+        sums.entropy -= mean_logp as f64;
+        if self.config.autotune {
+            self.alpha_step(sums)?;
+        }
+        Ok(())
+    }
+
+    /// The policy's gradients: `dL/dlogp = alpha / batch`, `dL/da` through the Q-networks'
+    /// input gradients weighted by `mask` (`-1/batch` where that network was the minimum).
+    fn policy_backward(&mut self, batch: usize, g_logp: f32, mask: &[Vec<f32>; 2]) -> Result<()> {
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        let ws = &mut self.work;
+        for (k, net) in [&self.q.q1, &self.q.q2].into_iter().enumerate() {
+            ws.dx[k].resize(batch * (od + ad), 0.0);
+            net.backward(
+                &ws.x,
+                &mut ws.tape_q[k],
+                &mask[k],
+                None,
+                Some(&mut ws.dx[k]),
+            );
+        }
+        ws.g_actions.clear();
+        for b in 0..batch {
+            let row = b * (od + ad) + od;
+            for j in 0..ad {
+                ws.g_actions.push(ws.dx[0][row + j] + ws.dx[1][row + j]);
+            }
+        }
+        ws.g_logp.clear();
+        ws.g_logp.resize(batch, g_logp);
+        let grads = ws.grads_pi.get_or_insert_with(|| self.policy.net().grads());
+        self.policy.backward(
+            &ws.batch.obs,
+            &mut ws.tape_pi,
+            &mut ws.pi,
+            &ws.g_logp,
+            &ws.g_actions,
+            grads,
+        );
+        Ok(())
+    }
+
+    /// Adam on the policy from the workspace's gradients; returns the gradient norm.
+    fn actor_opt_step(&mut self) -> Result<f64> {
+        let Some(grads) = &self.work.grads_pi else {
+            return Err(Error::Config("SAC: no policy gradients to step on".into()));
+        };
+        let st = self
+            .actor_opt
+            .step(self.policy.net_mut().params_mut(), grads.slices())?;
+        Ok(st.grad_norm)
+    }
+
+    /// `J(alpha) = E[-alpha (log pi(a|s) + target_entropy)]` (Haarnoja et al. 2018b, Eq. 18) on
+    /// the policy step's sample (as SB3; CleanRL draws anew); its gradient in `log alpha` is
+    /// `J` itself.
+    fn alpha_step(&mut self, sums: &mut StepSums) -> Result<()> {
+        let a = self.log_alpha[0].exp();
+        let h = self.target_entropy as f32;
+        let logp = &self.work.pi.log_prob;
+        let loss = -(logp.iter().map(|&l| a * (l + h)).sum::<f32>() / logp.len() as f32);
+        sums.alpha_loss += loss as f64;
+        self.alpha_opt
+            .step(vec![&mut self.log_alpha[..]], vec![&[loss][..]])?;
+        Ok(())
+    }
+}

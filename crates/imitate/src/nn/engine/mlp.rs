@@ -354,11 +354,12 @@ fn bias_activation(y: &mut [f32], b: &[f32], act: Option<Activation>) {
 fn activation_grad(g: &mut [f32], y: &[f32], act: Activation) {
     match act {
         Activation::Tanh => g.iter_mut().zip(y).for_each(|(g, &y)| *g *= 1.0 - y * y),
-        Activation::Relu => g.iter_mut().zip(y).for_each(|(g, &y)| {
-            if y <= 0.0 {
-                *g = 0.0
-            }
-        }),
+        // A select, not a branch: the mask is as good as random, and a conditional store
+        // mispredicted half the time (measured: a fifth of SAC's time).
+        Activation::Relu => g
+            .iter_mut()
+            .zip(y)
+            .for_each(|(g, &y)| *g = if y > 0.0 { *g } else { 0.0 }),
     }
 }
 

@@ -161,7 +161,8 @@ fn matmul_line(
 
 /// The matrix-product peak of this machine on `threads` threads, in GFLOP/s: `gemm` on
 /// 1024 x 1024 x 1024 `f32` products (large enough that packing and edges cost nothing),
-/// the best of 5 timings of 2 products each.
+/// the best of 20 timings of 2 products each, after 10 products of warm-up (the core's clock
+/// settles).
 pub(super) fn peak_gflops(threads: usize) -> Result<f64> {
     let n = 1024usize;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -174,7 +175,7 @@ pub(super) fn peak_gflops(threads: usize) -> Result<f64> {
         gemm::Parallelism::None
     };
     let mut best = f64::INFINITY;
-    for _ in 0..5 {
+    for rep in 0..25 {
         let t = Instant::now();
         for _ in 0..2 {
             // SAFETY: three distinct n x n row-major buffers of n * n elements.
@@ -202,7 +203,9 @@ pub(super) fn peak_gflops(threads: usize) -> Result<f64> {
                 );
             }
         }
-        best = best.min(t.elapsed().as_secs_f64() / 2.0);
+        if rep >= 5 {
+            best = best.min(t.elapsed().as_secs_f64() / 2.0);
+        }
     }
     std::hint::black_box(&c);
     Ok(2.0 * (n * n * n) as f64 / best / 1e9)

@@ -8,11 +8,16 @@
 //! of [`super::attention_discriminator`], which also sees a window of the episode's past.
 
 use super::attention_discriminator::{self, AttentionNet};
-use crate::nn::{self, Activation, InputTransform, Mlp, MlpSpec, ParamStore};
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
+use crate::nn::engine::{self, Grads, Tape};
+use crate::nn::{
+    self, Activation, Adam, AdamConfig, InputTransform, MlpSpec, ParamStore, StepStats,
+};
 use crate::{Error, Result};
 use candle_core::{DType, Tensor};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 
 /// The discriminator's architecture.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -110,15 +115,47 @@ impl Batch {
 }
 
 enum Net {
-    Mlp(Mlp),
+    /// On the MLP engine, with the buffers of its passes.
+    Mlp(engine::Mlp, RefCell<MlpWork>),
+    /// On candle.
     Attention(AttentionNet),
+}
+
+/// The MLP discriminator's input rows `[T(s) | enc(a)]`, tape and gradients, kept between
+/// passes.
+#[derive(Default)]
+struct MlpWork {
+    x: Vec<f32>,
+    tape: Tape,
+    dout: Vec<f32>,
+    grads: Option<Grads>,
+}
+
+/// The optimiser of a [`Discriminator`]: over the engine network's buffers (MLP) or candle's
+/// variables (attention); both checkpoint under the same keys.
+pub enum DiscOptimizer {
+    /// For the MLP discriminator.
+    Engine(engine::Adam),
+    /// For the attention discriminator.
+    Candle(Adam),
+}
+
+/// What one discriminator step saw.
+pub struct DiscStep {
+    /// The loss before the step, `mean BCE(sigmoid(x), y)`.
+    pub loss: f64,
+    /// The logits before the step.
+    pub logits: Vec<f32>,
+    /// The optimiser's gradient norms.
+    pub stats: StepStats,
 }
 
 /// `D(s, a)` as a logit.
 pub struct Discriminator {
     /// Its shape.
     pub spec: DiscriminatorSpec,
-    /// Its parameters.
+    /// The attention network's parameters (empty for the MLP discriminator, whose parameters
+    /// live in its engine network; [`Checkpointed`] saves either).
     pub params: ParamStore,
     net: Net,
     input: Option<InputTransform>,
@@ -144,7 +181,8 @@ impl Discriminator {
                     output: 1,
                     activation: spec.activation,
                 };
-                Net::Mlp(Mlp::new(&mut params, "disc", &mlp_spec, 1.0, rng)?)
+                let net = engine::Mlp::new("disc", &mlp_spec, 1.0, rng);
+                Net::Mlp(net, RefCell::new(MlpWork::default()))
             }
             DiscKind::Attention => {
                 if spec.history == 0 {
@@ -206,15 +244,20 @@ impl Discriminator {
         }
     }
 
-    /// Logits `(B,)` and, for attention, the weights `(B, history)`.
+    /// Logits `(B,)` and, for attention, the weights `(B, history)`. The MLP discriminator's
+    /// logits are values, with no graph behind them (it trains through
+    /// [`Discriminator::train_step`]).
     pub fn forward(&self, batch: &Batch) -> Result<(Tensor, Option<Tensor>)> {
         let (b, a_n, d) = (batch.len(), self.spec.n_actions, self.spec.obs_dim);
         let dev = nn::device();
-        let s = self.states(&batch.obs, b)?;
-        let a = Tensor::from_vec(self.encode(&batch.actions), (b, a_n), &dev)?;
         match &self.net {
-            Net::Mlp(mlp) => Ok((mlp.forward(&Tensor::cat(&[&s, &a], 1)?)?.squeeze(1)?, None)),
+            Net::Mlp(..) => {
+                let logits = self.mlp_logits(batch)?;
+                Ok((Tensor::from_vec(logits, b, &dev)?, None))
+            }
             Net::Attention(att) => {
+                let s = self.states(&batch.obs, b)?;
+                let a = Tensor::from_vec(self.encode(&batch.actions), (b, a_n), &dev)?;
                 let k = self.spec.history;
                 if batch.hist_len.len() != b || batch.hist_obs.len() != b * k * d {
                     return Err(Error::Config("attention batch without its windows".into()));
@@ -251,11 +294,161 @@ impl Discriminator {
     /// Layer names, for gradient-norm diagnostics.
     pub fn layer_names(&self) -> Vec<String> {
         match &self.net {
-            Net::Mlp(m) => m.layer_names().to_vec(),
+            Net::Mlp(m, _) => m.layer_names(),
             Net::Attention(_) => attention_discriminator::LAYERS
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
+        }
+    }
+}
+
+impl Discriminator {
+    /// `[T(s) | enc(a)]` rows of `batch` into `x`.
+    fn mlp_input(&self, batch: &Batch, x: &mut Vec<f32>) {
+        let (d, a_n) = (self.spec.obs_dim, self.spec.n_actions);
+        x.clear();
+        for (i, s) in batch.obs.chunks_exact(d).enumerate() {
+            let start = x.len();
+            x.extend_from_slice(s);
+            if let Some(t) = &self.input {
+                t.apply_rows(&mut x[start..]);
+            }
+            if self.spec.discrete {
+                let a = batch.actions[i] as usize;
+                x.extend((0..a_n).map(|j| if j == a { 1.0 } else { 0.0 }));
+            } else {
+                x.extend_from_slice(&batch.actions[i * a_n..(i + 1) * a_n]);
+            }
+        }
+    }
+
+    /// The MLP discriminator's logits of `batch`, on the engine.
+    fn mlp_logits(&self, batch: &Batch) -> Result<Vec<f32>> {
+        let Net::Mlp(net, work) = &self.net else {
+            return Err(Error::Config("not an MLP discriminator".into()));
+        };
+        let mut w = work.borrow_mut();
+        let MlpWork { x, tape, .. } = &mut *w;
+        self.mlp_input(batch, x);
+        Ok(net.forward(x, batch.len(), tape).to_vec())
+    }
+
+    /// Adam over this discriminator's parameters.
+    pub fn optimizer(&self, config: AdamConfig) -> DiscOptimizer {
+        match &self.net {
+            Net::Mlp(net, _) => DiscOptimizer::Engine(engine::Adam::for_nets(&[net], config)),
+            Net::Attention(_) => DiscOptimizer::Candle(Adam::new(&self.params, config)),
+        }
+    }
+
+    /// One step of `opt` on `mean BCE(sigmoid(x), y)` over `batch` with labels `y` (1 for
+    /// policy pairs, 0 for expert ones). A non-finite loss is an error, before any step.
+    pub fn train_step(
+        &mut self,
+        opt: &mut DiscOptimizer,
+        batch: &Batch,
+        y: &[f32],
+    ) -> Result<DiscStep> {
+        if y.len() != batch.len() {
+            return Err(Error::Config(format!(
+                "{} labels for {} pairs",
+                y.len(),
+                batch.len()
+            )));
+        }
+        match (&mut self.net, opt) {
+            (Net::Mlp(..), DiscOptimizer::Engine(adam)) => self.mlp_step(adam, batch, y),
+            (Net::Attention(_), DiscOptimizer::Candle(adam)) => {
+                let x = self.logits(batch)?;
+                let labels = Tensor::from_slice(y, y.len(), &nn::device())?;
+                let loss = bce_with_logits(&x, &labels)?.mean_all()?;
+                let l = finite_loss(loss.to_scalar::<f32>()?)?;
+                let logits = x.to_vec1::<f32>()?;
+                let stats = adam.step(&loss.backward()?)?;
+                Ok(DiscStep {
+                    loss: l,
+                    logits,
+                    stats,
+                })
+            }
+            _ => Err(Error::Config(
+                "the optimiser is not this discriminator's".into(),
+            )),
+        }
+    }
+
+    /// [`Self::train_step`] on the engine: `dL/dx_i = (sigmoid(x_i) - y_i) / n`, with
+    /// `sigmoid` in the stable form of `softplus`'s derivative.
+    fn mlp_step(&mut self, adam: &mut engine::Adam, batch: &Batch, y: &[f32]) -> Result<DiscStep> {
+        let logits = self.mlp_logits(batch)?;
+        let Net::Mlp(net, work) = &mut self.net else {
+            return Err(Error::Config("not an MLP discriminator".into()));
+        };
+        let n = logits.len() as f32;
+        let w = work.get_mut();
+        w.dout.clear();
+        let mut sum = 0f32;
+        for (&x, &y) in logits.iter().zip(y) {
+            let e = (-x.abs()).exp();
+            sum += x.max(0.0) + (e + 1.0).ln() - x * y;
+            let sig = if x > 0.0 {
+                1.0 / (1.0 + e)
+            } else {
+                e / (1.0 + e)
+            };
+            w.dout.push((sig - y) / n);
+        }
+        let loss = finite_loss(sum / n)?;
+        let grads = w.grads.get_or_insert_with(|| net.grads());
+        net.backward(&w.x, &mut w.tape, &w.dout, Some(grads), None);
+        let stats = adam.step(net.params_mut(), grads.slices())?;
+        Ok(DiscStep {
+            loss,
+            logits,
+            stats,
+        })
+    }
+}
+
+/// `loss` as `f64`, or [`Error::NonFinite`].
+fn finite_loss(loss: f32) -> Result<f64> {
+    if loss.is_finite() {
+        Ok(loss as f64)
+    } else {
+        Err(Error::NonFinite("discriminator loss".into()))
+    }
+}
+
+/// Parameters: tensors `disc/{parameter}` of either architecture (the MLP's as a candle
+/// network's store wrote them).
+impl Checkpointed for Discriminator {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        match &self.net {
+            Net::Mlp(net, _) => ck.put(name, net),
+            Net::Attention(_) => ck.put(name, &self.params),
+        }
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        match &mut self.net {
+            Net::Mlp(net, _) => ck.take(name, net),
+            Net::Attention(_) => ck.take(name, &mut self.params),
+        }
+    }
+}
+
+/// Adam's moments under the keys of [`crate::nn::Adam`], for either architecture.
+impl Checkpointed for DiscOptimizer {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        match self {
+            DiscOptimizer::Engine(a) => ck.put(name, a),
+            DiscOptimizer::Candle(a) => ck.put(name, a),
+        }
+    }
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        match self {
+            DiscOptimizer::Engine(a) => ck.take(name, a),
+            DiscOptimizer::Candle(a) => ck.take(name, a),
         }
     }
 }

@@ -101,7 +101,60 @@ impl StepConsts {
 
 /// One Adam update of parameters `p` from gradients `g` scaled by `scale`, with moments `m`
 /// and `v`: `p -= lr/bc1 * m / (sqrt(v)/sqrt(bc2) + eps)`, as `torch.optim.Adam`.
+///
+/// Compiled for AVX-512 and AVX2 besides the baseline and picked at run time: each element's
+/// arithmetic (IEEE multiplies, adds, divisions and square roots, never contracted into fused
+/// multiply-adds) is the same at every vector width, so every CPU gets the same bits.
 pub(crate) fn update(
+    k: &StepConsts,
+    scale: f32,
+    p: &mut [f32],
+    g: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { update_avx512(k, scale, p, g, m, v) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { update_avx2(k, scale, p, g, m, v) };
+        }
+    }
+    update_lanes(k, scale, p, g, m, v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn update_avx512(
+    k: &StepConsts,
+    scale: f32,
+    p: &mut [f32],
+    g: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+) {
+    update_lanes(k, scale, p, g, m, v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn update_avx2(
+    k: &StepConsts,
+    scale: f32,
+    p: &mut [f32],
+    g: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+) {
+    update_lanes(k, scale, p, g, m, v)
+}
+
+#[inline(always)]
+fn update_lanes(
     k: &StepConsts,
     scale: f32,
     p: &mut [f32],
@@ -117,6 +170,24 @@ pub(crate) fn update(
         *vj = flush_subnormal(k.b2 * *vj + (1.0 - k.b2) * gj * gj);
         *pj -= k.step_size * *mj / (vj.sqrt() / k.bc2_sqrt + k.eps);
     }
+}
+
+/// `sum g_i^2` in `f64`, in a fixed order: eight running sums over the elements `i mod 8`,
+/// then added in order. The same on every CPU, and not one long chain of dependent additions
+/// (which took a tenth of SAC's optimiser time).
+pub(crate) fn sum_squares(g: &[f32]) -> f64 {
+    let mut acc = [0f64; 8];
+    let chunks = g.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x as f64 * x as f64;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(tail) {
+        *a += x as f64 * x as f64;
+    }
+    acc.iter().sum()
 }
 
 /// Adam over the variables of one [`ParamStore`].
@@ -165,7 +236,7 @@ impl Adam {
                     continue;
                 }
             };
-            let s: f64 = g.iter().map(|&x| (x as f64) * (x as f64)).sum();
+            let s = sum_squares(&g);
             if !s.is_finite() {
                 return Err(Error::NonFinite(format!("gradient of `{name}`")));
             }

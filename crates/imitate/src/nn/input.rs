@@ -89,6 +89,19 @@ impl InputTransform {
         })
     }
 
+    /// Applies the map in place to row-major `(batch, dim)` values, computing what
+    /// [`InputTransform::apply`] computes (`x * mul + add`, then the clip; NaN stays NaN).
+    pub fn apply_rows(&self, x: &mut [f32]) {
+        for row in x.chunks_exact_mut(self.mul.len()) {
+            for ((v, &m), &a) in row.iter_mut().zip(&self.mul).zip(&self.add) {
+                *v = *v * m + a;
+            }
+            if let Some(c) = self.clip {
+                row.iter_mut().for_each(|v| *v = v.clamp(-c, c));
+            }
+        }
+    }
+
     /// As tensors `{prefix}mul`, `{prefix}add` (and `{prefix}clip`), for saving.
     pub fn tensors(&self, prefix: &str) -> HashMap<String, Tensor> {
         let mut t = HashMap::from([

@@ -12,7 +12,7 @@ impl<G: Generator> Adversarial<G> {
     pub(super) fn save_state(&self) -> Result<Checkpoint> {
         let mut ck = Checkpoint::new();
         ck.nest("ppo", self.generator.checkpoint()?);
-        ck.put("disc", &self.disc.params)?;
+        ck.put("disc", &self.disc)?;
         ck.put("disc_opt", &self.disc_opt)?;
         ck.put("replay", &self.replay)?;
         ck.set("history", &self.history)?;
@@ -23,7 +23,7 @@ impl<G: Generator> Adversarial<G> {
     /// Restores what [`Adversarial::save_state`] wrote, checking it fits the configuration.
     pub(super) fn load_state(&mut self, ck: &Restore<'_>) -> Result<()> {
         self.generator.restore(&ck.nested("ppo")?)?;
-        ck.take("disc", &mut self.disc.params)?;
+        ck.take("disc", &mut self.disc)?;
         ck.take("disc_opt", &mut self.disc_opt)?;
         ck.take("replay", &mut self.replay)?;
         self.history = ck.parse("history")?;

@@ -2,11 +2,8 @@
 //! buffer (label 1) and expert pairs (label 0).
 
 use super::{Adversarial, Generator};
-use crate::imitation::discriminator::bce_with_logits;
-use crate::nn;
 use crate::trainer::Row;
 use crate::{Error, Result};
-use candle_core::{DType, Tensor};
 use rand::Rng;
 
 /// Means over one iteration's discriminator steps.
@@ -39,14 +36,7 @@ impl<G: Generator> Adversarial<G> {
     /// pairs, drawn with the generator's random stream.
     pub(super) fn train_discriminator(&mut self) -> Result<DiscStats> {
         let b = self.config.disc_batch_size;
-        let dev = nn::device();
-        let labels = Tensor::cat(
-            &[
-                Tensor::ones(b, DType::F32, &dev)?,
-                Tensor::zeros(b, DType::F32, &dev)?,
-            ],
-            0,
-        )?;
+        let labels: Vec<f32> = (0..2 * b).map(|i| if i < b { 1.0 } else { 0.0 }).collect();
         let (mut loss_sum, mut acc_e, mut acc_p, mut gn) = (0.0, 0.0, 0.0, 0.0);
         let mut layers: Vec<(String, f64)> = Vec::new();
         for _ in 0..self.config.disc_updates {
@@ -56,23 +46,20 @@ impl<G: Generator> Adversarial<G> {
                 let i = rng.random_range(0..self.expert.len());
                 self.expert.push(i, &mut batch);
             }
-            let x = self.disc.logits(&batch)?;
             // Eq. (2): -E_pi[log D] - E_E[log(1 - D)], each expectation over its own half.
-            let loss = bce_with_logits(&x, &labels)?.mean_all()?;
-            let l = loss.to_scalar::<f32>()? as f64;
-            if !l.is_finite() {
-                return Err(Error::NonFinite(format!(
-                    "discriminator loss at iteration {}",
-                    self.generator.iteration()
-                )));
-            }
-            let logits = x.to_vec1::<f32>()?;
+            let step = match self.disc.train_step(&mut self.disc_opt, &batch, &labels) {
+                Err(Error::NonFinite(what)) => {
+                    let at = self.generator.iteration();
+                    return Err(Error::NonFinite(format!("{what} at iteration {at}")));
+                }
+                r => r?,
+            };
+            let logits = &step.logits;
             acc_p += logits[..b].iter().filter(|&&v| v > 0.0).count() as f64 / b as f64;
             acc_e += logits[b..].iter().filter(|&&v| v < 0.0).count() as f64 / b as f64;
-            let stats = self.disc_opt.step(&loss.backward()?)?;
-            loss_sum += l;
-            gn += stats.grad_norm;
-            crate::rl::ppo::accumulate(&mut layers, stats.layer_norms.iter());
+            loss_sum += step.loss;
+            gn += step.stats.grad_norm;
+            crate::rl::ppo::accumulate(&mut layers, step.stats.layer_norms.iter());
         }
         let k = self.config.disc_updates as f64;
         layers.iter_mut().for_each(|(_, v)| *v /= k);

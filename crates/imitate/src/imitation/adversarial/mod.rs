@@ -20,14 +20,14 @@ mod reward;
 pub use generator::{Generator, Transitions};
 pub use reward::RewardForm;
 
-use super::discriminator::{Batch, Discriminator, DiscriminatorSpec};
+use super::discriminator::{Batch, DiscOptimizer, Discriminator, DiscriminatorSpec};
 use super::gail_config::GailConfig;
 use super::replay::PairReplay;
 use super::residual_state_norm::{compute_stats_of, NormStats};
 use super::windows::{policy_pairs, ExpertPairs, History};
 use super::Demonstrations;
 use crate::checkpoint::{Checkpoint, Restore};
-use crate::nn::{Adam, AdamConfig};
+use crate::nn::AdamConfig;
 use crate::trainer::{Row, Trainer};
 use crate::Result;
 
@@ -40,7 +40,7 @@ pub struct Adversarial<G: Generator> {
     pub generator: G,
     /// The discriminator.
     pub disc: Discriminator,
-    disc_opt: Adam,
+    disc_opt: DiscOptimizer,
     /// How logits become rewards.
     pub reward: RewardForm,
     /// Policy samples R.
@@ -76,7 +76,7 @@ impl<G: Generator> Adversarial<G> {
             attn_dim: config.attn_dim,
         };
         let disc = Discriminator::new(spec, generator.rng_mut())?;
-        let disc_opt = Adam::new(&disc.params, AdamConfig::with_lr(config.disc_lr));
+        let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));
         let (d, k, w) = (generator.obs_dim(), disc.history(), disc.spec.act_width());
         let mut base = Self {
             replay: PairReplay::new(config.replay_capacity, d, k, w),

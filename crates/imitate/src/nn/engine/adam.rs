@@ -2,7 +2,7 @@
 //! shared), on slices instead of candle variables, with the same checkpoint layout.
 
 use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
-use crate::nn::adam::{clip_scale, update, StepConsts};
+use crate::nn::adam::{clip_scale, sum_squares, update, StepConsts};
 use crate::nn::{AdamConfig, StepStats};
 use crate::{Error, Result};
 use candle_core::Tensor;
@@ -58,7 +58,7 @@ impl Adam {
         let mut sq = 0.0f64;
         let mut layers: Vec<(String, f64)> = Vec::new();
         for (name, g) in self.names.iter().zip(&grads) {
-            let s: f64 = g.iter().map(|&x| (x as f64) * (x as f64)).sum();
+            let s = sum_squares(g);
             if !s.is_finite() {
                 return Err(Error::NonFinite(format!("gradient of `{name}`")));
             }

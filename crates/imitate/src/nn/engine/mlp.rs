@@ -131,6 +131,13 @@ impl Mlp {
         self.layers.iter().map(|l| l.fan_in * l.fan_out).sum()
     }
 
+    /// Layer names (`prefix.l0`, ...), whose `.weight` and `.bias` are the parameters.
+    pub fn layer_names(&self) -> Vec<String> {
+        (0..self.layers.len())
+            .map(|i| format!("{}.l{i}", self.prefix))
+            .collect()
+    }
+
     /// Parameter names with their values and shapes, in layer order (bias before weight).
     pub fn named(&self) -> Vec<(String, &[f32], Vec<usize>)> {
         let mut out = Vec::with_capacity(2 * self.layers.len());

@@ -166,9 +166,8 @@ def main():
 def run(args):
     """Everything but the final report: build, train, and evaluate if --to-score is given."""
     import gymnasium as gym
-    import imitation
-    import stable_baselines3
     import torch
+    from importlib.metadata import version
 
     torch.set_num_threads(args.threads)
     trajs, meta = load_trajectories(args.demos)
@@ -193,7 +192,7 @@ def run(args):
         "env": ENV_ID, "steps": int(learner.num_timesteps), "train_secs": train_secs,
         "env_steps_per_s": learner.num_timesteps / train_secs, "threads": args.threads,
         "demo_episodes": len(trajs), "expert_return": expert,
-        "imitation": imitation.__version__, "sb3": stable_baselines3.__version__,
+        "imitation": version("imitation"), "sb3": version("stable_baselines3"),
         "torch": torch.__version__, "gymnasium": gym.__version__,
     }
     if args.to_score is not None:

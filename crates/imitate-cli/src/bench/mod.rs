@@ -4,12 +4,14 @@
 //! This file holds the options, the items and the dispatch; the items themselves live by group:
 //! [`envs`] (raw CartPole stepping), [`training`] (PPO and GAIL on CartPole, time to 0.95),
 //! [`lunar`] (LunarLander-v3), [`mujoco`] (HalfCheetah-v5, Humanoid-v5 and SAC) and
-//! [`kernels`] (normalization statistics, the Adam step and matrix products).
+//! [`kernels`] (normalization statistics, the Adam step and matrix products); [`reference`] puts the
+//! Python reference's timings beside imitate's.
 
 mod envs;
 mod kernels;
 mod lunar;
 mod mujoco;
+mod reference;
 mod training;
 
 use anyhow::{bail, Context, Result};
@@ -49,6 +51,9 @@ pub enum Item {
     /// HalfCheetah-v5 and Humanoid-v5 (needs the `mujoco` feature): raw stepping, PPO, GAIL,
     /// GAIL-norm and SAC training, and GAIL's throughput as a fraction of raw stepping.
     Mujoco,
+    /// The Python reference beside imitate, from one run: SB3's SAC on HalfCheetah and the
+    /// `imitation` library's GAIL on CartPole-v1 (needs `scripts/python_reference/setup.sh`).
+    PythonReference,
 }
 
 /// The items a plain `imitate bench` runs, in order, each in a child process.
@@ -115,6 +120,7 @@ fn run_item(item: Item, a: &BenchArgs) -> Result<()> {
         Item::Ppo => training::ppo(a.steps, a.seed),
         Item::Gail => training::gail(&a.demos_path()?, a.steps, a.seed),
         Item::GailToScore => training::gail_to_score(&a.demos_path()?, a.seed),
+        Item::PythonReference => reference::run(a),
     }
 }
 

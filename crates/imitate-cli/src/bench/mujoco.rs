@@ -98,8 +98,9 @@ fn gail(
     Ok(())
 }
 
-/// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks.
-fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
+/// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks; returns its
+/// env steps per second.
+pub(super) fn sac(id: &str, steps: u64, seed: u64) -> Result<f64> {
     let cfg = SacConfig {
         learning_starts: 1_000,
         steps_per_iteration: 1_000,
@@ -114,5 +115,5 @@ fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
         secs,
         "one gradient step per env step, batch 256",
     );
-    Ok(())
+    Ok(n as f64 / secs)
 }

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Environment steps within which `gail-to-score` must reach 0.95 normalised.
-const TO_SCORE_BUDGET: u64 = 200_000;
+pub(super) const TO_SCORE_BUDGET: u64 = 200_000;
 
 /// The `ppo` item: `steps` environment steps of PPO (default preset) on CartPole-v1.
 pub(super) fn ppo(steps: u64, seed: u64) -> Result<()> {

@@ -99,9 +99,9 @@ fn gail(
 }
 
 /// SAC's gradient-step phase (after 1000 random steps), CleanRL's 256x256 networks, with its
-/// arithmetic rate against the matrix-product peak measured just before, on one thread and on
-/// the engine's threads ([`imitate::nn::engine::threads`]).
-fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
+/// arithmetic rate against the matrix-product peak measured just before, on the engine's
+/// threads ([`imitate::nn::engine::threads`]); returns its env steps per second.
+pub(super) fn sac(id: &str, steps: u64, seed: u64) -> Result<f64> {
     let cfg = SacConfig {
         learning_starts: 1_000,
         steps_per_iteration: 1_000,
@@ -124,5 +124,5 @@ fn sac(id: &str, steps: u64, seed: u64) -> Result<()> {
             100.0 * rate / peak
         ),
     );
-    Ok(())
+    Ok(n as f64 / secs)
 }

@@ -117,8 +117,11 @@ fn reproducible(dst: &mut [f32], a: View, b: View) {
 }
 
 /// Products below this many multiply-adds run on one thread: splitting them costs more than
-/// it saves (`imitate bench --item kernels`).
-const PARALLEL_MIN_FMAS: usize = 1 << 22;
+/// it saves. Measured on SAC (`imitate bench --item sac`, Intel Xeon, 2 cores): `gemm` on two
+/// threads for every 256 x 256 x 256 product was slower than on one (148-165 against 191-194
+/// env steps/s on HalfCheetah-v5), so the networks' products stay on one thread and SAC splits
+/// its twin Q-networks between the threads instead.
+const PARALLEL_MIN_FMAS: usize = 1 << 26;
 
 fn native(threads: usize, dst: &mut [f32], a: View, b: View) {
     let (m, k, n) = (a.rows, a.cols, b.cols);

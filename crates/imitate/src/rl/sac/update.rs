@@ -4,7 +4,7 @@
 
 use super::networks::{PolicySample, TwinQ};
 use super::{Sac, StepSums};
-use crate::nn::engine::{Grads, Tape};
+use crate::nn::engine::{self, Grads, Mlp, Tape};
 use crate::rl::Batch;
 use crate::{Error, Result};
 use rand::Rng;
@@ -19,7 +19,7 @@ pub(super) struct Workspace {
     /// `[s | a]` rows, the Q-networks' input.
     x: Vec<f32>,
     y: Vec<f32>,
-    dq: Vec<f32>,
+    dq: [Vec<f32>; 2],
     dx: [Vec<f32>; 2],
     g_logp: Vec<f32>,
     g_actions: Vec<f32>,
@@ -38,15 +38,25 @@ fn concat_rows(dst: &mut Vec<f32>, a: &[f32], ad: usize, b: &[f32], bd: usize) {
     }
 }
 
-/// `(Q1(x), Q2(x))` of the `[s | a]` rows in `x`, each `(batch,)`, on the workspace's tapes.
-fn twin_forward<'t>(
-    q: &TwinQ,
-    x: &[f32],
-    batch: usize,
-    tapes: &'t mut [Tape; 2],
-) -> (&'t [f32], &'t [f32]) {
+/// `f(a)` and `f(b)`: side by side on two threads when the engine may use two
+/// ([`engine::threads`]), else one after the other. Each call's arithmetic is the same either
+/// way, so the results are too.
+fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) -> [R; 2] {
+    if engine::threads() > 1 {
+        let (x, y) = rayon::join(|| f(a), || f(b));
+        [x, y]
+    } else {
+        [f(a), f(b)]
+    }
+}
+
+/// Runs `Q1` and `Q2` on the `[s | a]` rows in `x`; their outputs `(batch,)` are then on the
+/// tapes.
+fn twin_forward(q: &TwinQ, x: &[f32], batch: usize, tapes: &mut [Tape; 2]) {
     let [t1, t2] = tapes;
-    (q.q1.forward(x, batch, t1), q.q2.forward(x, batch, t2))
+    pair([(&q.q1, t1), (&q.q2, t2)], |(net, tape)| {
+        net.forward(x, batch, tape);
+    });
 }
 
 impl Sac {
@@ -91,7 +101,8 @@ impl Sac {
         self.policy
             .rsample(&ws.batch.next_obs, &ws.noise, &mut ws.tape_pi, &mut ws.next);
         concat_rows(&mut ws.x, &ws.batch.next_obs, od, &ws.next.actions, ad);
-        let (t1, t2) = twin_forward(&self.q_target, &ws.x, batch, &mut ws.tape_q);
+        twin_forward(&self.q_target, &ws.x, batch, &mut ws.tape_q);
+        let (t1, t2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
         ws.y.clear();
         for b in 0..batch {
             let soft = t1[b].min(t2[b]) - ws.next.log_prob[b] * alpha;
@@ -110,21 +121,15 @@ impl Sac {
         let grads = ws
             .grads_q
             .get_or_insert_with(|| [self.q.q1.grads(), self.q.q2.grads()]);
-        let (mut loss, mut q_mean) = (0f64, 0f64);
-        for (k, net) in [&self.q.q1, &self.q.q2].into_iter().enumerate() {
-            let q = net.forward(&ws.x, batch, &mut ws.tape_q[k]);
-            ws.dq.clear();
-            let mut sq = 0f32;
-            for (&q, &y) in q.iter().zip(&ws.y) {
-                sq += (q - y) * (q - y);
-                ws.dq.push(2.0 * (q - y) / batch as f32);
-            }
-            loss += (sq / batch as f32) as f64;
-            if k == 0 {
-                q_mean = (q.iter().sum::<f32>() / batch as f32) as f64;
-            }
-            net.backward(&ws.x, &mut ws.tape_q[k], &ws.dq, Some(&mut grads[k]), None);
-        }
+        let [g1, g2] = grads;
+        let [t1, t2] = &mut ws.tape_q;
+        let [d1, d2] = &mut ws.dq;
+        let (x, y) = (&ws.x, &ws.y);
+        let [(l1, q_mean), (l2, _)] = pair(
+            [(&self.q.q1, t1, g1, d1), (&self.q.q2, t2, g2, d2)],
+            |(net, tape, g, dq)| td_step(net, x, y, tape, g, dq),
+        );
+        let loss = l1 + l2;
         if !loss.is_finite() {
             return Err(Error::NonFinite(format!(
                 "SAC Q loss at gradient step {}",
@@ -150,7 +155,8 @@ impl Sac {
         self.policy
             .rsample(&ws.batch.obs, &ws.noise, &mut ws.tape_pi, &mut ws.pi);
         concat_rows(&mut ws.x, &ws.batch.obs, od, &ws.pi.actions, ad);
-        let (q1, q2) = twin_forward(&self.q, &ws.x, batch, &mut ws.tape_q);
+        twin_forward(&self.q, &ws.x, batch, &mut ws.tape_q);
+        let (q1, q2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
         let inv = 1.0 / batch as f32;
         let (mut total, mut mask) = (0f32, [Vec::new(), Vec::new()]);
         for b in 0..batch {
@@ -189,16 +195,19 @@ impl Sac {
     fn policy_backward(&mut self, batch: usize, g_logp: f32, mask: &[Vec<f32>; 2]) -> Result<()> {
         let (od, ad) = (self.obs_dim(), self.act_dim());
         let ws = &mut self.work;
-        for (k, net) in [&self.q.q1, &self.q.q2].into_iter().enumerate() {
-            ws.dx[k].resize(batch * (od + ad), 0.0);
-            net.backward(
-                &ws.x,
-                &mut ws.tape_q[k],
-                &mask[k],
-                None,
-                Some(&mut ws.dx[k]),
-            );
-        }
+        let [t1, t2] = &mut ws.tape_q;
+        let [x1, x2] = &mut ws.dx;
+        let x = &ws.x;
+        pair(
+            [
+                (&self.q.q1, t1, &mask[0], x1),
+                (&self.q.q2, t2, &mask[1], x2),
+            ],
+            |(net, tape, m, dx)| {
+                dx.resize(batch * (od + ad), 0.0);
+                net.backward(x, tape, m, None, Some(dx));
+            },
+        );
         ws.g_actions.clear();
         for b in 0..batch {
             let row = b * (od + ad) + od;
@@ -244,4 +253,27 @@ impl Sac {
             .step(vec![&mut self.log_alpha[..]], vec![&[loss][..]])?;
         Ok(())
     }
+}
+
+/// One Q-network's part of the TD step: forward on `x`, `mean (Q - y)^2`, and the parameter
+/// gradients of it into `grads`; returns the loss and the mean of `Q`.
+fn td_step(
+    net: &Mlp,
+    x: &[f32],
+    y: &[f32],
+    tape: &mut Tape,
+    grads: &mut Grads,
+    dq: &mut Vec<f32>,
+) -> (f64, f64) {
+    let batch = y.len();
+    let q = net.forward(x, batch, tape);
+    dq.clear();
+    let mut sq = 0f32;
+    for (&q, &y) in q.iter().zip(y) {
+        sq += (q - y) * (q - y);
+        dq.push(2.0 * (q - y) / batch as f32);
+    }
+    let mean = (q.iter().sum::<f32>() / batch as f32) as f64;
+    net.backward(x, tape, dq, Some(grads), None);
+    ((sq / batch as f32) as f64, mean)
 }

@@ -20,8 +20,37 @@ struct Cli {
     /// wide networks). Default: the IMITATE_KERNELS environment variable, else `native`.
     #[arg(long, global = true, value_name = "PATH", value_parser = parse_kernels)]
     kernels: Option<imitate::nn::KernelPath>,
+    /// Threads the networks may use (default 1, which keeps parallel runs independent): 2 runs
+    /// SAC's twin Q-networks side by side, with the same numbers as 1. Default: the
+    /// IMITATE_ENGINE_THREADS environment variable, else 1.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u16).range(1..=64))]
+    threads: Option<u16>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// The networks' threads: `--threads`, else `IMITATE_ENGINE_THREADS` (refused unless a positive
+/// integer), else 1; the global thread pool gets as many, and child processes (`bench` items) the
+/// same through the environment.
+fn set_threads(flag: Option<u16>) -> Result<()> {
+    use imitate::nn::engine::{self, THREADS_ENV};
+    let n = match (flag, std::env::var(THREADS_ENV)) {
+        (Some(n), _) => n as usize,
+        (None, Ok(v)) => match v.trim().parse::<usize>() {
+            Ok(n) if (1..=64).contains(&n) => n,
+            _ => anyhow::bail!("{THREADS_ENV}=`{v}`: expected a whole number from 1 to 64"),
+        },
+        (None, Err(_)) => 1,
+    };
+    engine::set_threads(n);
+    std::env::set_var(THREADS_ENV, n.to_string());
+    if n > 1 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("starting {n} threads: {e}"))?;
+    }
+    Ok(())
 }
 
 fn parse_kernels(s: &str) -> std::result::Result<imitate::nn::KernelPath, String> {
@@ -74,6 +103,7 @@ fn run(cli: Cli) -> Result<()> {
         // Refuse a misspelt IMITATE_KERNELS before any work.
         None => drop(imitate::nn::kernel_path()?),
     }
+    set_threads(cli.threads)?;
     match cli.command {
         Command::Expert(a) => expert::run(a),
         Command::Demos(a) => demos::run(a),

@@ -675,3 +675,56 @@ fn kernel_paths_are_recorded_and_bad_names_refused() {
         "{err}"
     );
 }
+
+/// `--threads` and `IMITATE_ENGINE_THREADS` take a whole number from 1 to 64 and refuse anything
+/// else before any work; a SAC expert trained with two threads has the numbers of one.
+#[test]
+fn threads_are_checked_and_change_no_numbers() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let out = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .args(["eval", "--policy", "nowhere"])
+        .env("IMITATE_ENGINE_THREADS", "two")
+        .env("IMITATE_CACHE_DIR", &cache)
+        .output()
+        .expect("run imitate");
+    let err = fails(&out);
+    assert!(err.contains("IMITATE_ENGINE_THREADS=`two`"), "{err}");
+    let out = imitate(&["--threads", "0", "eval", "--policy", "nowhere"], &cache);
+    assert!(!out.status.success());
+    let metrics = |threads: &str| -> String {
+        let dir = tmp.path().join(format!("sac-{threads}"));
+        let d = dir.display().to_string();
+        let args = [
+            "--threads",
+            threads,
+            "expert",
+            "--algo",
+            "sac",
+            "--env",
+            "LunarLanderContinuous-v3",
+            "--out",
+            &d,
+            "--steps",
+            "6000",
+            "--eval-episodes",
+            "1",
+        ];
+        let out = imitate(&args, &cache);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics");
+        // Every column but the wall time (the third).
+        text.lines()
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                [&c[..2], &c[3..]].concat().join(",")
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(metrics("1"), metrics("2"));
+}

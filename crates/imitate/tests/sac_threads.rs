@@ -32,7 +32,12 @@ fn two_threads_give_the_numbers_of_one() {
     engine::set_threads(1);
     let one = run();
     engine::set_threads(2);
-    let two = run();
+    // The test harness's global pool has one thread (`.cargo/config.toml`): give it two.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
+    let two = pool.install(run);
     engine::set_threads(1);
     assert_eq!(one.0, two.0, "metrics");
     assert_eq!(one.1, two.1, "parameters and moments");

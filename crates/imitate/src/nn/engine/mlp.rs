@@ -226,8 +226,10 @@ impl Mlp {
             }
         };
         for (d, s) in self.layers.iter_mut().zip(&src.layers) {
-            mix(&mut d.w, &s.w);
-            mix(&mut d.b, &s.b);
+            super::simd(|| {
+                mix(&mut d.w, &s.w);
+                mix(&mut d.b, &s.b);
+            });
         }
     }
 
@@ -258,7 +260,8 @@ impl Mlp {
             } else {
                 None
             };
-            bias_activation(&mut out[..batch * l.fan_out], &l.b, act);
+            let y = &mut out[..batch * l.fan_out];
+            super::simd(|| bias_activation(y, &l.b, act));
         }
         &tape.outs[last][..batch * self.output()]
     }
@@ -302,7 +305,7 @@ impl Mlp {
             };
             if let Some(gr) = grads.as_deref_mut() {
                 let (db, dw) = gr.layer_mut(i);
-                bias_grad(db, g, l.fan_out);
+                super::simd(|| bias_grad(db, g, l.fan_out));
                 let gt = View::rows(g, batch, l.fan_out).t();
                 product(path, threads, dw, gt, View::rows(input, batch, l.fan_in));
             }
@@ -321,7 +324,8 @@ impl Mlp {
                 View::rows(g, batch, l.fan_out),
                 w,
             );
-            activation_grad(&mut delta_prev[..batch * l.fan_in], input, self.activation);
+            let d = &mut delta_prev[..batch * l.fan_in];
+            super::simd(|| activation_grad(d, input, self.activation));
             std::mem::swap(delta, delta_prev);
         }
     }
@@ -340,6 +344,7 @@ fn widths(spec: &MlpSpec) -> Vec<usize> {
 }
 
 /// `y = act(y + b)` per row, in one pass.
+#[inline(always)]
 fn bias_activation(y: &mut [f32], b: &[f32], act: Option<Activation>) {
     for row in y.chunks_exact_mut(b.len()) {
         match act {
@@ -358,6 +363,7 @@ fn bias_activation(y: &mut [f32], b: &[f32], act: Option<Activation>) {
 }
 
 /// `g *= act'(y)` where `y = act(z)` is the layer's output: `1 - y^2` for tanh, `y > 0` for relu.
+#[inline(always)]
 fn activation_grad(g: &mut [f32], y: &[f32], act: Activation) {
     match act {
         Activation::Tanh => g.iter_mut().zip(y).for_each(|(g, &y)| *g *= 1.0 - y * y),
@@ -371,6 +377,7 @@ fn activation_grad(g: &mut [f32], y: &[f32], act: Activation) {
 }
 
 /// `db = sum over rows of g`, rows in order (the same sum on every CPU).
+#[inline(always)]
 fn bias_grad(db: &mut [f32], g: &[f32], width: usize) {
     db.fill(0.0);
     for row in g.chunks_exact(width) {

@@ -55,6 +55,37 @@ pub fn threads() -> usize {
     }
 }
 
+/// Runs `f` compiled for AVX-512F or AVX2 where the CPU has them (else for the baseline): for the
+/// engine's element-wise passes, whose arithmetic (IEEE multiplies, adds, divisions and selects,
+/// never contracted into fused multiply-adds) gives the same bits at every vector width.
+#[inline(always)]
+pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { avx512(f) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { avx2(f) };
+        }
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// The kernel path and thread count for one pass. A bad [`crate::nn::kernels::KERNELS_ENV`]
 /// has already been refused when the learner was built (it reads the path first), so here it
 /// falls back to the reproducible path rather than panicking.

@@ -4,7 +4,7 @@
 use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
 use crate::distributions::{Squash, HALF_LN_2PI, LOG_STD_MAX, LOG_STD_MIN};
 use crate::nn::engine::{self, Grads, Tape};
-use crate::nn::{Activation, MlpSpec};
+use crate::nn::{tanh_f32, Activation, MlpSpec};
 use crate::policy::{Actor, ActorSpec};
 use crate::{Error, Result};
 use rand_chacha::ChaCha8Rng;
@@ -85,7 +85,8 @@ impl SquashedPolicy {
 
     /// `a = scale * tanh(mu + sigma * noise) + bias` and `log pi(a|s)` for a batch
     /// (`noise` standard normal, `(batch, dim)`), as [`crate::distributions::SquashedGaussian::rsample`]
-    /// computes them in `f32`; keeps on `s` and `tape` what [`Self::backward`] needs.
+    /// computes them in `f32` (with the fast [`tanh_f32`], within 7 ulp of libm's); keeps on `s`
+    /// and `tape` what [`Self::backward`] needs.
     pub fn rsample(&self, obs: &[f32], noise: &[f32], tape: &mut Tape, s: &mut PolicySample) {
         let d = self.squash.dim();
         let batch = noise.len() / d;
@@ -106,12 +107,12 @@ impl SquashedPolicy {
             let mut lp = 0f32;
             for j in 0..d {
                 let k = b * d + j;
-                let raw_t = row[d + j].tanh();
+                let raw_t = tanh_f32(row[d + j]);
                 let log_std = (raw_t + 1.0) * half + LOG_STD_MIN as f32;
                 let z = noise[k];
                 let sn = log_std.exp() * z;
                 let u = row[j] + sn;
-                let t = u.tanh();
+                let t = tanh_f32(u);
                 s.actions[k] = t * scale[j] + bias[j];
                 let log_n = z * z * -0.5 - log_std - HALF_LN_2PI as f32;
                 let log_jac = (-(softplus(u * -2.0) + u) + std::f32::consts::LN_2) * 2.0;

@@ -6,7 +6,7 @@
 //!
 //! Needs the virtual environment `.venv-reference` that `scripts/python_reference/setup.sh`
 //! makes, and must run from the repository root. Torch gets as many threads as imitate's
-//! `RAYON_NUM_THREADS` (1 unless set).
+//! `--threads` (1 unless set).
 
 use super::{mujoco, training, BenchArgs, Item};
 use anyhow::{bail, Context, Result};
@@ -79,14 +79,10 @@ fn reference_python() -> Result<PathBuf> {
     Ok(python)
 }
 
-/// The thread count both sides get: `RAYON_NUM_THREADS`, 1 when unset.
+/// The thread count both sides get: imitate's `--threads` (or `IMITATE_ENGINE_THREADS`), which
+/// its child processes inherit; 1 unless set.
 fn threads() -> Result<usize> {
-    match std::env::var("RAYON_NUM_THREADS") {
-        Ok(s) if !s.is_empty() => s
-            .parse()
-            .with_context(|| format!("RAYON_NUM_THREADS={s:?} is not a thread count")),
-        _ => Ok(1),
-    }
+    Ok(imitate::nn::engine::threads())
 }
 
 /// Runs `cmd` to completion, timing it from spawn to exit; returns its stdout and the seconds.

@@ -16,7 +16,8 @@
 //! 3279, 2028, 2355 (seeds 0-2), so SAC stays at seed 0. After acting's log-probabilities moved
 //! to the formula training uses (`distributions/`, rounding of about 1e-7), this test's own runs
 //! (reproducible kernels, Intel Xeon, 3 greedy episodes): PPO at 300k 2550, 2101, 1121 (seeds
-//! 0-2); SAC at 30k 3284.
+//! 0-2); SAC at 30k 3284. After SAC moved to the MLP engine (`nn/engine/`, rounding of about
+//! 1e-8 relative per step): SAC at 30k 3938 (seed 0, reproducible kernels, Intel Xeon).
 #![cfg(feature = "mujoco")]
 
 use imitate::rl::{PpoConfig, SacConfig};

@@ -33,6 +33,8 @@ pub enum Item {
     Ppo,
     /// GAIL training on CartPole-v1 from 50 expert demonstrations.
     Gail,
+    /// Behaviour cloning on CartPole-v1 from 50 expert demonstrations (default configuration).
+    Bc,
     /// Wall time for GAIL to reach 0.95 normalised from 50 demonstrations.
     GailToScore,
     /// Residual-normalization statistics (paper mode) of 10^6 states x 400 features.
@@ -57,11 +59,12 @@ pub enum Item {
 }
 
 /// The items a plain `imitate bench` runs, in order, each in a child process.
-const DEFAULT_ITEMS: [Item; 7] = [
+const DEFAULT_ITEMS: [Item; 8] = [
     Item::Raw,
     Item::Ppo,
     Item::Gail,
     Item::GailToScore,
+    Item::Bc,
     Item::NormStats,
     Item::Adam,
     Item::Kernels,
@@ -95,7 +98,7 @@ impl BenchArgs {
     fn demos_path(&self) -> Result<PathBuf> {
         self.demos
             .clone()
-            .context("--demos is required with --item gail/gail-to-score")
+            .context("--demos is required with --item gail/gail-to-score/bc")
     }
 }
 
@@ -119,6 +122,7 @@ fn run_item(item: Item, a: &BenchArgs) -> Result<()> {
         Item::Raw => envs::raw_cartpole(a.seed),
         Item::Ppo => training::ppo(a.steps, a.seed),
         Item::Gail => training::gail(&a.demos_path()?, a.steps, a.seed),
+        Item::Bc => training::bc(&a.demos_path()?, a.seed),
         Item::GailToScore => training::gail_to_score(&a.demos_path()?, a.seed),
         Item::PythonReference => reference::run(a),
     }

@@ -1,5 +1,5 @@
 //! The CartPole-v1 training items: PPO and GAIL throughput (`ppo`, `gail`), GAIL's wall time to
-//! 0.95 normalised (`gail-to-score`), and the expert demonstrations the GAIL items learn from.
+//! 0.95 normalised (`gail-to-score`), BC (`bc`), and the expert demonstrations they learn from.
 
 use super::report;
 use anyhow::Result;
@@ -46,6 +46,29 @@ pub(super) fn gail(demos: &Path, steps: u64, seed: u64) -> Result<()> {
         gail.env_steps(),
         t.elapsed().as_secs_f64(),
         &format!("final training return {ret:.1}"),
+    );
+    Ok(())
+}
+
+/// The `bc` item: behaviour cloning (default configuration, early stopping) on the
+/// demonstrations in `demos`; the rate is demonstration rows fitted per second (training rows
+/// times epochs, validation included in the time).
+pub(super) fn bc(demos: &Path, seed: u64) -> Result<()> {
+    use imitate::imitation::bc::{train_bc, BcConfig};
+    let demos = pipeline::load_demos_for(demos, "CartPole-v1")?;
+    let config = BcConfig::default();
+    let t = Instant::now();
+    let (_, rep) = train_bc(&demos, &config, seed, &mut |_| Ok(()))?;
+    let secs = t.elapsed().as_secs_f64();
+    let rows = demos.len() as f64 * (1.0 - config.val_fraction);
+    println!(
+        "{:<32} {:>10.0} rows/s       {:>3} epochs  {secs:>7.2} s  peak {:>6.1} MiB  best epoch {}, validation loss {:.4}",
+        "BC CartPole-v1 (default)",
+        rows * rep.epochs as f64 / secs,
+        rep.epochs,
+        super::peak_mib().unwrap_or(f64::NAN),
+        rep.best_epoch,
+        rep.best_val_loss
     );
     Ok(())
 }

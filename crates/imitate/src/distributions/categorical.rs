@@ -42,18 +42,33 @@ impl Categorical {
     /// state, and the first index whose cumulative probability `sum_{j<=i} exp(l_j - lse)`
     /// exceeds `u` (the last index if rounding leaves the sum below `u`). As `f32` rows.
     pub fn sample(&self, rng: &mut ChaCha8Rng) -> Result<Vec<f32>> {
-        let rows = finite_rows(&self.logits)?;
-        Ok(rows
-            .iter()
-            .map(|row| inverse_cdf(row, rng) as f32)
-            .collect())
+        self.draw_all(Some(rng))
     }
 
     /// The most probable index of each state (the first of equal ones), as `f32` rows.
     pub fn mode(&self) -> Result<Vec<f32>> {
-        let rows = finite_rows(&self.logits)?;
-        Ok(rows.iter().map(|row| argmax(row) as f32).collect())
+        self.draw_all(None)
     }
+
+    fn draw_all(&self, rng: Option<&mut ChaCha8Rng>) -> Result<Vec<f32>> {
+        let rows = finite_rows(&self.logits)?;
+        let n = rows.first().map_or(1, |r| r.len().max(1));
+        let flat: Vec<f32> = rows.into_iter().flatten().collect();
+        Ok(draw(&flat, n, rng))
+    }
+}
+
+/// One index per row of logits `(batch, n)` (row-major): drawn as [`Categorical::sample`] with
+/// `rng`, the mode as [`Categorical::mode`] without; as `f32` rows. The one implementation
+/// behind both the tensor distribution and the engine policy, so they draw the same numbers.
+pub fn draw(logits: &[f32], n: usize, mut rng: Option<&mut ChaCha8Rng>) -> Vec<f32> {
+    logits
+        .chunks_exact(n)
+        .map(|row| match rng.as_deref_mut() {
+            Some(r) => inverse_cdf(row, r) as f32,
+            None => argmax(row) as f32,
+        })
+        .collect()
 }
 
 /// The index whose cumulative probability first exceeds one uniform draw.

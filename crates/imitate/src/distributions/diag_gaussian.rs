@@ -54,19 +54,27 @@ impl DiagGaussian {
     }
 
     /// `mu + sigma z` with `z` drawn from `rng`, or `z = 0` without one.
-    fn draw(&self, mut rng: Option<&mut ChaCha8Rng>) -> Result<Vec<f32>> {
+    fn draw(&self, rng: Option<&mut ChaCha8Rng>) -> Result<Vec<f32>> {
         let ls = self.log_std.to_vec1::<f32>()?;
-        let rows = finite_rows(&self.mean)?;
-        let mut out = Vec::with_capacity(rows.len() * ls.len());
-        for row in &rows {
-            for (i, &mu) in row.iter().enumerate() {
-                let z: f64 = match rng.as_deref_mut() {
-                    None => 0.0,
-                    Some(r) => r.sample(rand_distr::StandardNormal),
-                };
-                out.push((mu as f64 + (ls[i] as f64).exp() * z) as f32);
-            }
-        }
-        Ok(out)
+        let rows: Vec<f32> = finite_rows(&self.mean)?.into_iter().flatten().collect();
+        Ok(draw(&rows, &ls, rng))
     }
+}
+
+/// One action per row of means `(batch, dim)` (row-major) with log-std `log_std` `(dim,)`:
+/// `mu + sigma z` in `f64`, `z ~ N(0, 1)` drawn from `rng` in order of row and then dimension,
+/// or `z = 0` without it. The one implementation behind both the tensor distribution and the
+/// engine policy, so they draw the same numbers.
+pub fn draw(mean: &[f32], log_std: &[f32], mut rng: Option<&mut ChaCha8Rng>) -> Vec<f32> {
+    let mut out = Vec::with_capacity(mean.len());
+    for row in mean.chunks_exact(log_std.len().max(1)) {
+        for (&mu, &ls) in row.iter().zip(log_std) {
+            let z: f64 = match rng.as_deref_mut() {
+                None => 0.0,
+                Some(r) => r.sample(rand_distr::StandardNormal),
+            };
+            out.push((mu as f64 + (ls as f64).exp() * z) as f32);
+        }
+    }
+    out
 }

@@ -25,6 +25,16 @@ impl PartialEq for InputTransform {
     }
 }
 
+/// Candle's `clamp` of one `f32`: `maximum(lo)` then `minimum(hi)`, each `if a < b` selects.
+fn clamp_f32(y: f32, lo: f32, hi: f32) -> f32 {
+    let m = if y < lo { lo } else { y };
+    if m > hi {
+        hi
+    } else {
+        m
+    }
+}
+
 impl InputTransform {
     /// The map with these coefficients; they must be finite and of equal length.
     pub fn new(mul: Vec<f32>, add: Vec<f32>) -> Result<Self> {
@@ -87,6 +97,23 @@ impl InputTransform {
             Some(c) => y.clamp(-c, c)?,
             None => y,
         })
+    }
+
+    /// Applies the map to flat `(batch, dim)` rows into `out` (resized), computing exactly what
+    /// [`InputTransform::apply`] computes: `x * mul`, then `+ add`, then the clip as candle's
+    /// `clamp` (`maximum(-clip)` then `minimum(clip)`).
+    pub fn apply_slice(&self, x: &[f32], out: &mut Vec<f32>) {
+        out.clear();
+        let d = self.mul.len().max(1);
+        for row in x.chunks_exact(d) {
+            for ((&v, &m), &a) in row.iter().zip(&self.mul).zip(&self.add) {
+                let y = v * m + a;
+                out.push(match self.clip {
+                    Some(c) => clamp_f32(y, -c, c),
+                    None => y,
+                });
+            }
+        }
     }
 
     /// As tensors `{prefix}mul`, `{prefix}add` (and `{prefix}clip`), for saving.

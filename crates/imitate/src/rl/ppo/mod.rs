@@ -5,231 +5,32 @@
 //! The reward is pluggable: [`Ppo::collect`] records the environment's rewards and
 //! [`Ppo::update`] takes the rewards to learn from, so GAIL can relabel them in between.
 
+//!
+//! The networks run on the MLP engine ([`networks`]), the loss's gradient by hand
+//! ([`update`]'s functions); candle copies of both ([`Ppo::actor`], [`Ppo::critic`]) are kept
+//! current after every update, for saving and evaluation.
+
+mod config;
+pub mod networks;
+pub mod update;
+
+pub use config::{PpoConfig, PpoPreset};
+pub use networks::{PolicyEval, PpoPolicy, ValueNet};
+
 use super::recent::RecentEpisodes;
 use super::running_norm::RunningMeanStd;
 use super::{gae, Rollout};
 use crate::checkpoint::{Checkpoint, Restore};
-use crate::nn::{self, Activation, Adam, AdamConfig, InputTransform, StepStats};
+use crate::nn::engine::{self, Tape};
+use crate::nn::{AdamConfig, InputTransform, MlpSpec, StepStats};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
 use crate::trainer::{Row, Trainer};
 use crate::{Error, Result};
-use candle_core::Tensor;
 use imitate_envs::VecEnv;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
-
-/// A named starting point for [`PpoConfig`] (`--preset`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-pub enum PpoPreset {
-    /// Tuned for fast, reliable CartPole learning (RL-Baselines3-Zoo's CartPole-v1).
-    Default,
-    /// The paper's Table 1.
-    Paper,
-    /// RL-Baselines3-Zoo's LunarLander settings.
-    Lunar,
-    /// CleanRL's MuJoCo settings (`ppo_continuous_action.py`).
-    Mujoco,
-}
-
-impl PpoPreset {
-    /// Its name in flags, budgets files and `policy.json`.
-    pub fn name(self) -> &'static str {
-        match self {
-            PpoPreset::Default => "default",
-            PpoPreset::Paper => "paper",
-            PpoPreset::Lunar => "lunar",
-            PpoPreset::Mujoco => "mujoco",
-        }
-    }
-
-    /// Its hyperparameters.
-    pub fn config(self) -> PpoConfig {
-        match self {
-            PpoPreset::Default => PpoConfig::default(),
-            PpoPreset::Paper => PpoConfig::paper(),
-            PpoPreset::Lunar => PpoConfig::lunar(),
-            PpoPreset::Mujoco => PpoConfig::mujoco(),
-        }
-    }
-}
-
-/// PPO's hyperparameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PpoConfig {
-    /// The preset these values started from.
-    pub preset: PpoPreset,
-    /// Parallel environments.
-    pub n_envs: usize,
-    /// Steps per environment per rollout.
-    pub n_steps: usize,
-    /// Passes over each rollout.
-    pub n_epochs: usize,
-    /// Minibatch size (the whole rollout when equal to `n_envs * n_steps`).
-    pub minibatch_size: usize,
-    /// Discount factor.
-    pub gamma: f64,
-    /// GAE lambda.
-    pub gae_lambda: f64,
-    /// Clipping range epsilon of the surrogate objective.
-    pub clip_range: f64,
-    /// Entropy bonus coefficient.
-    pub ent_coef: f64,
-    /// Adam learning rate of the policy.
-    pub actor_lr: f64,
-    /// Adam learning rate of the value function.
-    pub critic_lr: f64,
-    /// Adam epsilon.
-    pub adam_eps: f64,
-    /// Decay both learning rates linearly to 0 over the step budget.
-    pub anneal_lr: bool,
-    /// Gradient-norm clipping threshold, per network.
-    pub max_grad_norm: Option<f64>,
-    /// Normalise advantages per minibatch.
-    pub normalize_advantage: bool,
-    /// Hidden widths of policy and value networks.
-    pub hidden: Vec<usize>,
-    /// Hidden non-linearity.
-    pub activation: Activation,
-    /// Normalise the policy's and value function's inputs with running observation statistics
-    /// (SB3's `VecNormalize(norm_obs=True)`), saved with the policy.
-    #[serde(default)]
-    pub normalize_obs: bool,
-}
-
-impl Default for PpoConfig {
-    /// The `default` preset: tuned for fast, reliable CartPole learning (close to the
-    /// RL-Baselines3-Zoo CartPole-v1 settings): 8 envs x 32 steps, 20 epochs, lr 1e-3 annealed,
-    /// gamma 0.98, lambda 0.8, two tanh layers of 64.
-    fn default() -> Self {
-        Self {
-            preset: PpoPreset::Default,
-            n_envs: 8,
-            n_steps: 32,
-            n_epochs: 20,
-            minibatch_size: 256,
-            gamma: 0.98,
-            gae_lambda: 0.8,
-            clip_range: 0.2,
-            ent_coef: 0.0,
-            actor_lr: 1e-3,
-            critic_lr: 1e-3,
-            adam_eps: 1e-5,
-            anneal_lr: true,
-            max_grad_norm: Some(0.5),
-            normalize_advantage: true,
-            hidden: vec![64, 64],
-            activation: Activation::Tanh,
-            normalize_obs: false,
-        }
-    }
-}
-
-impl PpoConfig {
-    /// The paper's Table 1: one hidden layer of 128 (ReLU), actor lr 1e-3, critic lr 1e-2,
-    /// gamma 0.98, lambda 0.95, clip 0.2, 10 epochs on the whole batch, no entropy bonus,
-    /// advantage normalisation or gradient clipping (as the "Hands-on RL" code it follows).
-    /// Table 1 gives no rollout length: one environment, 500 steps per update (one full
-    /// CartPole episode at most) is this project's choice.
-    pub fn paper() -> Self {
-        Self {
-            preset: PpoPreset::Paper,
-            n_envs: 1,
-            n_steps: 500,
-            n_epochs: 10,
-            minibatch_size: 500,
-            gae_lambda: 0.95,
-            critic_lr: 1e-2,
-            adam_eps: 1e-8,
-            anneal_lr: false,
-            max_grad_norm: None,
-            normalize_advantage: false,
-            hidden: vec![128],
-            activation: Activation::Relu,
-            ..Self::default()
-        }
-    }
-
-    /// RL-Baselines3-Zoo's LunarLander-v2 PPO settings: 16 envs x 1024 steps, minibatches of
-    /// 64, 4 epochs, gamma 0.999, lambda 0.98, entropy 0.01, lr 3e-4, two tanh layers of 64.
-    pub fn lunar() -> Self {
-        Self {
-            preset: PpoPreset::Lunar,
-            n_envs: 16,
-            n_steps: 1024,
-            n_epochs: 4,
-            minibatch_size: 64,
-            gamma: 0.999,
-            gae_lambda: 0.98,
-            ent_coef: 0.01,
-            actor_lr: 3e-4,
-            critic_lr: 3e-4,
-            anneal_lr: false,
-            ..Self::default()
-        }
-    }
-
-    /// CleanRL's `ppo_continuous_action.py` MuJoCo settings: one environment, 2048 steps per
-    /// rollout, 10 epochs of minibatches of 64, gamma 0.99, lambda 0.95, lr 3e-4 annealed, two
-    /// tanh layers of 64, running observation normalization (CleanRL also normalises rewards;
-    /// this preset does not).
-    pub fn mujoco() -> Self {
-        Self {
-            preset: PpoPreset::Mujoco,
-            n_envs: 1,
-            n_steps: 2048,
-            n_epochs: 10,
-            minibatch_size: 64,
-            gamma: 0.99,
-            gae_lambda: 0.95,
-            actor_lr: 3e-4,
-            critic_lr: 3e-4,
-            normalize_obs: true,
-            ..Self::default()
-        }
-    }
-
-    /// Transitions per rollout.
-    pub fn batch_size(&self) -> usize {
-        self.n_envs * self.n_steps
-    }
-
-    /// Checks every value, naming the first bad one.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |f: &str, why: &str| Err(Error::Config(format!("ppo.{f}: {why}")));
-        if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 || self.minibatch_size == 0 {
-            return bad(
-                "n_envs/n_steps/n_epochs/minibatch_size",
-                "must be at least 1",
-            );
-        }
-        if self.minibatch_size > self.batch_size() {
-            return bad("minibatch_size", "is larger than n_envs * n_steps");
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return bad("gamma", "must be in [0, 1]");
-        }
-        if !(0.0..=1.0).contains(&self.gae_lambda) {
-            return bad("gae_lambda", "must be in [0, 1]");
-        }
-        if self.clip_range.is_nan() || self.clip_range <= 0.0 {
-            return bad("clip_range", "must be positive");
-        }
-        for (f, v) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(f, "must be a positive number");
-            }
-        }
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad("hidden", "needs at least one layer, each of width >= 1");
-        }
-        Ok(())
-    }
-}
+use update::{Batch, Loss, LossConfig};
 
 /// Averages over one [`Ppo::update`].
 #[derive(Debug, Clone, Default)]
@@ -261,10 +62,14 @@ pub struct UpdateStats {
 /// observation ([`Ppo::set_input_transform`]).
 pub struct Ppo {
     config: PpoConfig,
+    policy: PpoPolicy,
+    value: ValueNet,
+    /// Candle copies of the networks, current after every update.
     actor: Actor,
     critic: Critic,
-    actor_opt: Adam,
-    critic_opt: Adam,
+    actor_opt: engine::Adam,
+    critic_opt: engine::Adam,
+    work: Work,
     venv: VecEnv,
     rollout: Rollout,
     /// The generator behind action sampling and minibatch shuffling.
@@ -276,6 +81,43 @@ pub struct Ppo {
     /// The most recent finished episodes (environment reward).
     recent: RecentEpisodes,
     input: InputSlot,
+}
+
+/// Fresh networks for `venv` (the candle policy's parameters drawn first, then the value
+/// function's, from `rng`) and their engine copies.
+fn networks(
+    venv: &VecEnv,
+    config: &PpoConfig,
+    rng: &mut ChaCha8Rng,
+) -> Result<(Actor, Critic, PpoPolicy, ValueNet)> {
+    let spec = ActorSpec {
+        obs_dim: venv.obs_dim(),
+        action_space: venv.action_space().clone(),
+        hidden: config.hidden.clone(),
+        activation: config.activation,
+        input_transform: false,
+        squashed: false,
+    };
+    let actor = Actor::new(spec, rng)?;
+    let critic = Critic::new(venv.obs_dim(), &config.hidden, config.activation, rng)?;
+    let policy = PpoPolicy::from_actor(&actor)?;
+    let value_spec = MlpSpec {
+        input: venv.obs_dim(),
+        hidden: config.hidden.clone(),
+        output: 1,
+        activation: config.activation,
+    };
+    let value = ValueNet::from_critic(&critic, &value_spec)?;
+    Ok((actor, critic, policy, value))
+}
+
+/// Buffers of the engine passes, kept between rollouts and minibatches.
+struct Work {
+    pi_tape: Tape,
+    v_tape: Tape,
+    ev: PolicyEval,
+    loss: Loss,
+    mb: Batch,
 }
 
 /// What the policy and the value function see of an observation: one slot, filled either by
@@ -300,23 +142,21 @@ impl Ppo {
         config.validate()?;
         let mut venv = VecEnv::new(config.n_envs, || imitate_envs::make(env_id))?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let spec = ActorSpec {
-            obs_dim: venv.obs_dim(),
-            action_space: venv.action_space().clone(),
-            hidden: config.hidden.clone(),
-            activation: config.activation,
-            input_transform: false,
-            squashed: false,
-        };
-        let actor = Actor::new(spec, &mut rng)?;
-        let critic = Critic::new(venv.obs_dim(), &config.hidden, config.activation, &mut rng)?;
+        let (actor, critic, policy, value) = networks(&venv, &config, &mut rng)?;
         let adam = |lr| AdamConfig {
             eps: config.adam_eps,
             max_grad_norm: config.max_grad_norm,
             ..AdamConfig::with_lr(lr)
         };
-        let actor_opt = Adam::new(&actor.params, adam(config.actor_lr));
-        let critic_opt = Adam::new(&critic.params, adam(config.critic_lr));
+        let actor_opt = engine::Adam::new(policy.param_shapes(), adam(config.actor_lr));
+        let critic_opt = engine::Adam::for_nets(&[value.net()], adam(config.critic_lr));
+        let work = Work {
+            pi_tape: Tape::new(),
+            v_tape: Tape::new(),
+            ev: PolicyEval::default(),
+            loss: Loss::new(&policy, &value),
+            mb: Batch::default(),
+        };
         venv.reset(rng.random());
         let rollout = Rollout::new(
             config.n_steps,
@@ -330,10 +170,13 @@ impl Ppo {
         };
         let mut ppo = Self {
             config,
+            policy,
+            value,
             actor,
             critic,
             actor_opt,
             critic_opt,
+            work,
             venv,
             rollout,
             rng,
@@ -351,10 +194,16 @@ impl Ppo {
     fn apply_obs_rms(&mut self) -> Result<()> {
         if let InputSlot::Running(rms) = &self.input {
             let t = rms.transform()?;
-            self.actor.set_input_transform(Some(t.clone()));
-            self.critic.set_input_transform(Some(t));
+            self.policy.set_input_transform(Some(t.clone()));
+            self.value.set_input_transform(Some(t));
         }
-        Ok(())
+        self.sync_candle()
+    }
+
+    /// Writes the engine networks' parameters and input maps into their candle copies.
+    fn sync_candle(&mut self) -> Result<()> {
+        self.policy.write_to(&mut self.actor)?;
+        self.value.write_to(&mut self.critic)
     }
 
     /// Gives the policy (`policy`) and the value function (`value`) the map `t` of their
@@ -374,15 +223,15 @@ impl Ppo {
             ));
         }
         if policy {
-            self.actor.set_input_transform(Some(t.clone()));
+            self.policy.set_input_transform(Some(t.clone()));
         }
         if value {
-            self.critic.set_input_transform(Some(t));
+            self.value.set_input_transform(Some(t));
         }
         if policy || value {
             self.input = InputSlot::Given;
         }
-        Ok(())
+        self.sync_candle()
     }
 
     /// The running observation statistics, with `normalize_obs`.
@@ -398,7 +247,8 @@ impl Ppo {
         &self.config
     }
 
-    /// The policy.
+    /// The policy as a candle [`Actor`] (a copy of the engine policy, current after every
+    /// update).
     pub fn actor(&self) -> &Actor {
         &self.actor
     }
@@ -408,7 +258,12 @@ impl Ppo {
         self.actor
     }
 
-    /// The value function.
+    /// The engine policy.
+    pub fn policy(&self) -> &PpoPolicy {
+        &self.policy
+    }
+
+    /// The value function as a candle [`Critic`] (a copy, current after every update).
     pub fn critic(&self) -> &Critic {
         &self.critic
     }
@@ -456,8 +311,11 @@ impl Ppo {
         ro.clear();
         for _ in 0..self.config.n_steps {
             let obs = self.venv.obs().to_vec();
-            let (actions, log_probs) = self.actor.act(&obs, Some(&mut self.rng))?;
-            let values = self.critic.values(&obs, d)?;
+            let w = &mut self.work;
+            let (actions, log_probs) =
+                self.policy
+                    .act(&obs, Some(&mut self.rng), &mut w.pi_tape, &mut w.ev)?;
+            let values = self.value.forward(&obs, &mut w.v_tape).to_vec();
             let env_actions = EnvActions::from_rows(self.venv.action_space(), &actions);
             self.venv.step(env_actions.as_vec())?;
             ro.obs.extend_from_slice(&obs);
@@ -478,7 +336,8 @@ impl Ppo {
                     .iter()
                     .flat_map(|&i| self.venv.final_obs(i).to_vec())
                     .collect();
-                for (&i, v) in truncated.iter().zip(self.critic.values(&fo, d)?) {
+                let v = self.value.forward(&fo, &mut self.work.v_tape);
+                for (&i, &v) in truncated.iter().zip(v) {
                     final_values[i] = v;
                 }
             }
@@ -494,7 +353,10 @@ impl Ppo {
             }
             self.recent.record(self.venv.finished());
         }
-        ro.last_values = self.critic.values(self.venv.obs(), d)?;
+        ro.last_values = self
+            .value
+            .forward(self.venv.obs(), &mut self.work.v_tape)
+            .to_vec();
         self.env_steps += (n * self.config.n_steps) as u64;
         // The statistics take in this rollout now; the networks see them after the update.
         if let InputSlot::Running(rms) = &mut self.input {
@@ -560,66 +422,56 @@ impl Ppo {
         }
     }
 
-    /// The last rollout as tensors, with its advantages and returns under `rewards`; and the
+    /// The last rollout as flat rows, with its advantages and returns under `rewards`; and the
     /// explained variance of those returns by the rollout's values.
-    fn update_batch(&self, rewards: &[f32]) -> Result<(UpdateBatch, f64)> {
+    fn update_batch(&self, rewards: &[f32]) -> Result<(Batch, f64)> {
         let ro = &self.rollout;
         let (adv, ret) = gae(ro, rewards, self.config.gamma, self.config.gae_lambda);
-        let len = ro.len();
-        let dev = nn::device();
-        let batch = UpdateBatch {
-            obs: Tensor::from_slice(&ro.obs, (len, ro.obs_dim), &dev)?,
-            acts: self.actor.action_tensor(&ro.actions)?,
-            old_logp: Tensor::from_slice(&ro.log_probs, len, &dev)?,
-            adv: Tensor::from_slice(&adv, len, &dev)?,
-            ret: Tensor::from_slice(&ret, len, &dev)?,
+        let ev = explained_variance(&ro.values, &ret);
+        let batch = Batch {
+            obs: ro.obs.clone(),
+            acts: ro.actions.clone(),
+            old_logp: ro.log_probs.clone(),
+            adv,
+            ret,
+            obs_dim: ro.obs_dim,
+            act_width: self.policy.action_width(),
         };
-        Ok((batch, explained_variance(&ro.values, &ret)))
+        Ok((batch, ev))
     }
 
     /// One gradient step of both networks on the rows `chunk` of `batch`: the clipped
-    /// surrogate with the entropy bonus, plus the value MSE. Fails on a non-finite loss.
-    fn minibatch_step(&mut self, batch: &UpdateBatch, chunk: &[u32]) -> Result<MinibatchStats> {
-        let cfg = &self.config;
-        let mb = Tensor::from_slice(chunk, chunk.len(), &nn::device())?;
-        let (o, a) = (
-            batch.obs.index_select(&mb, 0)?,
-            batch.acts.index_select(&mb, 0)?,
-        );
-        let mut mb_adv = batch.adv.index_select(&mb, 0)?;
-        if cfg.normalize_advantage && chunk.len() > 1 {
-            mb_adv = normalize_advantages(&mb_adv, chunk.len())?;
-        }
-        let ev = self.actor.evaluate(&o, &a)?;
-        let log_ratio = (&ev.log_prob - batch.old_logp.index_select(&mb, 0)?)?;
-        let ratio = log_ratio.exp()?;
-        let clipped = ratio.clamp(1.0 - cfg.clip_range, 1.0 + cfg.clip_range)?;
-        let surr1 = (&mb_adv * &ratio)?;
-        let surr2 = (&mb_adv * &clipped)?;
-        let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
-        let entropy = ev.entropy.mean_all()?;
-        let actor_loss = (&policy_loss - (&entropy * cfg.ent_coef)?)?;
-        let v = self.critic.forward(&o)?;
-        let value_loss = (v - batch.ret.index_select(&mb, 0)?)?.sqr()?.mean_all()?;
-        let total = (&actor_loss + &value_loss)?;
-        let pl = policy_loss.to_scalar::<f32>()? as f64;
-        let vl = value_loss.to_scalar::<f32>()? as f64;
-        if !pl.is_finite() || !vl.is_finite() {
-            return Err(Error::NonFinite(format!(
-                "PPO loss at update {} (policy {pl}, value {vl})",
-                self.iteration
-            )));
-        }
-        let grads = total.backward()?;
-        let actor_step = self.actor_opt.step(&grads)?;
-        let critic_step = self.critic_opt.step(&grads)?;
-        let (approx_kl, clip_fraction) = ratio_diagnostics(&ratio, &log_ratio, cfg.clip_range)?;
+    /// surrogate with the entropy bonus, plus the value MSE (gradients by hand, see
+    /// [`update`]). Fails on a non-finite loss.
+    fn minibatch_step(&mut self, batch: &Batch, chunk: &[u32]) -> Result<MinibatchStats> {
+        let cfg = LossConfig {
+            clip_range: self.config.clip_range,
+            ent_coef: self.config.ent_coef,
+            normalize_advantage: self.config.normalize_advantage,
+        };
+        let w = &mut self.work;
+        w.mb.gather(batch, chunk);
+        let lv = w
+            .loss
+            .compute(&self.policy, &mut self.value, &mut w.mb, &cfg)
+            .map_err(|e| match e {
+                Error::NonFinite(what) => {
+                    Error::NonFinite(format!("{what} at update {}", self.iteration))
+                }
+                e => e,
+            })?;
+        let actor_step = self
+            .actor_opt
+            .step(self.policy.params_mut(), w.loss.policy_grads())?;
+        let critic_step = self
+            .critic_opt
+            .step(self.value.params_mut(), w.loss.value_grads())?;
         Ok(MinibatchStats {
-            policy_loss: pl,
-            value_loss: vl,
-            entropy: entropy.to_scalar::<f32>()? as f64,
-            approx_kl,
-            clip_fraction,
+            policy_loss: lv.surrogate.policy_loss as f64,
+            value_loss: lv.value_loss as f64,
+            entropy: lv.entropy as f64,
+            approx_kl: lv.surrogate.approx_kl as f64,
+            clip_fraction: lv.surrogate.clip_fraction as f64,
             actor_step,
             critic_step,
         })
@@ -656,6 +508,8 @@ impl Ppo {
     pub fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
         ck.take("actor", &mut self.actor.params)?;
         ck.take("critic", &mut self.critic.params)?;
+        self.policy.load(&self.actor.params)?;
+        self.value.load(&self.critic.params)?;
         ck.take("actor_opt", &mut self.actor_opt)?;
         ck.take("critic_opt", &mut self.critic_opt)?;
         self.env_steps = ck.u64("env_steps")?;
@@ -724,15 +578,6 @@ impl Trainer for Ppo {
     }
 }
 
-/// The last rollout as the tensors [`Ppo::update`] learns from.
-struct UpdateBatch {
-    obs: Tensor,
-    acts: Tensor,
-    old_logp: Tensor,
-    adv: Tensor,
-    ret: Tensor,
-}
-
 /// What one minibatch step of [`Ppo::update`] measured.
 struct MinibatchStats {
     policy_loss: f64,
@@ -780,31 +625,6 @@ impl UpdateStats {
         }
         self.layer_grad_norms = layer_sums.into_iter().map(|(n, s)| (n, s / k)).collect();
     }
-}
-
-/// A minibatch's advantages centred and divided by their sample standard deviation (`n - 1`
-/// in the denominator) plus 1e-8; `n > 1` rows.
-fn normalize_advantages(adv: &Tensor, n: usize) -> Result<Tensor> {
-    let mean = adv.mean_all()?;
-    let centred = adv.broadcast_sub(&mean)?;
-    let std = (centred.sqr()?.sum_all()? / (n - 1) as f64)?.sqrt()?;
-    Ok(centred.broadcast_div(&(std + 1e-8)?)?)
-}
-
-/// Diagnostics of the probability ratios, without gradients: the approximate KL
-/// `mean((r - 1) - log r)` and the fraction of ratios outside `1 ± clip_range`.
-fn ratio_diagnostics(ratio: &Tensor, log_ratio: &Tensor, clip_range: f64) -> Result<(f64, f64)> {
-    let r = ratio.detach();
-    let kl = ((&r - 1.0)? - log_ratio.detach())?.mean_all()?;
-    let clip_frac = (&r - 1.0)?
-        .abs()?
-        .gt(clip_range)?
-        .to_dtype(candle_core::DType::F32)?
-        .mean_all()?;
-    Ok((
-        kl.to_scalar::<f32>()? as f64,
-        clip_frac.to_scalar::<f32>()? as f64,
-    ))
 }
 
 /// Adds per-layer values into running sums, keeping first-seen order.

@@ -126,6 +126,7 @@ enum Net {
 #[derive(Default)]
 struct MlpWork {
     x: Vec<f32>,
+    states: Vec<f32>,
     tape: Tape,
     dout: Vec<f32>,
     grads: Option<Grads>,
@@ -304,16 +305,19 @@ impl Discriminator {
 }
 
 impl Discriminator {
-    /// `[T(s) | enc(a)]` rows of `batch` into `x`.
-    fn mlp_input(&self, batch: &Batch, x: &mut Vec<f32>) {
+    /// `[T(s) | enc(a)]` rows of `batch` into `x` (`states` holds `T(s)` on the way).
+    fn mlp_input(&self, batch: &Batch, x: &mut Vec<f32>, states: &mut Vec<f32>) {
         let (d, a_n) = (self.spec.obs_dim, self.spec.n_actions);
-        x.clear();
-        for (i, s) in batch.obs.chunks_exact(d).enumerate() {
-            let start = x.len();
-            x.extend_from_slice(s);
-            if let Some(t) = &self.input {
-                t.apply_rows(&mut x[start..]);
+        let obs: &[f32] = match &self.input {
+            Some(t) => {
+                t.apply_slice(&batch.obs, states);
+                states
             }
+            None => &batch.obs,
+        };
+        x.clear();
+        for (i, s) in obs.chunks_exact(d).enumerate() {
+            x.extend_from_slice(s);
             if self.spec.discrete {
                 let a = batch.actions[i] as usize;
                 x.extend((0..a_n).map(|j| if j == a { 1.0 } else { 0.0 }));
@@ -329,8 +333,10 @@ impl Discriminator {
             return Err(Error::Config("not an MLP discriminator".into()));
         };
         let mut w = work.borrow_mut();
-        let MlpWork { x, tape, .. } = &mut *w;
-        self.mlp_input(batch, x);
+        let MlpWork {
+            x, states, tape, ..
+        } = &mut *w;
+        self.mlp_input(batch, x, states);
         Ok(net.forward(x, batch.len(), tape).to_vec())
     }
 

@@ -151,6 +151,7 @@ fn tapes_are_reused_across_batch_sizes() {
     let small = net.forward(&x[..3 * 11], 3, &mut tape).to_vec();
     assert_eq!(small, big[..9], "rows are independent of the batch");
     assert_eq!(tape.batch(), 3);
+    assert_eq!(tape.output(), small.as_slice(), "the last pass's rows only");
 }
 
 /// The engine's Adam and candle's `nn::Adam` take the same steps from the same gradients, and

@@ -6,12 +6,14 @@
 //! continuous ones.
 
 use super::Demonstrations;
-use crate::nn::{self, Activation, Adam, AdamConfig};
+use crate::distributions::categorical;
+use crate::nn::engine::{self, Tape};
+use crate::nn::{Activation, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
 use crate::rl::ppo::shuffle;
+use crate::rl::ppo::{PolicyEval, PpoPolicy};
 use crate::trainer::Row;
 use crate::{Error, Result};
-use candle_core::Tensor;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -85,27 +87,31 @@ pub fn train_bc(
     check_config(demos, config)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let split = Split::draw(demos, config.val_fraction, &mut rng);
-    let actor = Actor::new(actor_spec(demos, config), &mut rng)?;
-    let mut opt = Adam::new(&actor.params, AdamConfig::with_lr(config.lr));
-    let data = Data::new(demos, &actor, &split.val_rows)?;
+    let mut actor = Actor::new(actor_spec(demos, config), &mut rng)?;
+    // The policy trains on the engine (the same parameters as `actor`, drawn from `rng`).
+    let mut policy = PpoPolicy::from_actor(&actor)?;
+    let mut opt = engine::Adam::new(policy.param_shapes(), AdamConfig::with_lr(config.lr));
+    let data = Data::new(demos, &split.val_rows);
+    let mut work = Work::new(&policy);
     let discrete = demos.meta.action_space.discrete_n().is_some();
 
-    let mut best = (f64::INFINITY, 0usize, actor.params.snapshot()?);
+    let mut best = (f64::INFINITY, 0usize, policy.clone());
     let mut order = split.train_rows.clone();
     let mut epochs = 0;
     for epoch in 1..=config.max_epochs {
         epochs = epoch;
         shuffle(&mut order, &mut rng);
-        let train_loss = train_epoch(&actor, &mut opt, &data, &order, config.batch_size, epoch)?;
-        let (val_loss, metric) = validate(&actor, &data, discrete)?;
+        let step = (&mut policy, &mut opt, &mut work);
+        let train_loss = train_epoch(step, &data, &order, config.batch_size, epoch)?;
+        let (val_loss, metric) = validate(&policy, &data, &mut work, discrete)?;
         on_epoch(&epoch_row(epoch, train_loss, val_loss, discrete, metric))?;
         if val_loss < best.0 {
-            best = (val_loss, epoch, actor.params.snapshot()?);
+            best = (val_loss, epoch, policy.clone());
         } else if epoch - best.1 >= config.patience {
             break;
         }
     }
-    actor.params.copy_from(&best.2)?;
+    best.2.write_to(&mut actor)?;
     Ok((
         actor,
         BcReport {
@@ -175,59 +181,103 @@ fn actor_spec(demos: &Demonstrations, config: &BcConfig) -> ActorSpec {
     }
 }
 
-/// The demonstrations as tensors: every row, and the validation rows.
+/// The demonstrations as flat rows: every row, and the validation rows.
 struct Data {
-    obs: Tensor,
-    acts: Tensor,
-    val_obs: Tensor,
-    val_acts: Tensor,
+    obs: Vec<f32>,
+    acts: Vec<f32>,
+    obs_dim: usize,
+    act_width: usize,
+    val_obs: Vec<f32>,
+    val_acts: Vec<f32>,
 }
 
 impl Data {
-    fn new(demos: &Demonstrations, actor: &Actor, val_rows: &[u32]) -> Result<Self> {
-        let dev = nn::device();
-        let n = demos.len();
-        let obs = Tensor::from_slice(&demos.obs, (n, demos.obs_dim()), &dev)?;
-        let acts = actor.action_tensor(&demos.actions)?;
-        let val_idx = Tensor::from_slice(val_rows, val_rows.len(), &dev)?;
-        let (val_obs, val_acts) = (
-            obs.index_select(&val_idx, 0)?,
-            acts.index_select(&val_idx, 0)?,
-        );
-        Ok(Self {
-            obs,
-            acts,
-            val_obs,
-            val_acts,
-        })
+    fn new(demos: &Demonstrations, val_rows: &[u32]) -> Self {
+        let (obs_dim, act_width) = (demos.obs_dim(), demos.meta.action_space.flat_dim());
+        let mut data = Self {
+            obs: demos.obs.clone(),
+            acts: demos.actions.clone(),
+            obs_dim,
+            act_width,
+            val_obs: Vec::new(),
+            val_acts: Vec::new(),
+        };
+        let (mut o, mut a) = (Vec::new(), Vec::new());
+        data.gather(val_rows, &mut o, &mut a);
+        (data.val_obs, data.val_acts) = (o, a);
+        data
+    }
+
+    /// The observations and actions of `rows`, in order, into `obs` and `acts`.
+    fn gather(&self, rows: &[u32], obs: &mut Vec<f32>, acts: &mut Vec<f32>) {
+        let (d, w) = (self.obs_dim, self.act_width);
+        obs.clear();
+        acts.clear();
+        for &r in rows {
+            let r = r as usize;
+            obs.extend_from_slice(&self.obs[r * d..(r + 1) * d]);
+            acts.extend_from_slice(&self.acts[r * w..(r + 1) * w]);
+        }
     }
 }
 
-/// One pass over the training rows in `order`, one Adam step per minibatch; the mean
-/// minibatch loss.
+/// The buffers of BC's passes, reused across minibatches and epochs.
+struct Work {
+    obs: Vec<f32>,
+    acts: Vec<f32>,
+    tape: Tape,
+    ev: PolicyEval,
+    grads: engine::Grads,
+    g_log_std: Vec<f32>,
+    g_logp: Vec<f32>,
+    g_ent: Vec<f32>,
+}
+
+impl Work {
+    fn new(policy: &PpoPolicy) -> Self {
+        Self {
+            obs: Vec::new(),
+            acts: Vec::new(),
+            tape: Tape::new(),
+            ev: PolicyEval::default(),
+            grads: policy.net().grads(),
+            g_log_std: vec![0.0; policy.log_std_len()],
+            g_logp: Vec::new(),
+            g_ent: Vec::new(),
+        }
+    }
+}
+
+/// One pass over the training rows in `order`, one Adam step per minibatch on
+/// `-mean log pi(a|s)`; the mean minibatch loss.
 fn train_epoch(
-    actor: &Actor,
-    opt: &mut Adam,
+    (policy, opt, w): (&mut PpoPolicy, &mut engine::Adam, &mut Work),
     data: &Data,
     order: &[u32],
     batch_size: usize,
     epoch: usize,
 ) -> Result<f64> {
-    let dev = nn::device();
     let mut train_loss = 0.0;
     let mut batches = 0usize;
     for chunk in order.chunks(batch_size) {
-        let idx = Tensor::from_slice(chunk, chunk.len(), &dev)?;
-        let ev = actor.evaluate(
-            &data.obs.index_select(&idx, 0)?,
-            &data.acts.index_select(&idx, 0)?,
-        )?;
-        let loss = ev.log_prob.mean_all()?.neg()?;
-        let l = loss.to_scalar::<f32>()? as f64;
+        data.gather(chunk, &mut w.obs, &mut w.acts);
+        policy.evaluate(&w.obs, &w.acts, &mut w.tape, &mut w.ev)?;
+        let n = chunk.len() as f32;
+        let l = (-(w.ev.log_prob.iter().sum::<f32>() / n)) as f64;
         if !l.is_finite() {
             return Err(Error::NonFinite(format!("BC loss at epoch {epoch}")));
         }
-        opt.step(&loss.backward()?)?;
+        w.g_logp.clear();
+        w.g_logp.resize(chunk.len(), -1.0 / n);
+        w.g_ent.clear();
+        w.g_ent.resize(chunk.len(), 0.0);
+        let (tape, ev, grads, gls) = (&mut w.tape, &mut w.ev, &mut w.grads, &mut w.g_log_std);
+        policy.backward(tape, ev, &w.acts, &w.g_logp, &w.g_ent, grads, gls);
+        let mut g = w.grads.slices();
+        if !w.g_log_std.is_empty() {
+            g.push(&w.g_log_std);
+        }
+        opt.step(policy.params_mut(), g)?;
         train_loss += l;
         batches += 1;
     }
@@ -236,25 +286,28 @@ fn train_epoch(
 
 /// The validation loss, and the accuracy of the greedy action for discrete spaces or the
 /// mean squared error of the mean action for boxes.
-fn validate(actor: &Actor, data: &Data, discrete: bool) -> Result<(f64, f64)> {
-    let val_loss = actor
-        .evaluate(&data.val_obs, &data.val_acts)?
-        .log_prob
-        .mean_all()?
-        .neg()?;
-    let val_loss = val_loss.to_scalar::<f32>()? as f64;
-    let out = actor.logits(&data.val_obs)?;
-    let acc = if discrete {
-        let pred = out.argmax(1)?.to_vec1::<u32>()?;
-        let truth = data.val_acts.to_vec1::<u32>()?;
-        pred.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64
+fn validate(policy: &PpoPolicy, data: &Data, w: &mut Work, discrete: bool) -> Result<(f64, f64)> {
+    policy.evaluate(&data.val_obs, &data.val_acts, &mut w.tape, &mut w.ev)?;
+    let n = w.ev.log_prob.len() as f32;
+    let val_loss = (-(w.ev.log_prob.iter().sum::<f32>() / n)) as f64;
+    let out = w.tape.output();
+    let metric = if discrete {
+        let pred = categorical::draw(out, out.len() / n as usize, None);
+        let right = pred
+            .iter()
+            .zip(&data.val_acts)
+            .filter(|(p, t)| p == t)
+            .count();
+        right as f64 / n as f64
     } else {
-        (out - &data.val_acts)?
-            .sqr()?
-            .mean_all()?
-            .to_scalar::<f32>()? as f64
+        let sq: f32 = out
+            .iter()
+            .zip(&data.val_acts)
+            .map(|(m, a)| (m - a) * (m - a))
+            .sum();
+        (sq / out.len() as f32) as f64
     };
-    Ok((val_loss, acc))
+    Ok((val_loss, metric))
 }
 
 /// One epoch's metrics row.

@@ -40,6 +40,7 @@ pub struct Mlp {
 #[derive(Debug, Default, Clone)]
 pub struct Tape {
     batch: usize,
+    out_len: usize,
     outs: Vec<Vec<f32>>,
     delta: Vec<f32>,
     delta_prev: Vec<f32>,
@@ -51,9 +52,10 @@ impl Tape {
         Self::default()
     }
 
-    /// The output of the last forward pass, `(batch, output)`.
+    /// The output of the last forward pass, `(batch, output)` (the buffers are sized for the
+    /// largest batch seen; this is the last pass's rows only).
     pub fn output(&self) -> &[f32] {
-        self.outs.last().map_or(&[], |o| o.as_slice())
+        self.outs.last().map_or(&[], |o| &o[..self.out_len])
     }
 
     /// The batch of the last forward pass.
@@ -242,6 +244,7 @@ impl Mlp {
         assert_eq!(x.len(), batch * self.input(), "forward: input shape");
         let (path, threads) = settings();
         tape.batch = batch;
+        tape.out_len = batch * self.output();
         tape.outs.resize_with(self.layers.len(), Vec::new);
         let last = self.layers.len() - 1;
         for (i, l) in self.layers.iter().enumerate() {

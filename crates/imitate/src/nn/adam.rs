@@ -172,6 +172,24 @@ fn update_lanes(
     }
 }
 
+/// `sum g_i^2` of parameter `name`'s gradient `g`, added to its layer's entry of `layers` (the
+/// layer is the name up to its last `.`; consecutive parameters of one layer share an entry).
+///
+/// # Errors
+/// [`Error::NonFinite`] for a non-finite gradient.
+pub(crate) fn add_norm(name: &str, g: &[f32], layers: &mut Vec<(String, f64)>) -> Result<f64> {
+    let s = sum_squares(g);
+    if !s.is_finite() {
+        return Err(Error::NonFinite(format!("gradient of `{name}`")));
+    }
+    let layer = name.rsplit_once('.').map_or(name, |(l, _)| l);
+    match layers.last_mut() {
+        Some((l, acc)) if l == layer => *acc += s,
+        _ => layers.push((layer.to_string(), s)),
+    }
+    Ok(s)
+}
+
 /// `sum g_i^2` in `f64`, in a fixed order: eight running sums over the elements `i mod 8`,
 /// then added in order. The same on every CPU, and not one long chain of dependent additions
 /// (which took a tenth of SAC's optimiser time).
@@ -236,16 +254,7 @@ impl Adam {
                     continue;
                 }
             };
-            let s = sum_squares(&g);
-            if !s.is_finite() {
-                return Err(Error::NonFinite(format!("gradient of `{name}`")));
-            }
-            sq += s;
-            let layer = name.rsplit_once('.').map_or(name.as_str(), |(l, _)| l);
-            match layers.last_mut() {
-                Some((l, acc)) if l == layer => *acc += s,
-                _ => layers.push((layer.to_string(), s)),
-            }
+            sq += add_norm(name, &g, &mut layers)?;
             gs.push(Some(g));
         }
         let grad_norm = sq.sqrt();

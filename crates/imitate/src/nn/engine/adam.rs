@@ -2,9 +2,9 @@
 //! shared), on slices instead of candle variables, with the same checkpoint layout.
 
 use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
-use crate::nn::adam::{clip_scale, sum_squares, update, StepConsts};
+use crate::nn::adam::{add_norm, clip_scale, update, StepConsts};
 use crate::nn::{AdamConfig, StepStats};
-use crate::{Error, Result};
+use crate::Result;
 use candle_core::Tensor;
 
 /// Adam's moments for a fixed list of named parameter buffers.
@@ -58,16 +58,7 @@ impl Adam {
         let mut sq = 0.0f64;
         let mut layers: Vec<(String, f64)> = Vec::new();
         for (name, g) in self.names.iter().zip(&grads) {
-            let s = sum_squares(g);
-            if !s.is_finite() {
-                return Err(Error::NonFinite(format!("gradient of `{name}`")));
-            }
-            sq += s;
-            let layer = name.rsplit_once('.').map_or(name.as_str(), |(l, _)| l);
-            match layers.last_mut() {
-                Some((l, acc)) if l == layer => *acc += s,
-                _ => layers.push((layer.to_string(), s)),
-            }
+            sq += add_norm(name, g, &mut layers)?;
         }
         let grad_norm = sq.sqrt();
         let scale = clip_scale(&self.config, grad_norm);

@@ -113,44 +113,7 @@ pub(crate) fn update(
     m: &mut [f32],
     v: &mut [f32],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F.
-            return unsafe { update_avx512(k, scale, p, g, m, v) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { update_avx2(k, scale, p, g, m, v) };
-        }
-    }
-    update_lanes(k, scale, p, g, m, v)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn update_avx512(
-    k: &StepConsts,
-    scale: f32,
-    p: &mut [f32],
-    g: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-) {
-    update_lanes(k, scale, p, g, m, v)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn update_avx2(
-    k: &StepConsts,
-    scale: f32,
-    p: &mut [f32],
-    g: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-) {
-    update_lanes(k, scale, p, g, m, v)
+    super::engine::simd(|| update_lanes(k, scale, p, g, m, v))
 }
 
 #[inline(always)]

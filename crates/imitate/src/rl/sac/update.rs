@@ -20,6 +20,8 @@ pub(super) struct Workspace {
     x: Vec<f32>,
     y: Vec<f32>,
     dq: [Vec<f32>; 2],
+    /// `dL/dQ_k` of the policy loss: `-1/batch` where `Q_k` was the minimum.
+    mask: [Vec<f32>; 2],
     dx: [Vec<f32>; 2],
     g_logp: Vec<f32>,
     g_actions: Vec<f32>,
@@ -158,7 +160,10 @@ impl Sac {
         twin_forward(&self.q, &ws.x, batch, &mut ws.tape_q);
         let (q1, q2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
         let inv = 1.0 / batch as f32;
-        let (mut total, mut mask) = (0f32, [Vec::new(), Vec::new()]);
+        let mut total = 0f32;
+        let [m_1, m_2] = &mut ws.mask;
+        m_1.clear();
+        m_2.clear();
         for b in 0..batch {
             total += ws.pi.log_prob[b] * alpha - q1[b].min(q2[b]);
             // candle's `minimum` gradient: to the smaller, split in half on a tie.
@@ -167,8 +172,8 @@ impl Sac {
                 Some(std::cmp::Ordering::Greater) => (0.0, 1.0),
                 _ => (0.5, 0.5),
             };
-            mask[0].push(-inv * m1);
-            mask[1].push(-inv * m2);
+            m_1.push(-inv * m1);
+            m_2.push(-inv * m2);
         }
         let actor_loss = (total / batch as f32) as f64;
         if !actor_loss.is_finite() {
@@ -177,7 +182,7 @@ impl Sac {
                 self.updates
             )));
         }
-        self.policy_backward(batch, alpha * inv, &mask)?;
+        self.policy_backward(batch, alpha * inv)?;
         let st = self.actor_opt_step()?;
         sums.actor_loss += actor_loss;
         sums.actor_grad_norm += st;
@@ -191,18 +196,16 @@ impl Sac {
     }
 
     /// The policy's gradients: `dL/dlogp = alpha / batch`, `dL/da` through the Q-networks'
-    /// input gradients weighted by `mask` (`-1/batch` where that network was the minimum).
-    fn policy_backward(&mut self, batch: usize, g_logp: f32, mask: &[Vec<f32>; 2]) -> Result<()> {
+    /// input gradients weighted by the workspace's `mask` (`-1/batch` where that network was
+    /// the minimum).
+    fn policy_backward(&mut self, batch: usize, g_logp: f32) -> Result<()> {
         let (od, ad) = (self.obs_dim(), self.act_dim());
         let ws = &mut self.work;
         let [t1, t2] = &mut ws.tape_q;
         let [x1, x2] = &mut ws.dx;
-        let x = &ws.x;
+        let (x, [k1, k2]) = (&ws.x, &ws.mask);
         pair(
-            [
-                (&self.q.q1, t1, &mask[0], x1),
-                (&self.q.q2, t2, &mask[1], x2),
-            ],
+            [(&self.q.q1, t1, k1, x1), (&self.q.q2, t2, k2, x2)],
             |(net, tape, m, dx)| {
                 dx.resize(batch * (od + ad), 0.0);
                 net.backward(x, tape, m, None, Some(dx));

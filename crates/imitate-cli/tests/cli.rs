@@ -550,10 +550,11 @@ assert d["terminated"].dtype == np.bool_ and d["truncated"].dtype == np.bool_
 assert d["episode_lengths"].sum() == n and d["episode_returns"].shape == (3,)
 meta = json.loads(d["metadata"].tobytes())
 assert meta["env_id"] == "CartPole-v1" and meta["episodes"] == 3
+np.savez_compressed(sys.argv[2], **{k: d[k] for k in d.files})
 print("ok", n)
 "#;
     let out = Command::new(python)
-        .args(["-c", script, &p("d.npz")])
+        .args(["-c", script, &p("d.npz"), &p("c.npz")])
         .output()
         .expect("python");
     assert!(
@@ -561,6 +562,42 @@ print("ok", n)
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // What numpy's `savez_compressed` wrote trains as the original does.
+    ok(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--demos",
+            &p("c.npz"),
+            "--out",
+            &p("bc"),
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+}
+
+/// A missing or unreadable file is named once, with the OS's reason once.
+#[test]
+fn file_errors_name_the_file_and_the_reason_once() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let missing = tmp.path().join("missing.npz").display().to_string();
+    let out = tmp.path().join("run").display().to_string();
+    let train = |demos: &str| {
+        fails(&imitate(
+            &["train", "--algo", "bc", "--demos", demos, "--out", &out],
+            &cache,
+        ))
+    };
+    let err = train(&missing);
+    assert!(err.contains("missing.npz"), "{err}");
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+    let err = train(&tmp.path().display().to_string());
+    assert!(err.contains("is a directory"), "{err}");
+    assert!(!err.contains("zip"), "{err}");
 }
 
 #[test]

@@ -37,6 +37,30 @@ impl ActorSpec {
             .ok_or_else(|| Error::Config("this needs a discrete action space".into()))
     }
 
+    /// The network this policy needs: a squashed policy outputs a mean and a raw log-std per
+    /// action dimension. Refuses an empty action space and zero widths.
+    pub fn mlp_spec(&self) -> Result<MlpSpec> {
+        let out = match &self.action_space {
+            Space::Discrete { n } => *n,
+            Space::Box { low, .. } => low.len(),
+        };
+        if out == 0 {
+            return Err(Error::Config("the action space is empty".into()));
+        }
+        if self.obs_dim == 0 || self.hidden.contains(&0) {
+            return Err(Error::Config(format!(
+                "`obs_dim` ({}) and every `hidden` width ({:?}) must be at least 1",
+                self.obs_dim, self.hidden
+            )));
+        }
+        Ok(MlpSpec {
+            input: self.obs_dim,
+            hidden: self.hidden.clone(),
+            output: if self.squashed { 2 * out } else { out },
+            activation: self.activation,
+        })
+    }
+
     /// Floats per action in this crate's flat action rows: 1 (the index) for `Discrete`, the
     /// dimension for `Box`.
     pub fn action_width(&self) -> usize {
@@ -133,24 +157,15 @@ impl Actor {
     /// A freshly initialised policy.
     pub fn new(spec: ActorSpec, rng: &mut ChaCha8Rng) -> Result<Self> {
         let mut params = ParamStore::new();
+        let mlp_spec = spec.mlp_spec()?;
         let (out, gaussian) = match &spec.action_space {
             Space::Discrete { n } => (*n, false),
             Space::Box { low, .. } => (low.len(), true),
         };
-        if out == 0 {
-            return Err(Error::Config("the action space is empty".into()));
-        }
         let squash = if spec.squashed {
             Some(Squash::new(&spec.action_space)?)
         } else {
             None
-        };
-        let mlp_spec = MlpSpec {
-            input: spec.obs_dim,
-            hidden: spec.hidden.clone(),
-            // A squashed policy outputs a mean and a raw log-std per dimension.
-            output: if squash.is_some() { 2 * out } else { out },
-            activation: spec.activation,
         };
         // Squashed (SAC): PyTorch's default initialisation of every layer, as CleanRL's SAC
         // actor; otherwise a small output layer (CleanRL's PPO).
@@ -307,6 +322,7 @@ impl Actor {
         let meta: PolicyMeta = crate::io::read_json(&meta_path)?;
         let weights = dir.join(POLICY_WEIGHTS);
         let (tensors, _) = crate::io::load_tensors(&weights)?;
+        check_spec_fits(&meta.spec, &tensors, &meta_path, &weights)?;
         let mut rng = rand::SeedableRng::seed_from_u64(0);
         let mut actor = Actor::new(meta.spec.clone(), &mut rng)
             .map_err(|e| Error::bad_file(&meta_path, format!("field `spec`: {e}")))?;
@@ -329,6 +345,32 @@ impl Actor {
             }
         }
         Ok((actor, meta))
+    }
+}
+
+/// Refuses a saved `spec` that is invalid or describes more parameters than the weights file
+/// holds, before any network is allocated for it (a corrupt `hidden` width must not allocate
+/// terabytes).
+fn check_spec_fits(
+    spec: &ActorSpec,
+    tensors: &std::collections::HashMap<String, Tensor>,
+    meta_path: &Path,
+    weights: &Path,
+) -> Result<()> {
+    let mlp = spec
+        .mlp_spec()
+        .map_err(|e| Error::bad_file(meta_path, format!("field `spec`: {e}")))?;
+    let held: usize = tensors.values().map(|t| t.elem_count()).sum();
+    match mlp.param_count() {
+        Some(n) if n <= held => Ok(()),
+        n => Err(Error::bad_file(
+            weights,
+            format!(
+                "holds {held} parameters, fewer than the {} that `spec` in {} describes",
+                n.map_or("more than 2^64".to_string(), |n| n.to_string()),
+                meta_path.display()
+            ),
+        )),
     }
 }
 

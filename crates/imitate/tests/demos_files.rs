@@ -8,6 +8,8 @@ use ndarray::{Array1, Array2};
 use ndarray_npy::NpzWriter;
 use std::path::Path;
 
+mod mutate;
+
 fn sample() -> Demonstrations {
     // Two episodes of different lengths (3 and 2 steps), the second truncated.
     let mut eps = Episodes::default();
@@ -67,11 +69,47 @@ fn round_trip_keeps_every_array_and_the_metadata() {
     }
 }
 
+/// `np.savez_compressed` files (deflated members) load like stored ones.
+#[test]
+fn compressed_files_load() {
+    let d = dir();
+    let p = d.path().join("compressed.npz");
+    write_npz(&p, true, &[], |_| {});
+    let bytes = std::fs::read(&p).expect("read");
+    // The first local file header's compression method (offset 8): 8 is deflate.
+    assert_eq!(&bytes[8..10], &[8, 0], "the member is deflated");
+    let back = Demonstrations::load(&p, Some("CartPole-v1")).expect("load");
+    assert_eq!(back, sample());
+}
+
+/// A directory given as the file is named as such, not as a zip error.
+#[test]
+fn a_directory_is_not_a_demonstrations_file() {
+    let d = dir();
+    let msg = load_err(d.path(), None);
+    assert!(msg.contains("is a directory"), "{msg}");
+    assert!(!msg.contains("zip"), "{msg}");
+}
+
 /// Writes an npz with the given arrays, overriding or dropping some of the good ones.
 fn write_variant(path: &Path, drop: &[&str], edit: impl FnOnce(&mut NpzWriter<std::fs::File>)) {
+    write_npz(path, false, drop, edit)
+}
+
+/// [`write_variant`], stored (as `np.savez`) or deflated (as `np.savez_compressed`).
+fn write_npz(
+    path: &Path,
+    compressed: bool,
+    drop: &[&str],
+    edit: impl FnOnce(&mut NpzWriter<std::fs::File>),
+) {
     let good = sample();
     let f = std::fs::File::create(path).expect("create");
-    let mut w = NpzWriter::new(f);
+    let mut w = if compressed {
+        NpzWriter::new_compressed(f)
+    } else {
+        NpzWriter::new(f)
+    };
     let n = good.len();
     let keep = |name: &str| !drop.contains(&name);
     if keep("obs") {
@@ -293,4 +331,100 @@ fn saving_is_atomic_and_never_leaves_partial_files() {
         .map(|e| e.expect("entry").file_name())
         .collect();
     assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+}
+
+/// The members of a zip archive, in order: (name, bytes).
+fn members(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+    let mut z = zip::ZipArchive::new(std::io::Cursor::new(bytes)).expect("zip");
+    (0..z.len())
+        .map(|i| {
+            let mut f = z.by_index(i).expect("member");
+            let mut data = Vec::new();
+            std::io::Read::read_to_end(&mut f, &mut data).expect("read member");
+            (f.name().to_string(), data)
+        })
+        .collect()
+}
+
+/// A zip archive of `members`, stored or deflated, with correct checksums: what is mutated
+/// inside reaches the array and metadata parsers instead of failing the CRC check.
+fn zip_members(members: &[(String, Vec<u8>)], deflated: bool) -> Vec<u8> {
+    use std::io::Write;
+    let method = if deflated {
+        zip::CompressionMethod::Deflated
+    } else {
+        zip::CompressionMethod::Stored
+    };
+    let options = zip::write::SimpleFileOptions::default().compression_method(method);
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for (name, data) in members {
+        w.start_file(name.as_str(), options).expect("start");
+        w.write_all(data).expect("write");
+    }
+    w.finish().expect("finish").into_inner()
+}
+
+/// Loads `path`, failing the test (naming the mutation) if the loader panics.
+fn loads_without_panic(path: &Path, case: usize) -> bool {
+    match std::panic::catch_unwind(|| Demonstrations::load(path, None)) {
+        Ok(result) => result.is_ok(),
+        Err(_) => panic!("mutation {case}: the loader panicked (file kept at {path:?})"),
+    }
+}
+
+/// Fuzzing: thousands of seeded mutations of a good file (of the zip container, of one array
+/// inside a valid container, and of the metadata JSON) give an error or a load, never a panic
+/// or an allocation abort (which would kill this test's process).
+#[test]
+fn mutated_files_never_panic_the_loader() {
+    use rand::{Rng, SeedableRng};
+    let d = dir();
+    let (stored, deflated) = (d.path().join("s.npz"), d.path().join("d.npz"));
+    write_npz(&stored, false, &[], |_| {});
+    write_npz(&deflated, true, &[], |_| {});
+    let containers = [
+        std::fs::read(&stored).expect("read"),
+        std::fs::read(&deflated).expect("read"),
+    ];
+    let arrays = members(&containers[0]);
+    let meta = serde_json::to_value(&sample().meta).expect("json");
+    let p = d.path().join("mutated.npz");
+    assert!(loads_without_panic(&stored, 0) && loads_without_panic(&deflated, 0));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+    let (mut loaded, mut refused) = ([0usize; 3], [0usize; 3]);
+    for case in 0..4500 {
+        let kind = case % 3;
+        match kind {
+            0 => std::fs::write(&p, mutate::bytes(&mut rng, &containers[case % 2])),
+            1 => {
+                let mut m = arrays.clone();
+                let k = rng.random_range(0..m.len());
+                m[k].1 = mutate::bytes(&mut rng, &m[k].1);
+                std::fs::write(&p, zip_members(&m, rng.random_bool(0.5)))
+            }
+            _ => {
+                let text = if rng.random_bool(0.5) {
+                    serde_json::to_vec(&mutate::json_value(&mut rng, &meta)).expect("json")
+                } else {
+                    mutate::bytes(&mut rng, &serde_json::to_vec(&meta).expect("json"))
+                };
+                write_npz(&p, false, &["metadata"], |w| {
+                    w.add_array("metadata", &Array1::from(text)).expect("w");
+                });
+                Ok(())
+            }
+        }
+        .expect("write the mutation");
+        if loads_without_panic(&p, case) {
+            loaded[kind] += 1;
+        } else {
+            refused[kind] += 1;
+        }
+    }
+    eprintln!("loaded {loaded:?}, refused {refused:?} (container, array, metadata)");
+    assert!(refused.iter().all(|&n| n > 100), "{refused:?}");
+    assert!(
+        loaded[2] > 0,
+        "some metadata edits are harmless: {loaded:?}"
+    );
 }

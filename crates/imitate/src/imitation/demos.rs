@@ -209,7 +209,11 @@ impl Demonstrations {
     /// Reads and validates a `.npz`: every array present with the documented dtype and shape,
     /// consistent lengths, finite values, actions inside the action space, at least one episode.
     /// With `expect_env`, the file must be for that environment. Errors name the file and field.
+    /// Stored and deflated members (`np.savez`, `np.savez_compressed`) are both read.
     pub fn load(path: &Path, expect_env: Option<&str>) -> Result<Self> {
+        if path.is_dir() {
+            return Err(Error::bad_file(path, "is a directory, not a .npz file"));
+        }
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
         let mut z = NpzReader::new(file)
             .map_err(|e| Error::bad_file(path, format!("not a readable .npz (zip) file: {e}")))?;

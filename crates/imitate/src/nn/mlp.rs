@@ -39,6 +39,18 @@ pub struct MlpSpec {
     pub activation: Activation,
 }
 
+impl MlpSpec {
+    /// Its number of weights and biases, or `None` when that overflows `usize`.
+    pub fn param_count(&self) -> Option<usize> {
+        let mut widths = vec![self.input];
+        widths.extend(&self.hidden);
+        widths.push(self.output);
+        widths.windows(2).try_fold(0usize, |n, w| {
+            n.checked_add(w[0].checked_mul(w[1])?.checked_add(w[1])?)
+        })
+    }
+}
+
 /// Creates `name.weight` `(fan_out, fan_in)` and `name.bias` in `store`, initialised as
 /// PyTorch's `nn.Linear` (uniform in `±1/sqrt(fan_in)`), scaled by `gain`.
 pub fn linear(

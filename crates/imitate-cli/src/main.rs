@@ -5,7 +5,7 @@ mod bench;
 mod commands;
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use commands::{demos, eval, expert, pipeline, report, reproduce, train};
 
 #[derive(Parser)]
@@ -91,13 +91,21 @@ fn main() {
         )
         .with_writer(std::io::stderr)
         .init();
-    if let Err(e) = run(Cli::parse()) {
+    // The matches as well as the parsed flags: a resumed run refuses flags given explicitly.
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let sub = matches
+        .subcommand()
+        .map(|(_, m)| m.clone())
+        .unwrap_or_default();
+    if let Err(e) = run(cli, &sub) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Runs the command of `cli`; `sub` is its subcommand's matches.
+fn run(cli: Cli, sub: &ArgMatches) -> Result<()> {
     match cli.kernels {
         Some(k) => imitate::nn::set_kernel_path(k),
         // Refuse a misspelt IMITATE_KERNELS before any work.
@@ -105,9 +113,9 @@ fn run(cli: Cli) -> Result<()> {
     }
     set_threads(cli.threads)?;
     match cli.command {
-        Command::Expert(a) => expert::run(a),
+        Command::Expert(a) => expert::run(a, sub),
         Command::Demos(a) => demos::run(a),
-        Command::Train(a) => train::run(a),
+        Command::Train(a) => train::run(a, sub),
         Command::Eval(a) => eval::run(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),

@@ -728,3 +728,248 @@ fn threads_are_checked_and_change_no_numbers() {
     };
     assert_eq!(metrics("1"), metrics("2"));
 }
+
+/// Every count is checked before any allocation or training: an oversized one is refused at
+/// once with exit 1 (not an allocation abort, 134), naming its flag and range; so are
+/// `--steps 0`, a NaN `--expert-return`, `--random-episodes` below 100 and `--disc-lr -1`
+/// (a value that reaches the checks, not an argument clap does not know).
+#[test]
+fn bounded_counts_and_bad_numbers_are_refused_naming_the_flag() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    ok(&imitate(
+        &[
+            "expert",
+            "--out",
+            &p("e"),
+            "--steps",
+            "256",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &p("e"),
+            "--episodes",
+            "2",
+            "--out",
+            &p("d.npz"),
+        ],
+        &cache,
+    ));
+    let (e, d, out) = (p("e"), p("d.npz"), p("run"));
+    let huge = "1000000000000";
+    let budgets = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../experiments/budgets.toml"
+    );
+    let train = |algo: &'static str| -> Vec<&str> {
+        vec!["train", "--algo", algo, "--demos", &d, "--out", &out]
+    };
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["eval", "--policy", &e, "--episodes", huge],
+            "--episodes 1000000000000: expected 1 to 100000",
+        ),
+        (
+            vec!["demos", "--expert", &e, "--out", &out, "--episodes", huge],
+            "--episodes 1000000000000",
+        ),
+        (
+            [
+                train("gail"),
+                vec!["--disc", "attention", "--history", huge],
+            ]
+            .concat(),
+            "--history) 1000000000000: expected 1 to",
+        ),
+        (
+            [train("gail"), vec!["--eval-episodes", huge]].concat(),
+            "--eval-episodes) 1000000000000",
+        ),
+        (
+            [train("bc"), vec!["--eval-episodes", huge]].concat(),
+            "--eval-episodes) 1000000000000",
+        ),
+        (
+            [train("gail"), vec!["--steps", "1000000000000000"]].concat(),
+            "--steps) 1000000000000000: expected 1 to",
+        ),
+        (
+            [train("gail"), vec!["--disc-batch", huge]].concat(),
+            "--disc-batch) 1000000000000",
+        ),
+        (
+            [train("gail"), vec!["--disc-updates", huge]].concat(),
+            "--disc-updates) 1000000000000",
+        ),
+        (
+            [train("gail"), vec!["--replay-capacity", huge]].concat(),
+            "--replay-capacity) 1000000000000",
+        ),
+        (
+            [train("gail"), vec!["--steps", "0"]].concat(),
+            "--steps) 0: expected 1 to",
+        ),
+        (
+            [train("gail"), vec!["--disc-lr", "-1"]].concat(),
+            "--disc-lr) -1: expected a finite number above 0",
+        ),
+        (
+            [train("gail"), vec!["--norm-eps", "-1"]].concat(),
+            "--norm-eps) -1",
+        ),
+        (
+            vec!["expert", "--out", &out, "--steps", "0"],
+            "--steps) 0: expected 1 to",
+        ),
+        (
+            vec!["expert", "--out", &out, "--eval-episodes", huge],
+            "--eval-episodes) 1000000000000",
+        ),
+        (
+            vec!["eval", "--policy", &e, "--expert-return", "NaN"],
+            "--expert-return NaN: expected a finite number",
+        ),
+        (
+            vec!["eval", "--policy", &e, "--random-episodes", "5"],
+            "--random-episodes 5: expected 100 to",
+        ),
+        (
+            vec!["eval", "--policy", &e, "--random-episodes", huge],
+            "--random-episodes 1000000000000",
+        ),
+        (
+            vec![
+                "reproduce",
+                "fig6",
+                "--out",
+                &out,
+                "--config",
+                budgets,
+                "--seeds",
+                huge,
+            ],
+            "--seeds 1000000000000",
+        ),
+    ];
+    for (args, want) in cases {
+        let t = std::time::Instant::now();
+        let err = fails(&imitate(&args, &cache));
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(
+            t.elapsed().as_secs() < 10,
+            "{args:?} refused before any work"
+        );
+    }
+    assert!(
+        !tmp.path().join("run").exists(),
+        "nothing written for a refused command"
+    );
+    // A negative expert return is a value (Pendulum's returns are negative).
+    let json = ok(&imitate(
+        &[
+            "eval",
+            "--policy",
+            &e,
+            "--episodes",
+            "1",
+            "--expert-return",
+            "-5",
+            "--json",
+        ],
+        &cache,
+    ));
+    assert!(json.contains("\"expert_return\":-5"), "{json}");
+}
+
+/// A resumed run takes new evaluation settings (recorded in config.json) and refuses flags that
+/// would change its training; a run whose training finished but whose policy is missing (its
+/// final evaluation failed) writes the policy and evaluates on `--resume`, training no further.
+#[test]
+fn resume_changes_evaluation_only_and_saves_a_finished_runs_policy() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    ok(&imitate(
+        &[
+            "expert",
+            "--out",
+            &p("e"),
+            "--steps",
+            "256",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &p("e"),
+            "--episodes",
+            "2",
+            "--out",
+            &p("d.npz"),
+        ],
+        &cache,
+    ));
+    let g = tmp.path().join("g");
+    let gs = g.display().to_string();
+    ok(&imitate(
+        &[
+            "train",
+            "--algo",
+            "gail",
+            "--demos",
+            &p("d.npz"),
+            "--out",
+            &gs,
+            "--steps",
+            "512",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    ));
+    let metrics = std::fs::read_to_string(g.join("metrics.csv")).expect("metrics");
+    for f in ["policy.json", "policy.safetensors"] {
+        std::fs::remove_file(g.join(f)).expect("rm");
+    }
+    let out = ok(&imitate(
+        &["train", "--resume", &gs, "--eval-episodes", "3"],
+        &cache,
+    ));
+    assert!(out.contains("evaluation over 3 episodes"), "{out}");
+    assert!(g.join("policy.json").exists(), "the policy is written");
+    let after = std::fs::read_to_string(g.join("metrics.csv")).expect("metrics");
+    assert_eq!(after, metrics, "no further training");
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(g.join("config.json")).expect("config"))
+            .expect("json");
+    assert_eq!(config["eval_episodes"], 3, "the new setting is recorded");
+    assert_eq!(config["total_steps"], 512, "the training settings are kept");
+    for (flag, value) in [("--seed", "5"), ("--steps", "1024"), ("--disc-lr", "0.01")] {
+        let err = fails(&imitate(&["train", "--resume", &gs, flag, value], &cache));
+        assert!(
+            err.contains(flag) && err.contains("--resume") && err.contains("--eval-episodes"),
+            "{flag}: {err}"
+        );
+    }
+    let err = fails(&imitate(
+        &["train", "--resume", &gs, "--eval-episodes", "1000000000000"],
+        &cache,
+    ));
+    assert!(err.contains("--eval-episodes) 1000000000000"), "{err}");
+    let err = fails(&imitate(
+        &["expert", "--resume", &p("e"), "--seed", "3"],
+        &cache,
+    ));
+    assert!(err.contains("--seed") && err.contains("--steps"), "{err}");
+}

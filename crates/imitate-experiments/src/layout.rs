@@ -11,6 +11,7 @@
 use crate::{Error, Result};
 use imitate::imitation::Method;
 use imitate::rl::PpoPreset;
+use imitate::trainer::STEP_BUDGET;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -56,12 +57,14 @@ impl Budgets {
         let b: Budgets = toml::from_str(&text)
             .map_err(|e| Error::bad_file(path, format!("invalid budgets: {e}")))?;
         for (task, t) in &b.tasks {
-            if t.full == 0 || t.quick == 0 || t.eval_episodes == 0 {
-                return Err(Error::bad_file(
-                    path,
-                    format!("tasks.\"{task}\": budgets and eval_episodes must be at least 1"),
-                ));
-            }
+            let field = |f: &str| format!("tasks.\"{task}\".{f}");
+            STEP_BUDGET
+                .check(&field("full"), t.full)
+                .and_then(|_| STEP_BUDGET.check(&field("quick"), t.quick))
+                .and_then(|_| {
+                    imitate::eval::EPISODES.check_usize(&field("eval_episodes"), t.eval_episodes)
+                })
+                .map_err(|e| Error::bad_file(path, e.to_string()))?;
         }
         Ok(b)
     }

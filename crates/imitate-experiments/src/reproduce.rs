@@ -1,8 +1,8 @@
 //! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable,
 //! into a results directory ([`crate::layout`]).
 //!
-//! A run whose `policy.json` exists is finished and never recomputed; one with only a
-//! checkpoint is resumed; so `reproduce` can be re-run until everything is done.
+//! A run whose `policy.json` holds its final evaluation is finished and never recomputed; one
+//! with a checkpoint is resumed (one whose training had finished only evaluates); so `reproduce` can be re-run until everything is done.
 
 use crate::layout::{
     commit, demos_path, run_dir, unavailable, Budget, Budgets, Figure, RunKey, RUN_COMMIT,
@@ -10,6 +10,8 @@ use crate::layout::{
 use crate::pipeline::{self, OutputMode, TrainConfig};
 use crate::{Error, Result};
 use imitate::imitation::Method;
+use imitate::limits::Count;
+use imitate::policy::PolicyMeta;
 use std::collections::VecDeque;
 use std::path::Path;
 use std::sync::Mutex;
@@ -42,7 +44,13 @@ pub enum Event {
     },
 }
 
-/// Runs (or resumes) every run of `figures` with `seeds` seeds, `jobs` at a time, into `out`.
+/// Seeds per method and task a reproduction may run (`--seeds`).
+pub const SEEDS: Count = Count::new(1, 1_000);
+/// Runs a reproduction may run side by side (`--jobs`), each with its own thread.
+pub const JOBS: Count = Count::new(1, 1_024);
+
+/// Runs (or resumes) every run of `figures` with `seeds` seeds (in [`SEEDS`]), `jobs` (in
+/// [`JOBS`]) at a time, into `out`.
 pub fn reproduce(
     figures: &[Figure],
     seeds: u64,
@@ -52,13 +60,16 @@ pub fn reproduce(
     budgets: &Budgets,
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<()> {
+    SEEDS.check("--seeds", seeds)?;
+    JOBS.check_usize("--jobs", jobs)?;
     let keys = plan(figures, seeds, budgets, on_event);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     record_missing_demos(&keys, out, budgets)?;
+    // Finished: the policy is saved with its final evaluation (it is saved before the
+    // evaluation runs, so a run stopped during it is resumed, not counted).
     let finished = |k: &RunKey| {
-        run_dir(out, k, budget)
-            .join(imitate::policy::POLICY_META)
-            .exists()
+        let meta = run_dir(out, k, budget).join(imitate::policy::POLICY_META);
+        imitate::io::read_json::<PolicyMeta>(&meta).is_ok_and(|m| m.eval_return.is_some())
     };
     let todo: VecDeque<RunKey> = keys.iter().filter(|k| !finished(k)).cloned().collect();
     let done = keys.len() - todo.len();

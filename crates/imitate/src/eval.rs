@@ -1,6 +1,7 @@
 //! Running policies for whole episodes: evaluation, demonstrations, the random baseline and the
 //! normalised score of the paper (expert = 1, random = 0).
 
+use crate::limits::Count;
 use crate::policy::{Actor, EnvActions};
 use crate::{Error, Result};
 use imitate_envs::{Action, Env, Space};
@@ -12,6 +13,10 @@ use std::path::{Path, PathBuf};
 
 /// Most environments stepped side by side by [`run_episodes`].
 const MAX_PARALLEL: usize = 16;
+
+/// The episodes one evaluation or recording may run (`eval --episodes`, `demos --episodes`,
+/// `--eval-episodes`): every episode's return and length are kept.
+pub const EPISODES: Count = Count::new(1, 100_000);
 
 /// Episodes run by [`run_episodes`], in episode order.
 #[derive(Debug, Clone, Default)]
@@ -46,7 +51,7 @@ pub struct Transition {
 /// actions with `policy` for a batch of observations (`n * obs_dim` floats -> `n` flat action
 /// rows; box actions are clipped to the bounds before stepping).
 /// Up to 16 episodes run side by side so that the policy sees batches; the result does not
-/// depend on that, since every episode has its own seed.
+/// depend on that, since every episode has its own seed. `episodes` must lie in [`EPISODES`].
 pub fn run_episodes(
     env_id: &str,
     episodes: usize,
@@ -54,11 +59,7 @@ pub fn run_episodes(
     record: bool,
     policy: &mut dyn FnMut(&[f32]) -> Result<Vec<f32>>,
 ) -> Result<Episodes> {
-    if episodes == 0 {
-        return Err(Error::Config(
-            "the number of episodes must be at least 1".into(),
-        ));
-    }
+    EPISODES.check_usize("episodes", episodes)?;
     let mut slots = Slots::start(env_id, episodes, seed)?;
     let w = slots.space.flat_dim();
     let mut out = Episodes {

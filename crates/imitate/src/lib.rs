@@ -8,6 +8,7 @@
 //! * [`rl`]: rollouts, GAE, PPO, and SAC with its replay buffer.
 //! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
 //! * [`eval`]: evaluation and normalised scores.
+//! * [`limits`]: the ranges of user-given counts and numbers, checked before any work.
 //! * [`trainer`]: the interface every iterative algorithm implements (iterate, checkpoint,
 //!   restore), which the experiments layer (`imitate-experiments`) drives.
 //!
@@ -22,6 +23,7 @@ mod error;
 pub mod eval;
 pub mod imitation;
 pub mod io;
+pub mod limits;
 pub mod nn;
 pub mod policy;
 pub mod rl;

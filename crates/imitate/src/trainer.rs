@@ -3,6 +3,7 @@
 //! itself and the run directory it writes live in the experiments layer (`imitate-experiments`).
 
 use crate::checkpoint::{Checkpoint, Restore};
+use crate::limits::Count;
 use crate::Result;
 
 /// A metrics row: named numbers in column order (NaN is written as an empty cell).
@@ -23,6 +24,10 @@ impl Row {
         self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
     }
 }
+
+/// The environment-step budget a run may ask for (`--steps`): at least one step (a run of none
+/// would save its untrained initial policy), at most 10^9 (days of training at the fastest).
+pub const STEP_BUDGET: Count = Count::new(1, 1_000_000_000);
 
 /// What the experiments layer's training loop (`imitate_experiments::run::train`) drives: one
 /// algorithm that improves in iterations.

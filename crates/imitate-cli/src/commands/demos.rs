@@ -9,8 +9,8 @@ pub struct Args {
     /// Directory of the expert policy.
     #[arg(long)]
     expert: PathBuf,
-    /// Number of episodes.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, help = format!(
+        "Number of episodes, {} to {}", imitate::eval::EPISODES.min, imitate::eval::EPISODES.max))]
     episodes: usize,
     /// Seed of the first episode (episode k uses seed + k).
     #[arg(long, default_value_t = 0)]

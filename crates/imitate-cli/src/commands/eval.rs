@@ -1,16 +1,19 @@
 //! `imitate eval`: evaluates a saved policy and prints its normalized score.
 
-use anyhow::{bail, Context, Result};
-use imitate_experiments::pipeline;
+use anyhow::{Context, Result};
+use imitate::eval::EPISODES;
+use imitate_experiments::pipeline::{self, evaluate::RANDOM_EPISODES};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
+// A negative `--expert-return` is a value, not a flag.
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Policy directory (an expert, BC or GAIL run).
     #[arg(long)]
     policy: PathBuf,
-    /// Number of episodes.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, help = format!(
+        "Number of episodes, {} to {}", EPISODES.min, EPISODES.max))]
     episodes: usize,
     /// Seed of the first episode.
     #[arg(long, default_value_t = 1)]
@@ -18,11 +21,13 @@ pub struct Args {
     /// Sample actions instead of taking the most probable.
     #[arg(long)]
     stochastic: bool,
-    /// The expert's return (default: from the policy's metadata, i.e. the demonstrations).
+    /// The expert's return, a finite number (default: from the policy's metadata, i.e. the
+    /// demonstrations).
     #[arg(long)]
     expert_return: Option<f64>,
-    /// Episodes of the random baseline (at least 100; cached).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, help = format!(
+        "Episodes of the random baseline, {} to {} (fewer are refused: the score's zero needs a \
+         stable figure); cached", RANDOM_EPISODES.min, RANDOM_EPISODES.max))]
     random_episodes: usize,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -31,9 +36,6 @@ pub struct Args {
 
 /// Runs `imitate eval`.
 pub fn run(a: Args) -> Result<()> {
-    if a.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
     let r = pipeline::evaluate_policy(
         &a.policy,
         a.episodes,

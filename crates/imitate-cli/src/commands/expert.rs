@@ -1,10 +1,15 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
-use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
+use super::output::{
+    bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
+};
 use anyhow::{bail, Context, Result};
+use clap::ArgMatches;
+use imitate::eval::EPISODES;
 use imitate::rl::{PpoPreset, SacConfig};
+use imitate::trainer::STEP_BUDGET;
 use imitate_experiments::pipeline::{self, ExpertConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum ExpertAlgo {
@@ -15,6 +20,7 @@ pub enum ExpertAlgo {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Gymnasium environment id.
     #[arg(long, default_value = "CartPole-v1")]
@@ -25,9 +31,10 @@ pub struct Args {
     /// Output directory (policy, config, metrics, checkpoint).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Environment-step budget [default: 150000]. With --resume it replaces the saved budget
-    /// (larger: train on; smaller than what is done: stop there); without, the saved one holds.
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Environment-step budget, {} to {} [default: 150000]; 0 is refused. With --resume it \
+         replaces the saved budget (larger: train on; smaller than what is done: stop there); \
+         without, the saved one holds", STEP_BUDGET.min, STEP_BUDGET.max))]
     steps: Option<u64>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -38,22 +45,22 @@ pub struct Args {
     /// PPO: normalise observations with running statistics (saved with the policy).
     #[arg(long)]
     normalize_obs: bool,
-    /// Episodes of the final evaluation.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, help = format!(
+        "Episodes of the final evaluation, {} to {} (may change at --resume)",
+        EPISODES.min, EPISODES.max))]
     eval_episodes: usize,
     #[command(flatten)]
     output: OutputArgs,
 }
 
-/// Runs `imitate expert`.
-pub fn run(a: Args) -> Result<()> {
+/// Runs `imitate expert`; `m` is its matches (a resumed run refuses the flags that would
+/// change its training).
+pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
     let dir = out_dir(&a.out, &a.output)?;
-    // On resume, 0 keeps the saved budget.
-    let steps = match (a.steps, a.output.resume.is_some()) {
-        (Some(n), _) => n,
-        (None, true) => 0,
-        (None, false) => 150_000,
-    };
+    if a.output.resume.is_some() {
+        return resume(&a, m, &dir);
+    }
+    let steps = a.steps.unwrap_or(150_000);
     let mut config = match a.algo {
         ExpertAlgo::Ppo => {
             let mut ppo = a.preset.config();
@@ -77,6 +84,19 @@ pub fn run(a: Args) -> Result<()> {
         &mut ticker(&pb, "return"),
     )
     .with_context(|| format!("training an expert in {}", dir.display()))?;
+    pb.finish_and_clear();
+    print_outcome("expert", &out);
+    Ok(())
+}
+
+/// `imitate expert --resume`: the saved run continues, to `--steps` if given, with the
+/// evaluation settings given.
+fn resume(a: &Args, m: &ArgMatches, dir: &Path) -> Result<()> {
+    let given = given_flags::<Args>(m);
+    let overrides = resume_overrides(&given, &["steps"], a.eval_episodes, &a.output, dir)?;
+    let pb = bar("expert (resumed)");
+    let out = pipeline::resume_expert(dir, a.steps, overrides, &mut ticker(&pb, "return"))
+        .with_context(|| format!("resuming the expert in {}", dir.display()))?;
     pb.finish_and_clear();
     print_outcome("expert", &out);
     Ok(())

@@ -2,9 +2,11 @@
 //! `--checkpoint-every`, the progress bar.
 
 use anyhow::{bail, Result};
-use imitate_experiments::pipeline::{OutputMode, Tick, TrainOutcome};
+use clap::parser::ValueSource;
+use clap::ArgMatches;
+use imitate_experiments::pipeline::{OutputMode, ResumeOverrides, Tick, TrainOutcome};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct OutputArgs {
@@ -12,10 +14,12 @@ pub struct OutputArgs {
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
     /// Continue the run in DIR (default: --out) from its last checkpoint, with its saved
-    /// configuration (an expert's --steps, if given, becomes its budget).
+    /// configuration; only --eval-episodes and --checkpoint-every may be given with it (and an
+    /// expert's --steps, which becomes its budget). A run whose training finished only saves
+    /// and evaluates its policy.
     #[arg(long, value_name = "DIR", num_args = 0..=1)]
     pub resume: Option<Option<PathBuf>>,
-    /// Iterations between checkpoints.
+    /// Iterations between checkpoints (0: only at the end).
     #[arg(long, default_value_t = 50)]
     pub checkpoint_every: u64,
 }
@@ -79,4 +83,51 @@ pub fn print_outcome(what: &str, out: &TrainOutcome) {
         out.eval.mean_return,
         out.eval.std_return
     );
+}
+
+/// The long names of the flags of `A` given on the command line (`m`: its command's matches).
+pub fn given_flags<A: clap::Args>(m: &ArgMatches) -> Vec<String> {
+    A::augment_args(clap::Command::new("flags"))
+        .get_arguments()
+        .filter(|a| m.value_source(a.get_id().as_str()) == Some(ValueSource::CommandLine))
+        .filter_map(|a| a.get_long().map(str::to_string))
+        .collect()
+}
+
+/// Flags a resumed run takes besides those naming its directory: its evaluation settings.
+const RESUME_FLAGS: [&str; 2] = ["eval-episodes", "checkpoint-every"];
+
+/// At `--resume` of the run in `dir`: refuses every flag of `given` that would change its
+/// training (all but `--out`, `--resume`, [`RESUME_FLAGS`] and `extra`), and returns the
+/// evaluation settings given (`eval_episodes` and `o`'s), which replace the saved ones.
+pub fn resume_overrides(
+    given: &[String],
+    extra: &[&str],
+    eval_episodes: usize,
+    o: &OutputArgs,
+    dir: &Path,
+) -> Result<ResumeOverrides> {
+    let takes = |f: &str| ["out", "resume"].contains(&f) || RESUME_FLAGS.contains(&f);
+    if let Some(f) = given
+        .iter()
+        .find(|f| !takes(f) && !extra.contains(&f.as_str()))
+    {
+        let mut may: Vec<String> = RESUME_FLAGS
+            .iter()
+            .chain(extra)
+            .map(|f| format!("--{f}"))
+            .collect();
+        let last = may.pop().unwrap_or_default();
+        bail!(
+            "--{f} cannot be given with --resume: the run in {} trains on with the configuration \
+             saved in its config.json; at --resume only {} and {last} may change",
+            dir.display(),
+            may.join(", ")
+        );
+    }
+    let has = |f: &str| given.iter().any(|g| g == f);
+    Ok(ResumeOverrides {
+        eval_episodes: has("eval-episodes").then_some(eval_episodes),
+        checkpoint_every: has("checkpoint-every").then_some(o.checkpoint_every),
+    })
 }

@@ -1,7 +1,8 @@
 //! `imitate reproduce`: the paper's figures over several seeds (resumable), then the report.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::ValueEnum;
+use imitate_experiments::reproduce::{JOBS, SEEDS};
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -32,14 +33,15 @@ pub struct Args {
     /// Which figure.
     #[arg(value_enum)]
     figure: FigArg,
-    /// Seeds per method and task (0..N).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, help = format!(
+        "Seeds per method and task (0..N), N from {} to {}", SEEDS.min, SEEDS.max))]
     seeds: u64,
     /// Budget.
     #[arg(long, value_enum, default_value = "full")]
     budget: BudgetArg,
-    /// Runs in parallel (default: the number of cores), each single-threaded.
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Runs in parallel, {} to {} (default: the number of cores), each single-threaded",
+        JOBS.min, JOBS.max))]
     jobs: Option<usize>,
     /// Results directory.
     #[arg(long, default_value = "results")]
@@ -61,9 +63,6 @@ pub fn run(a: Args) -> Result<()> {
         FigArg::Normalization => vec![Figure::Normalization],
         FigArg::All => Figure::ALL.to_vec(),
     };
-    if a.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
     let budget = match a.budget {
         BudgetArg::Full => Budget::Full,
         BudgetArg::Quick => Budget::Quick,

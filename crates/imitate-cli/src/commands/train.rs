@@ -1,13 +1,19 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
-use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
-use anyhow::{bail, Context, Result};
+use super::output::{
+    bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
+};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::ArgMatches;
+use imitate::eval::EPISODES;
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
+use imitate::imitation::gail_config::HISTORY;
 use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode};
 use imitate::imitation::Method;
 use imitate::rl::PpoPreset;
+use imitate::trainer::STEP_BUDGET;
 use imitate_experiments::pipeline::{self, TrainConfig};
 use std::path::PathBuf;
 
@@ -79,8 +85,9 @@ pub struct MethodArgs {
     norm_inputs: Option<Vec<NetArg>>,
     #[arg(long, value_enum, help = method_default("Discriminator"))]
     disc: Option<DiscKind>,
-    #[arg(long, help = method_default(
-        "Past steps the attention discriminator attends to (--disc attention alone: 4)"))]
+    #[arg(long, help = method_default(&format!(
+        "Past steps the attention discriminator attends to, {} to {} (--disc attention alone: {})",
+        HISTORY.min, HISTORY.max, DEFAULT_HISTORY)))]
     history: Option<usize>,
     #[arg(long, help = shared_default(
         "Discriminator minibatch steps per iteration", GailConfig::default().disc_updates))]
@@ -154,18 +161,22 @@ impl MethodArgs {
 }
 
 #[derive(clap::Args)]
+// `--disc-lr -1` is a value (refused by the checks, naming the flag), not a flag `-1`.
+#[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The method (the registry's names).
-    #[arg(long, value_enum)]
-    algo: Method,
+    /// The method (the registry's names; not with --resume, which keeps the saved one).
+    #[arg(long, value_enum, required_unless_present = "resume")]
+    algo: Option<Method>,
     /// Gymnasium environment id.
     #[arg(long, default_value = "CartPole-v1")]
     env: String,
     /// Demonstrations (.npz from `imitate demos`).
-    #[arg(long, required_unless_present = "print_config")]
+    #[arg(long, required_unless_present_any = ["print_config", "resume"])]
     demos: Option<PathBuf>,
-    /// Environment-step budget (adversarial methods; BC takes no environment steps).
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 200_000, help = format!(
+        "Environment-step budget, {} to {} (adversarial methods; BC takes no environment \
+         steps); 0 is refused: a run of no steps would save its untrained initial policy",
+        STEP_BUDGET.min, STEP_BUDGET.max))]
     steps: u64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -176,8 +187,9 @@ pub struct Args {
     /// PPO hyperparameters of the adversarial methods' learner.
     #[arg(long, value_enum, default_value = "default")]
     preset: PpoPreset,
-    /// Episodes of the final evaluation.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, help = format!(
+        "Episodes of the final evaluation, {} to {} (may change at --resume)",
+        EPISODES.min, EPISODES.max))]
     eval_episodes: usize,
     /// Print the resolved configuration (`config.json`'s content) and exit without training.
     #[arg(long)]
@@ -188,42 +200,46 @@ pub struct Args {
     output: OutputArgs,
 }
 
-/// The run's configuration: the method's from the registry, with the flags given applied.
+/// The run's configuration: the method's from the registry, with the flags given applied, and
+/// checked.
 fn config(a: &Args) -> Result<TrainConfig> {
-    let gail = match a.algo.gail_config(a.preset.config()) {
-        Some(g) => {
-            let g = a.method.apply(g);
-            g.validate().context("invalid method flags")?;
-            Some(g)
-        }
+    let algo = a.algo.ok_or_else(|| anyhow!("--algo is required"))?;
+    let gail = match algo.gail_config(a.preset.config()) {
+        Some(g) => Some(a.method.apply(g)),
         None if a.method.any() => {
             bail!("the discriminator and normalization flags are for adversarial methods, not bc")
         }
         None => None,
     };
-    Ok(TrainConfig {
-        method: a.algo,
+    let config = TrainConfig {
+        method: algo,
         env_id: a.env.clone(),
         demos: a.demos.clone().unwrap_or_default(),
         seed: a.seed,
         total_steps: a.steps,
         eval_episodes: a.eval_episodes,
         checkpoint_every: a.output.checkpoint_every,
-        bc: a.algo.bc_config(),
+        bc: algo.bc_config(),
         gail,
         imitate_version: imitate::VERSION.into(),
-    })
+    };
+    config.validate()?;
+    Ok(config)
 }
 
-/// Runs `imitate train`.
-pub fn run(a: Args) -> Result<()> {
+/// Runs `imitate train`; `m` is its matches (a resumed run refuses the flags that would change
+/// its training).
+pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
+    if a.output.resume.is_some() {
+        return resume(&a, m);
+    }
     let config = config(&a)?;
     if a.print_config {
         println!("{}", serde_json::to_string_pretty(&config)?);
         return Ok(());
     }
     let dir = out_dir(&a.out, &a.output)?;
-    let (label, what) = match a.algo {
+    let (label, what) = match config.method {
         Method::Bc => ("BC (epochs)", "val loss"),
         m => (m.name(), "return"),
     };
@@ -231,6 +247,19 @@ pub fn run(a: Args) -> Result<()> {
     let out =
         pipeline::train_imitation(config, &dir, output_mode(&a.output), &mut ticker(&pb, what))
             .with_context(|| format!("training in {}", dir.display()))?;
+    pb.finish_and_clear();
+    print_outcome("policy", &out);
+    Ok(())
+}
+
+/// `imitate train --resume`: the saved run continues, with the evaluation settings given.
+fn resume(a: &Args, m: &ArgMatches) -> Result<()> {
+    let dir = out_dir(&a.out, &a.output)?;
+    let given = given_flags::<Args>(m);
+    let overrides = resume_overrides(&given, &[], a.eval_episodes, &a.output, &dir)?;
+    let pb = bar("resumed");
+    let out = pipeline::resume_imitation(&dir, overrides, &mut ticker(&pb, "return"))
+        .with_context(|| format!("resuming the run in {}", dir.display()))?;
     pb.finish_and_clear();
     print_outcome("policy", &out);
     Ok(())

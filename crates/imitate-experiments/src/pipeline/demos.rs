@@ -8,7 +8,7 @@ use std::path::Path;
 
 /// Records `episodes` episodes of the policy in `expert` (greedy unless `stochastic`),
 /// episode `k` seeded with `seed + k`, and writes them to `out` (refusing to overwrite unless
-/// `force`).
+/// `force`). `episodes` must lie in [`eval::EPISODES`].
 pub fn record_demos(
     expert: &Path,
     episodes: usize,
@@ -17,6 +17,7 @@ pub fn record_demos(
     out: &Path,
     force: bool,
 ) -> Result<Demonstrations> {
+    eval::EPISODES.check_usize("--episodes", episodes)?;
     if out.exists() && !force {
         return Err(Error::Config(format!(
             "{} already exists; pass --force to overwrite it",

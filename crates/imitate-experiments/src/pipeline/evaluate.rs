@@ -2,6 +2,7 @@
 
 use crate::{Error, Result};
 use imitate::eval;
+use imitate::limits::{self, Count};
 use imitate::policy::Actor;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -37,8 +38,14 @@ pub struct EvalReport {
     pub algo: String,
 }
 
+/// Episodes of the random baseline a normalized score rests on ([`EvalReport::random_episodes`]):
+/// at least 100, so that the score's zero is a stable figure; fewer are refused, not raised.
+pub const RANDOM_EPISODES: Count = Count::new(100, 100_000);
+
 /// Evaluates the policy in `dir` and scales its score (expert = 1, random = 0). The expert's
 /// return is `expert_return` if given, else the policy's metadata (the demonstrations' figure).
+/// `episodes` must lie in [`eval::EPISODES`], `random_episodes` in [`RANDOM_EPISODES`], and the
+/// expert's return must be finite; each is checked before any work.
 pub fn evaluate_policy(
     dir: &Path,
     episodes: usize,
@@ -47,20 +54,26 @@ pub fn evaluate_policy(
     expert_return: Option<f64>,
     random_episodes: usize,
 ) -> Result<EvalReport> {
+    eval::EPISODES.check_usize("--episodes", episodes)?;
+    RANDOM_EPISODES.check_usize("--random-episodes", random_episodes)?;
+    if let Some(r) = expert_return {
+        limits::finite("--expert-return", r)?;
+    }
     let (actor, meta) = Actor::load(dir)?;
-    let expert_return = expert_return.or(meta.expert_return).ok_or_else(|| {
-        Error::bad_file(
-            dir.join(imitate::policy::POLICY_META),
-            "field `expert_return` is empty; pass --expert-return",
-        )
-    })?;
+    let meta_file = || dir.join(imitate::policy::POLICY_META);
+    let expert_return = match expert_return.or(meta.expert_return) {
+        Some(r) if r.is_finite() => r,
+        Some(r) => {
+            let msg = format!("field `expert_return` is {r}; pass --expert-return");
+            return Err(Error::bad_file(meta_file(), msg));
+        }
+        None => {
+            let msg = "field `expert_return` is empty; pass --expert-return";
+            return Err(Error::bad_file(meta_file(), msg));
+        }
+    };
     let s = eval::evaluate(&actor, &meta.env_id, episodes, seed, deterministic)?;
-    let random = eval::random_baseline(
-        &meta.env_id,
-        random_episodes.max(100),
-        seed,
-        &eval::cache_dir(),
-    )?;
+    let random = eval::random_baseline(&meta.env_id, random_episodes, seed, &eval::cache_dir())?;
     Ok(EvalReport {
         env: meta.env_id.clone(),
         episodes,

@@ -1,11 +1,12 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
-use super::{env_steps_tick, finish, OnTick, OutputMode, TrainOutcome};
+use super::{env_steps_tick, finish, OnTick, OutputMode, ResumeOverrides, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::eval;
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
-use imitate::trainer::Trainer;
+use imitate::trainer::{Trainer, STEP_BUDGET};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -124,49 +125,77 @@ impl Learner {
     }
 }
 
-/// The configuration to run: `config`, or, resuming, the saved one with `config.total_steps`
-/// (unless 0) as its budget (more trains on; no more than is done ends the run at its
-/// checkpoint, policy and evaluation).
-fn resolved(config: ExpertConfig, resumed: Option<&RunDir>) -> Result<ExpertConfig> {
-    let Some(run) = resumed else {
-        return Ok(config);
-    };
-    let mut saved: ExpertConfig = run.read_config()?;
-    if config.total_steps > 0 {
-        saved.total_steps = config.total_steps;
+impl ExpertConfig {
+    /// Checks every value before any work: the step budget ([`STEP_BUDGET`]), the evaluation
+    /// episodes ([`eval::EPISODES`]) and the learner's hyperparameters, naming the first bad one
+    /// with its flag and range.
+    pub fn validate(&self) -> Result<()> {
+        STEP_BUDGET.check("total_steps (--steps)", self.total_steps)?;
+        eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
+        if let Some(p) = &self.ppo {
+            p.validate()?;
+        }
+        self.sac.as_ref().map_or(Ok(()), SacConfig::validate)
     }
-    Ok(saved)
 }
 
 /// Trains an expert (PPO or SAC) on the environment's reward and saves it (with its
-/// evaluation) in `out`. With `mode.resume`, the run in `out` continues with its saved
-/// configuration; `config.total_steps`, unless 0, becomes its budget (SAC's training does not
-/// depend on the budget, so a run resumed to `N` steps equals one run straight to `N`; PPO's
-/// learning-rate annealing follows the new budget from then on).
+/// evaluation) in `out`. With `mode.resume`, the run in `out` continues as [`resume_expert`]
+/// does, with `config.total_steps`, unless 0, as its budget (the rest of `config` is not used).
 pub fn train_expert(
     config: ExpertConfig,
     out: &Path,
     mode: OutputMode,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
-    let resumed = match mode.resume {
-        true => Some(RunDir::open(out, false, true)?),
-        false => None,
-    };
-    let config = resolved(config, resumed.as_ref())?;
+    if mode.resume {
+        let steps = (config.total_steps > 0).then_some(config.total_steps);
+        return resume_expert(out, steps, ResumeOverrides::default(), on_tick);
+    }
+    config.validate()?;
     // The learner first: a configuration it refuses leaves no run directory behind.
-    let mut learner = Learner::new(&config, &out.join(run::CONFIG))?;
-    let run = match resumed {
-        Some(run) => run,
-        None => RunDir::open(out, mode.force, false)?,
-    };
+    let learner = Learner::new(&config, &out.join(run::CONFIG))?;
+    let run = RunDir::open(out, mode.force, false)?;
+    run_expert(config, learner, &run, false, on_tick)
+}
+
+/// Continues the expert run in `out` from its checkpoint with the configuration saved in its
+/// `config.json`: `steps`, if given, becomes its budget (more trains on; no more than is done
+/// ends the run at its checkpoint, policy and evaluation; SAC's training does not depend on the
+/// budget, so a run resumed to `N` steps equals one run straight to `N`; PPO's learning-rate
+/// annealing follows the new budget from then on), and the evaluation settings of `overrides`
+/// replace the saved ones (all recorded there).
+pub fn resume_expert(
+    out: &Path,
+    steps: Option<u64>,
+    overrides: ResumeOverrides,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
+    let run = RunDir::open(out, false, true)?;
+    let mut config: ExpertConfig = run.read_config()?;
+    config.total_steps = steps.unwrap_or(config.total_steps);
+    overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
+    config.validate()?;
+    let learner = Learner::new(&config, &out.join(run::CONFIG))?;
+    run_expert(config, learner, &run, true, on_tick)
+}
+
+/// Records `config` in `run`, trains `learner` (resuming its checkpoint with `resume`), saves
+/// and evaluates the policy.
+fn run_expert(
+    config: ExpertConfig,
+    mut learner: Learner,
+    run: &RunDir,
+    resume: bool,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
     run.write_config(&config)?;
     let (_, wall) = run::train(
         learner.trainer(),
-        &run,
+        run,
         config.total_steps,
         config.checkpoint_every,
-        mode.resume,
+        resume,
         &mut env_steps_tick(on_tick),
     )?;
     let (algo, preset) = learner.names();
@@ -182,7 +211,7 @@ pub fn train_expert(
         expert_return: None,
         eval_return: None,
         imitate_version: imitate::VERSION.into(),
-        source: Some(out.to_path_buf()),
+        source: Some(run.path().to_path_buf()),
     };
-    finish(&actor, meta, config.eval_episodes, out)
+    finish(&actor, meta, config.eval_episodes, run.path())
 }

@@ -1,14 +1,17 @@
 //! `imitate train`: trains a method of the registry on demonstrations, resumably.
 
-use super::{env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick, TrainOutcome};
+use super::{
+    env_steps_tick, finish, load_demos_for, OnTick, OutputMode, ResumeOverrides, Tick, TrainOutcome,
+};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::eval;
 use imitate::imitation::bc::{train_bc, BcConfig};
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::PpoConfig;
-use imitate::trainer::{Row, Trainer};
+use imitate::trainer::{Row, Trainer, STEP_BUDGET};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -62,6 +65,19 @@ impl TrainConfig {
         )))
     }
 
+    /// Checks every value before any work: [`TrainConfig::check`], the step budget
+    /// ([`STEP_BUDGET`]), the evaluation episodes ([`eval::EPISODES`]) and the method's
+    /// hyperparameters, naming the first bad one with its flag and range.
+    pub fn validate(&self) -> Result<()> {
+        self.check()?;
+        STEP_BUDGET.check("total_steps (--steps)", self.total_steps)?;
+        eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
+        if let Some(g) = &self.gail {
+            g.validate()?;
+        }
+        self.bc.as_ref().map_or(Ok(()), BcConfig::validate)
+    }
+
     /// The adversarial configuration: `gail`, or the method's own (with the default PPO
     /// learner) where it is missing.
     pub fn adversarial(&self) -> Result<GailConfig> {
@@ -75,25 +91,54 @@ impl TrainConfig {
 }
 
 /// Trains the method of `config` on its demonstrations and saves the policy (with its
-/// evaluation) in `out`.
+/// evaluation) in `out`. With `mode.resume`, continues the run in `out` with its saved
+/// configuration instead (as [`resume_imitation`] with no overrides; `config` is not used).
 pub fn train_imitation(
     config: TrainConfig,
     out: &Path,
     mode: OutputMode,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
+    if mode.resume {
+        return resume_imitation(out, ResumeOverrides::default(), on_tick);
+    }
     // Validate everything before touching the output directory.
-    config.check()?;
+    config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
-    let run = RunDir::open(out, mode.force, mode.resume)?;
-    let config = match mode.resume {
-        true => run.read_config()?,
-        false => config,
-    };
+    let run = RunDir::open(out, mode.force, false)?;
+    run_imitation(config, &demos, &run, false, on_tick)
+}
+
+/// Continues the run in `out` from its checkpoint with the configuration saved in its
+/// `config.json`, the evaluation settings of `overrides` replacing the saved ones (and recorded
+/// there). A run whose training had finished trains no further: it writes its policy and
+/// evaluates it.
+pub fn resume_imitation(
+    out: &Path,
+    overrides: ResumeOverrides,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
+    let run = RunDir::open(out, false, true)?;
+    let mut config: TrainConfig = run.read_config()?;
+    overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
+    config.validate()?;
+    let demos = load_demos_for(&config.demos, &config.env_id)?;
+    run_imitation(config, &demos, &run, true, on_tick)
+}
+
+/// Records `config` in `run`, trains (resuming its checkpoint with `resume`), saves and
+/// evaluates the policy.
+fn run_imitation(
+    config: TrainConfig,
+    demos: &Demonstrations,
+    run: &RunDir,
+    resume: bool,
+    on_tick: OnTick<'_>,
+) -> Result<TrainOutcome> {
     run.write_config(&config)?;
     let (actor, env_steps, wall) = match config.method {
-        Method::Bc => train_bc_run(&config, &demos, &run, on_tick)?,
-        _ => train_adversarial_run(&config, &demos, &run, mode.resume, on_tick)?,
+        Method::Bc => train_bc_run(&config, demos, run, on_tick)?,
+        _ => train_adversarial_run(&config, demos, run, resume, on_tick)?,
     };
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
@@ -108,7 +153,7 @@ pub fn train_imitation(
         imitate_version: imitate::VERSION.into(),
         source: Some(config.demos.clone()),
     };
-    finish(&actor, meta, config.eval_episodes, out)
+    finish(&actor, meta, config.eval_episodes, run.path())
 }
 
 /// Behaviour cloning into `run`: a metrics row per epoch and `bc_report.json`. Returns the

@@ -7,12 +7,14 @@ pub mod evaluate;
 pub mod expert;
 pub mod imitation;
 pub mod quickstart;
+pub mod resume;
 
 pub use demos::{load_demos_for, record_demos};
 pub use evaluate::{evaluate_policy, EvalReport};
-pub use expert::{train_expert, ExpertConfig};
-pub use imitation::{train_imitation, TrainConfig, ATTENTION_FILE};
+pub use expert::{resume_expert, train_expert, ExpertConfig};
+pub use imitation::{resume_imitation, train_imitation, TrainConfig, ATTENTION_FILE};
 pub use quickstart::{run_pipeline, PipelineConfig, PipelineSummary};
+pub use resume::ResumeOverrides;
 
 use crate::run;
 use crate::Result;
@@ -70,14 +72,16 @@ pub(crate) fn env_steps_tick(on_tick: OnTick<'_>) -> impl FnMut(&run::Progress<'
     }
 }
 
-/// Evaluates a trained `actor` on its final seeds, saves it in `out` with `meta` (its evaluation
-/// added) and says what the job produced.
+/// Saves a trained `actor` in `out` with `meta`, evaluates it on its final seeds, saves it again
+/// with its evaluation added and says what the job produced. The policy is saved before the
+/// evaluation runs, so an evaluation that fails never loses a trained policy.
 pub(crate) fn finish(
     actor: &Actor,
     mut meta: PolicyMeta,
     eval_episodes: usize,
     out: &Path,
 ) -> Result<TrainOutcome> {
+    actor.save(out, &meta)?;
     let summary = eval::evaluate(actor, &meta.env_id, eval_episodes, FINAL_EVAL_SEED, true)?;
     meta.eval_return = Some(summary.mean_return);
     meta.expert_return = meta.expert_return.or(Some(summary.mean_return));

@@ -7,8 +7,9 @@
 
 use super::Demonstrations;
 use crate::distributions::categorical;
+use crate::limits::{self, Count};
 use crate::nn::engine::{self, Tape};
-use crate::nn::{Activation, AdamConfig};
+use crate::nn::{check_hidden, Activation, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
 use crate::rl::ppo::shuffle;
 use crate::rl::ppo::{PolicyEval, PpoPolicy};
@@ -49,6 +50,28 @@ impl Default for BcConfig {
             patience: 10,
             val_fraction: 0.3,
         }
+    }
+}
+
+/// Minibatch size ([`BcConfig::batch_size`]).
+pub const BATCH_SIZE: Count = Count::new(1, 65_536);
+/// Epochs ([`BcConfig::max_epochs`]) and epochs of patience ([`BcConfig::patience`]).
+pub const EPOCHS: Count = Count::new(1, 100_000);
+
+impl BcConfig {
+    /// Checks every value, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.val_fraction > 0.0 && self.val_fraction < 1.0) {
+            return Err(Error::Config(format!(
+                "bc.val_fraction {}: expected a number in (0, 1)",
+                self.val_fraction
+            )));
+        }
+        limits::positive("bc.lr", self.lr)?;
+        BATCH_SIZE.check_usize("bc.batch_size", self.batch_size)?;
+        EPOCHS.check_usize("bc.max_epochs", self.max_epochs)?;
+        Count::new(0, EPOCHS.max).check_usize("bc.patience", self.patience)?;
+        check_hidden("bc.hidden", &self.hidden)
     }
 }
 
@@ -132,15 +155,7 @@ fn check_config(demos: &Demonstrations, config: &BcConfig) -> Result<()> {
             "behaviour cloning needs at least 2 episodes to split into training and validation, the demonstrations hold {e}"
         )));
     }
-    if !(config.val_fraction > 0.0 && config.val_fraction < 1.0) {
-        return Err(Error::Config("bc.val_fraction must be in (0, 1)".into()));
-    }
-    if config.batch_size == 0 || config.max_epochs == 0 {
-        return Err(Error::Config(
-            "bc.batch_size and bc.max_epochs must be at least 1".into(),
-        ));
-    }
-    Ok(())
+    config.validate()
 }
 
 /// The split by episode into training and validation rows.

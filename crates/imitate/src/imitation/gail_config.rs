@@ -3,7 +3,8 @@
 
 use super::discriminator::DiscKind;
 use super::residual_state_norm::StateNormConfig;
-use crate::nn::Activation;
+use crate::limits::{self, Count};
+use crate::nn::{check_hidden, Activation};
 use crate::rl::PpoConfig;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -57,6 +58,17 @@ impl Default for GailConfig {
 
 /// Default attention window when `--history` is not given.
 pub const DEFAULT_HISTORY: usize = 4;
+/// Past steps the attention discriminator may attend to ([`GailConfig::history`]; each sample
+/// holds that many states).
+pub const HISTORY: Count = Count::new(1, 1_024);
+/// Key/query/value width of the attention discriminator ([`GailConfig::attn_dim`]).
+pub const ATTN_DIM: Count = Count::new(1, 1_024);
+/// Policy samples per discriminator minibatch ([`GailConfig::disc_batch_size`]).
+pub const DISC_BATCH_SIZE: Count = Count::new(1, 65_536);
+/// Discriminator minibatch steps per iteration ([`GailConfig::disc_updates`]).
+pub const DISC_UPDATES: Count = Count::new(1, 10_000);
+/// Capacity of the replay buffer of policy samples ([`GailConfig::replay_capacity`]).
+pub const REPLAY_CAPACITY: Count = Count::new(1, 1_000_000);
 
 impl GailConfig {
     /// Checks every value and combination, naming the first bad one.
@@ -74,35 +86,24 @@ impl GailConfig {
                  its inputs (--norm-inputs policy/value) cannot both map the same inputs",
             );
         }
-        if !(self.disc_lr > 0.0 && self.disc_lr.is_finite()) {
-            return bad("disc_lr (--disc-lr)", "must be a positive number");
+        limits::positive("gail.disc_lr (--disc-lr)", self.disc_lr)?;
+        DISC_BATCH_SIZE.check_usize("gail.disc_batch_size (--disc-batch)", self.disc_batch_size)?;
+        DISC_UPDATES.check_usize("gail.disc_updates (--disc-updates)", self.disc_updates)?;
+        REPLAY_CAPACITY.check_usize(
+            "gail.replay_capacity (--replay-capacity)",
+            self.replay_capacity,
+        )?;
+        check_hidden("gail.disc_hidden", &self.disc_hidden)?;
+        if self.disc == DiscKind::Attention {
+            HISTORY.check_usize("gail.history (--history)", self.history)?;
+            ATTN_DIM.check_usize("gail.attn_dim", self.attn_dim)?;
         }
-        for (field, v) in [
-            ("disc_batch_size (--disc-batch)", self.disc_batch_size),
-            ("disc_updates (--disc-updates)", self.disc_updates),
-            ("replay_capacity (--replay-capacity)", self.replay_capacity),
-        ] {
-            if v == 0 {
-                return bad(field, "must be at least 1");
-            }
-        }
-        if self.disc_hidden.is_empty() || self.disc_hidden.contains(&0) {
+        if self.disc == DiscKind::Mlp && self.history != 0 {
             return bad(
-                "disc_hidden",
-                "needs at least one layer, each of width >= 1",
-            );
-        }
-        match self.disc {
-            DiscKind::Attention if self.history == 0 => bad(
-                "history",
-                "the attention discriminator needs a history of at least 1 step (--history)",
-            ),
-            DiscKind::Attention if self.attn_dim == 0 => bad("attn_dim", "must be at least 1"),
-            DiscKind::Mlp if self.history != 0 => bad(
                 "history",
                 "only the attention discriminator uses a history (--disc attention)",
-            ),
-            _ => Ok(()),
+            );
         }
+        Ok(())
     }
 }

@@ -138,9 +138,10 @@ impl StateNormConfig {
     /// Checks the values.
     pub fn validate(&self) -> Result<()> {
         if !(self.eps >= 0.0 && self.eps.is_finite()) {
-            return Err(Error::Config(
-                "state_norm.eps must be a non-negative number".into(),
-            ));
+            return Err(Error::Config(format!(
+                "state_norm.eps (--norm-eps) {}: expected a finite number at least 0",
+                self.eps
+            )));
         }
         Ok(())
     }

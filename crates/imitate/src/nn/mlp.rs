@@ -1,6 +1,7 @@
 //! Multi-layer perceptrons.
 
 use super::{Linear, ParamStore};
+use crate::limits::Count;
 use crate::Result;
 use candle_core::{Module, Tensor};
 use rand_chacha::ChaCha8Rng;
@@ -24,6 +25,20 @@ impl Activation {
             Activation::Relu => x.relu()?,
         })
     }
+}
+
+/// The hidden layers a configured network may have.
+pub const HIDDEN_LAYERS: Count = Count::new(1, 16);
+/// The width each hidden layer of a configured network may have.
+pub const LAYER_WIDTH: Count = Count::new(1, 4096);
+
+/// Refuses hidden widths `hidden` (the field `name`) with a number of layers outside
+/// [`HIDDEN_LAYERS`] or a width outside [`LAYER_WIDTH`].
+pub fn check_hidden(name: &str, hidden: &[usize]) -> Result<()> {
+    HIDDEN_LAYERS.check_usize(&format!("{name} (layers)"), hidden.len())?;
+    hidden
+        .iter()
+        .try_for_each(|&w| LAYER_WIDTH.check_usize(&format!("{name} (width)"), w))
 }
 
 /// Shape of an MLP: `input -> hidden[0] -> ... -> output`.

@@ -16,7 +16,7 @@ pub use input::InputTransform;
 pub use kernels::{kernel_path, set_kernel_path, ComputeInfo, KernelPath};
 pub use linear::Linear;
 pub use matmul::{fixed_order_gemm, matmul, FixedOrderIsa};
-pub use mlp::{linear, Activation, Mlp, MlpSpec};
+pub use mlp::{check_hidden, linear, Activation, Mlp, MlpSpec, HIDDEN_LAYERS, LAYER_WIDTH};
 pub use params::ParamStore;
 pub use tanh::{tanh, tanh_f32};
 

@@ -1,6 +1,7 @@
 //! PPO's hyperparameters and their named presets.
 
-use crate::nn::Activation;
+use crate::limits::{self, Count};
+use crate::nn::{check_hidden, Activation};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -185,15 +186,14 @@ impl PpoConfig {
     /// Checks every value, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         let bad = |f: &str, why: &str| Err(Error::Config(format!("ppo.{f}: {why}")));
-        if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 || self.minibatch_size == 0 {
-            return bad(
-                "n_envs/n_steps/n_epochs/minibatch_size",
-                "must be at least 1",
-            );
-        }
-        if self.minibatch_size > self.batch_size() {
-            return bad("minibatch_size", "is larger than n_envs * n_steps");
-        }
+        N_ENVS.check_usize("ppo.n_envs", self.n_envs)?;
+        N_STEPS.check_usize("ppo.n_steps", self.n_steps)?;
+        N_EPOCHS.check_usize("ppo.n_epochs", self.n_epochs)?;
+        ROLLOUT.check_usize("ppo.n_envs * ppo.n_steps", self.batch_size())?;
+        Count::new(1, self.batch_size() as u64).check_usize(
+            "ppo.minibatch_size (at most n_envs * n_steps)",
+            self.minibatch_size,
+        )?;
         if !(0.0..=1.0).contains(&self.gamma) {
             return bad("gamma", "must be in [0, 1]");
         }
@@ -203,14 +203,18 @@ impl PpoConfig {
         if self.clip_range.is_nan() || self.clip_range <= 0.0 {
             return bad("clip_range", "must be positive");
         }
-        for (f, v) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(f, "must be a positive number");
-            }
-        }
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad("hidden", "needs at least one layer, each of width >= 1");
-        }
-        Ok(())
+        limits::positive("ppo.actor_lr", self.actor_lr)?;
+        limits::positive("ppo.critic_lr", self.critic_lr)?;
+        check_hidden("ppo.hidden", &self.hidden)
     }
 }
+
+/// Parallel environments a PPO learner may step ([`PpoConfig::n_envs`]).
+pub const N_ENVS: Count = Count::new(1, 256);
+/// Steps per environment per rollout ([`PpoConfig::n_steps`]).
+pub const N_STEPS: Count = Count::new(1, 100_000);
+/// Passes over each rollout ([`PpoConfig::n_epochs`]).
+pub const N_EPOCHS: Count = Count::new(1, 1_000);
+/// Transitions per rollout, `n_envs * n_steps` ([`PpoConfig::batch_size`]): the rollout buffer
+/// holds them all.
+pub const ROLLOUT: Count = Count::new(1, 1 << 20);

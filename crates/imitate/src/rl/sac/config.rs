@@ -1,5 +1,7 @@
 //! SAC's hyperparameters, with their checks.
 
+use crate::limits::{self, Count};
+use crate::nn::check_hidden;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -62,43 +64,40 @@ impl Default for SacConfig {
     }
 }
 
+/// Replay capacity in transitions ([`SacConfig::buffer_size`]; the default is 10^6).
+pub const BUFFER_SIZE: Count = Count::new(1, 10_000_000);
+/// Minibatch size of a gradient step ([`SacConfig::batch_size`]).
+pub const BATCH_SIZE: Count = Count::new(1, 65_536);
+/// Environment steps per iteration ([`SacConfig::steps_per_iteration`]).
+pub const STEPS_PER_ITERATION: Count = Count::new(1, 1_000_000);
+/// Steps between delayed policy and target updates ([`SacConfig::policy_frequency`],
+/// [`SacConfig::target_network_frequency`]).
+pub const FREQUENCY: Count = Count::new(1, 1_000);
+
 impl SacConfig {
     /// Checks every value, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         let bad = |f: &str, why: &str| Err(Error::Config(format!("sac.{f}: {why}")));
-        if self.buffer_size == 0 || self.batch_size == 0 || self.steps_per_iteration == 0 {
-            return bad(
-                "buffer_size/batch_size/steps_per_iteration",
-                "must be at least 1",
-            );
-        }
-        if self.policy_frequency == 0 || self.target_network_frequency == 0 {
-            return bad(
-                "policy_frequency/target_network_frequency",
-                "must be at least 1",
-            );
-        }
+        BUFFER_SIZE.check_usize("sac.buffer_size", self.buffer_size)?;
+        BATCH_SIZE.check_usize("sac.batch_size", self.batch_size)?;
+        STEPS_PER_ITERATION.check_usize("sac.steps_per_iteration", self.steps_per_iteration)?;
+        FREQUENCY.check("sac.policy_frequency", self.policy_frequency)?;
+        FREQUENCY.check(
+            "sac.target_network_frequency",
+            self.target_network_frequency,
+        )?;
         if !(0.0..=1.0).contains(&self.gamma) {
             return bad("gamma", "must be in [0, 1]");
         }
         if !(self.tau > 0.0 && self.tau <= 1.0) {
             return bad("tau", "must be in (0, 1]");
         }
-        for (f, v) in [
-            ("policy_lr", self.policy_lr),
-            ("q_lr", self.q_lr),
-            ("alpha", self.alpha),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(f, "must be a positive number");
-            }
+        limits::positive("sac.policy_lr", self.policy_lr)?;
+        limits::positive("sac.q_lr", self.q_lr)?;
+        limits::positive("sac.alpha", self.alpha)?;
+        if let Some(t) = self.target_entropy {
+            limits::finite("sac.target_entropy", t)?;
         }
-        if self.target_entropy.is_some_and(|t| !t.is_finite()) {
-            return bad("target_entropy", "must be finite");
-        }
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad("hidden", "needs at least one layer, each of width >= 1");
-        }
-        Ok(())
+        check_hidden("sac.hidden", &self.hidden)
     }
 }

@@ -728,3 +728,165 @@ fn threads_are_checked_and_change_no_numbers() {
     };
     assert_eq!(metrics("1"), metrics("2"));
 }
+
+/// The committed CartPole expert, which records demonstrations in a second.
+fn committed_expert() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experts/CartPole-v1")
+        .display()
+        .to_string()
+}
+
+/// `--disc-lr 1e6` blows the discriminator up: training stops with an error naming what
+/// diverged, its bound and the field to change, writes no policy, and keeps the checkpoint of
+/// the iteration before, which restores into a learner.
+#[test]
+fn a_diverging_run_stops_and_keeps_the_checkpoint_before() {
+    use imitate::trainer::Trainer;
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    let expert = committed_expert();
+    let demos = ["demos", "--expert", &expert, "--episodes", "2"];
+    ok(&imitate(
+        &[&demos[..], &["--out", &p("d.npz")]].concat(),
+        &cache,
+    ));
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "gail",
+            "--demos",
+            &p("d.npz"),
+            "--disc-lr",
+            "1e6",
+            "--steps",
+            "20480",
+            "--checkpoint-every",
+            "1",
+            "--eval-episodes",
+            "1",
+            "--out",
+            &p("gail"),
+        ],
+        &cache,
+    ));
+    assert!(
+        err.contains("diverged") && err.contains("exceeds the bound"),
+        "{err}"
+    );
+    assert!(
+        err.contains("divergence.max_") && err.contains("flag --max-"),
+        "{err}"
+    );
+    let at: u64 = err
+        .split("at iteration ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("names the iteration: {err}"));
+    assert!(
+        at >= 2,
+        "diverged at iteration {at}: no checkpoint before it to keep"
+    );
+    let dir = tmp.path().join("gail");
+    assert!(
+        !dir.join("policy.safetensors").exists(),
+        "no policy of a diverged run"
+    );
+
+    let run = imitate_experiments::run::RunDir::open(&dir, false, true).expect("resumable");
+    let file = run.load_checkpoint().expect("the checkpoint reads");
+    assert_eq!(
+        file.state["iteration"],
+        at - 1,
+        "the checkpoint before divergence"
+    );
+    let config: imitate_experiments::pipeline::TrainConfig = run.read_config().expect("config");
+    let d = imitate::imitation::Demonstrations::load(&config.demos, None).expect("demos");
+    let g = config.adversarial().expect("gail");
+    let mut gail = imitate::imitation::gail::Gail::new(&config.env_id, &d, g, config.seed, 20480)
+        .expect("learner");
+    let trainer = file.reader().nested("trainer").expect("trainer");
+    gail.restore(&trainer).expect("restores");
+    let vitals = gail.vitals().expect("vitals");
+    let bound = config.divergence;
+    assert!(vitals.max_abs_weight <= bound.max_abs_weight, "{vitals:?}");
+}
+
+/// Demonstrations of one transition train GAIL, with a warning printed and recorded in
+/// `config.json`, once, and kept when the run is resumed; bounds that make no sense are
+/// refused.
+#[test]
+fn too_few_demonstrations_are_warned_about_and_recorded() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    let expert = committed_expert();
+    let demos = ["demos", "--expert", &expert, "--episodes", "1"];
+    ok(&imitate(
+        &[&demos[..], &["--out", &p("d.npz")]].concat(),
+        &cache,
+    ));
+    let mut d =
+        imitate::imitation::Demonstrations::load(&tmp.path().join("d.npz"), None).expect("load");
+    let (od, w) = (d.obs_dim(), d.act_width());
+    d.obs.truncate(od);
+    d.next_obs.truncate(od);
+    d.actions.truncate(w);
+    d.rewards.truncate(1);
+    d.terminated.truncate(1);
+    d.truncated = vec![true];
+    d.episode_lengths = vec![1];
+    d.episode_returns = vec![f64::from(d.rewards[0])];
+    d.save(&tmp.path().join("one.npz")).expect("save");
+
+    let train = |extra: &[&str]| {
+        let base = ["train", "--algo", "gail", "--demos", &p("one.npz")];
+        let tail = ["--steps", "256", "--eval-episodes", "1"];
+        imitate(&[&base[..], extra, &tail[..]].concat(), &cache)
+    };
+    let out = train(&["--out", &p("g")]);
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("1 transition(s)") && stderr.contains("--disc-batch"),
+        "{stderr}"
+    );
+    let warnings = || -> Vec<serde_json::Value> {
+        let text = std::fs::read_to_string(tmp.path().join("g/config.json")).expect("config");
+        let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+        v["warnings"].as_array().cloned().unwrap_or_default()
+    };
+    let first = warnings();
+    assert_eq!(first.len(), 1, "{first:?}");
+    assert!(
+        first[0].as_str().is_some_and(|w| w.contains("one.npz")),
+        "{first:?}"
+    );
+    ok(&train(&["--resume", &p("g")]));
+    assert_eq!(warnings(), first, "kept, once, on resume");
+
+    for bad in ["0", "-1", "NaN", "inf"] {
+        let out = train(&["--out", &p("x"), &format!("--max-loss={bad}")]);
+        assert_eq!(out.status.code(), Some(2), "--max-loss {bad} refused");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("positive"));
+    }
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--demos",
+            &p("d.npz"),
+            "--out",
+            &p("bc"),
+        ]
+        .into_iter()
+        .chain(["--max-abs-reward", "10"])
+        .collect::<Vec<_>>(),
+        &cache,
+    ));
+    assert!(err.contains("--max-abs-reward"), "{err}");
+}

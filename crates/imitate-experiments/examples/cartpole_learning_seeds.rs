@@ -115,6 +115,7 @@ fn main() -> Res<()> {
             checkpoint_every: 0,
             bc,
             gail,
+            divergence: Default::default(),
             imitate_version: imitate::VERSION.into(),
         };
         let o = pipeline::train_imitation(cfg, &out, OutputMode::default(), &mut |_| {})?;

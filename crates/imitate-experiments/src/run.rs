@@ -2,7 +2,8 @@
 //! training loop shared by every iterative algorithm.
 //!
 //! ```text
-//! RUN/config.json            the fully resolved configuration
+//! RUN/config.json            the fully resolved configuration, with the CPUs it ran on
+//!                            (`compute`) and the warnings about its setup (`warnings`)
 //! RUN/metrics.csv            one row per iteration
 //! RUN/checkpoint.safetensors weights, optimiser moments and (as metadata) counters, generators,
 //!                            environment states: all a resume needs, in one atomically written file
@@ -11,6 +12,7 @@
 
 use candle_core::Tensor;
 use imitate::checkpoint::{Checkpoint, Restore};
+use imitate::divergence::{At, DivergenceGuard};
 use imitate::trainer::{Row, Trainer};
 use imitate::{Error, Result};
 use serde::Serialize;
@@ -27,6 +29,9 @@ pub struct RunDir {
 pub const CONFIG: &str = "config.json";
 /// The key of `config.json` listing the CPUs and kernel paths a run ran on.
 pub const COMPUTE: &str = "compute";
+/// The key of `config.json` listing the warnings about the run's setup (demonstrations too
+/// small to imitate from, ...), kept across resumes.
+pub const WARNINGS: &str = "warnings";
 /// The file name of a run's metrics.
 pub const METRICS: &str = "metrics.csv";
 /// The file name of a run's checkpoint.
@@ -76,7 +81,7 @@ impl RunDir {
 
     /// Writes the resolved configuration, with [`COMPUTE`]: the CPUs and kernel paths the run
     /// has run on ([`imitate::nn::ComputeInfo`]), this process's added to those of earlier
-    /// segments of a resumed run.
+    /// segments of a resumed run; and the [`WARNINGS`] recorded so far.
     pub fn write_config<T: Serialize>(&self, config: &T) -> Result<()> {
         let path = self.path.join(CONFIG);
         let mut compute = self.compute_history()?;
@@ -84,20 +89,23 @@ impl RunDir {
         if !compute.contains(&now) {
             compute.push(now);
         }
+        let warnings = self.warnings()?;
         let mut value = serde_json::to_value(config)
             .map_err(|e| Error::bad_file(&path, format!("cannot serialize: {e}")))?;
         if let serde_json::Value::Object(map) = &mut value {
             map.insert(COMPUTE.into(), serde_json::json!(compute));
+            map.insert(WARNINGS.into(), serde_json::json!(warnings));
         }
         imitate::io::write_json_atomic(&path, &value)
     }
 
-    /// Reads the configuration back (for `--resume`), without [`COMPUTE`].
+    /// Reads the configuration back (for `--resume`), without [`COMPUTE`] and [`WARNINGS`].
     pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
         let path = self.path.join(CONFIG);
         let mut value: serde_json::Value = imitate::io::read_json(&path)?;
         if let serde_json::Value::Object(map) = &mut value {
             map.remove(COMPUTE);
+            map.remove(WARNINGS);
         }
         serde_json::from_value(value).map_err(|e| Error::bad_file(&path, e.to_string()))
     }
@@ -105,15 +113,46 @@ impl RunDir {
     /// The [`COMPUTE`] list of the `config.json` there is (empty for a new run or one made
     /// before it was recorded).
     pub fn compute_history(&self) -> Result<Vec<imitate::nn::ComputeInfo>> {
+        self.recorded(COMPUTE)
+    }
+
+    /// The [`WARNINGS`] of the `config.json` there is (empty for a new run or one made before
+    /// they were recorded).
+    pub fn warnings(&self) -> Result<Vec<String>> {
+        self.recorded(WARNINGS)
+    }
+
+    /// Prints each of `new` on stderr (a `tracing` warning) and adds those not yet there to
+    /// the [`WARNINGS`] of the `config.json` written by [`Self::write_config`].
+    pub fn record_warnings(&self, new: &[String]) -> Result<()> {
+        for w in new {
+            tracing::warn!("{w}");
+        }
+        let mut all = self.warnings()?;
+        let fresh: Vec<_> = new.iter().filter(|w| !all.contains(w)).cloned().collect();
+        if fresh.is_empty() {
+            return Ok(());
+        }
+        all.extend(fresh);
+        let path = self.path.join(CONFIG);
+        let mut value: serde_json::Value = imitate::io::read_json(&path)?;
+        if let serde_json::Value::Object(map) = &mut value {
+            map.insert(WARNINGS.into(), serde_json::json!(all));
+        }
+        imitate::io::write_json_atomic(&path, &value)
+    }
+
+    /// The list under `key` of the `config.json` there is (empty without the file or the key).
+    fn recorded<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<Vec<T>> {
         let path = self.path.join(CONFIG);
         if !path.exists() {
             return Ok(Vec::new());
         }
         let value: serde_json::Value = imitate::io::read_json(&path)?;
-        match value.get(COMPUTE) {
+        match value.get(key) {
             None => Ok(Vec::new()),
             Some(v) => serde_json::from_value(v.clone())
-                .map_err(|e| Error::bad_file(&path, format!("`{COMPUTE}`: {e}"))),
+                .map_err(|e| Error::bad_file(&path, format!("`{key}`: {e}"))),
         }
     }
 
@@ -211,8 +250,12 @@ pub struct Progress<'a> {
 }
 
 /// Runs `trainer` until it has taken `total_steps` environment steps, appending a metrics row
-/// per iteration and checkpointing every `checkpoint_every` iterations and at the end.
+/// per iteration and checkpointing before the first iteration, every `checkpoint_every`
+/// iterations and at the end.
 /// With `resume`, it first restores the run's checkpoint (and drops metrics rows after it).
+/// Every iteration's row and [`Trainer::vitals`] go through `guard` after the row is written
+/// and before any checkpoint: a diverged iteration stops training with
+/// [`Error::Diverged`], its row in `metrics.csv` and the checkpoint before it kept.
 /// Returns the rows of this invocation and the total wall time in seconds.
 pub fn train(
     trainer: &mut dyn Trainer,
@@ -220,6 +263,7 @@ pub fn train(
     total_steps: u64,
     checkpoint_every: u64,
     resume: bool,
+    guard: &DivergenceGuard,
     progress: &mut dyn FnMut(&Progress<'_>),
 ) -> Result<(Vec<Row>, f64)> {
     let mut iteration = 0u64;
@@ -243,6 +287,10 @@ pub fn train(
         ck.nest("trainer", trainer.checkpoint()?);
         run.save_checkpoint(ck)
     };
+    if !resume {
+        // The initial state: the checkpoint a run that diverges in its first iterations keeps.
+        save(0, 0.0, trainer)?;
+    }
     let mut rows = Vec::new();
     while trainer.env_steps() < total_steps {
         let mut row = trainer.iterate()?;
@@ -253,6 +301,13 @@ pub fn train(
             .insert(1, ("env_steps".into(), trainer.env_steps() as f64));
         row.0.insert(2, ("wall_seconds".into(), wall));
         run.append_metrics(&row)?;
+        let at = At {
+            unit: "iteration",
+            n: iteration,
+        };
+        let vitals = trainer.vitals()?;
+        tracing::debug!(iteration, ?vitals, "divergence guard");
+        guard.check(&row, &vitals, at)?;
         progress(&Progress {
             env_steps: trainer.env_steps(),
             total_steps,

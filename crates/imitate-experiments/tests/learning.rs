@@ -43,6 +43,7 @@ fn expert(dir: &Path, seed: u64) -> f64 {
         checkpoint_every: 100,
         ppo: Some(PpoConfig::default()),
         sac: None,
+        divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),
     };
     let out = pipeline::train_expert(cfg, dir, OutputMode::default(), &mut |_| {}).expect("expert");
@@ -88,6 +89,7 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
             checkpoint_every: 100,
             bc: (algo == Method::Bc).then(Default::default),
             gail: (algo == Method::Gail).then(Default::default),
+            divergence: Default::default(),
             imitate_version: imitate::VERSION.into(),
         };
         let out = dir.path().join(format!("{algo:?}-{seed}"));

@@ -20,6 +20,7 @@ fn ppo_improves_on_random_on_lunar_lander() {
         checkpoint_every: 0,
         ppo: Some(PpoConfig::lunar()),
         sac: None,
+        divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),
     };
     let out =

@@ -1,5 +1,6 @@
 //! Run directories: determinism, exact resumption, refusing to clobber, checkpoints.
 
+use imitate::divergence::DivergenceGuard;
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::Method;
 use imitate::rl::{Ppo, PpoConfig};
@@ -28,6 +29,7 @@ fn small_demos(dir: &Path) -> std::path::PathBuf {
         checkpoint_every: 0,
         ppo: Some(PpoConfig::default()),
         sac: None,
+        divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),
     };
     pipeline::train_expert(cfg, &dir.join("expert"), OutputMode::default(), &mut |_| {})
@@ -58,6 +60,7 @@ fn same_seed_gives_identical_metrics_and_other_seeds_differ() {
             5120,
             0,
             false,
+            &DivergenceGuard::DEFAULT,
             &mut |_| {},
         )
         .expect("train");
@@ -80,6 +83,7 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
         total,
         4,
         false,
+        &DivergenceGuard::DEFAULT,
         &mut |_| {},
     )
     .expect("train");
@@ -94,6 +98,7 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
         2048,
         4,
         false,
+        &DivergenceGuard::DEFAULT,
         &mut |_| {},
     )
     .expect("to 8");
@@ -106,6 +111,7 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
         2560,
         4,
         true,
+        &DivergenceGuard::DEFAULT,
         &mut |_| {},
     )
     .expect("to 10");
@@ -118,6 +124,7 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
         total,
         4,
         true,
+        &DivergenceGuard::DEFAULT,
         &mut |_| {},
     )
     .expect("rest");
@@ -143,12 +150,39 @@ fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
         )
     };
     let straight = RunDir::open(&tmp.path().join("straight"), false, false).expect("open");
-    run::train(&mut mk(), &straight, total, 3, false, &mut |_| {}).expect("train");
+    run::train(
+        &mut mk(),
+        &straight,
+        total,
+        3,
+        false,
+        &DivergenceGuard::DEFAULT,
+        &mut |_| {},
+    )
+    .expect("train");
     let path = tmp.path().join("resumed");
     let first = RunDir::open(&path, false, false).expect("open");
-    run::train(&mut mk(), &first, 1536, 3, false, &mut |_| {}).expect("part 1");
+    run::train(
+        &mut mk(),
+        &first,
+        1536,
+        3,
+        false,
+        &DivergenceGuard::DEFAULT,
+        &mut |_| {},
+    )
+    .expect("part 1");
     let again = RunDir::open(&path, false, true).expect("resume");
-    run::train(&mut mk(), &again, total, 3, true, &mut |_| {}).expect("part 2");
+    run::train(
+        &mut mk(),
+        &again,
+        total,
+        3,
+        true,
+        &DivergenceGuard::DEFAULT,
+        &mut |_| {},
+    )
+    .expect("part 2");
     let a = metrics_without_time(&tmp.path().join("straight"));
     assert!(
         a[0].contains("norm_input_absmax") && a[0].contains("grad_norm/disc.wq"),
@@ -258,6 +292,7 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
         checkpoint_every: 0,
         bc: None,
         gail: Some(GailConfig::default()),
+        divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),
     };
     let err = pipeline::train_imitation(cfg.clone(), &out, OutputMode::default(), &mut |_| {})

@@ -3,6 +3,7 @@
 //! `mujoco_learning.rs`).
 
 use candle_core::{Device, Tensor};
+use imitate::divergence::DivergenceGuard;
 use imitate::nn::Activation;
 use imitate::policy::{Actor, ActorSpec};
 use imitate::rl::{ReplayBuffer, SacConfig};
@@ -254,15 +255,42 @@ mod mujoco {
         let total = 900;
         let straight = RunDir::open(&tmp.path().join("a"), false, false).expect("open");
         let mut a = Sac::new("HalfCheetah-v5", config.clone(), 7).expect("sac");
-        run::train(&mut a, &straight, total, 4, false, &mut |_| {}).expect("train");
+        run::train(
+            &mut a,
+            &straight,
+            total,
+            4,
+            false,
+            &DivergenceGuard::DEFAULT,
+            &mut |_| {},
+        )
+        .expect("train");
 
         let path = tmp.path().join("b");
         let first = RunDir::open(&path, false, false).expect("open");
         let mut b = Sac::new("HalfCheetah-v5", config.clone(), 7).expect("sac");
-        run::train(&mut b, &first, 500, 4, false, &mut |_| {}).expect("to 5");
+        run::train(
+            &mut b,
+            &first,
+            500,
+            4,
+            false,
+            &DivergenceGuard::DEFAULT,
+            &mut |_| {},
+        )
+        .expect("to 5");
         let cont = RunDir::open(&path, false, true).expect("resume");
         let mut c = Sac::new("HalfCheetah-v5", config, 7).expect("sac");
-        run::train(&mut c, &cont, total, 4, true, &mut |_| {}).expect("rest");
+        run::train(
+            &mut c,
+            &cont,
+            total,
+            4,
+            true,
+            &DivergenceGuard::DEFAULT,
+            &mut |_| {},
+        )
+        .expect("rest");
         assert_eq!(
             metrics_without_time(&tmp.path().join("a")),
             metrics_without_time(&path)

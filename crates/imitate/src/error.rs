@@ -33,6 +33,26 @@ pub enum Error {
     /// Training produced a NaN or infinity; training stops instead of continuing on it.
     #[error("non-finite value during training: {0}")]
     NonFinite(String),
+    /// Training produced a finite value beyond a bound of the [`crate::divergence::DivergenceGuard`];
+    /// training stops before any checkpoint holds it.
+    #[error(
+        "training diverged at {at}: {what} = {value:e} exceeds the bound {bound:e}; the \
+         checkpoint before it is kept. Lower the learning rate, or raise the bound ({field}) \
+         if the run is healthy"
+    )]
+    Diverged {
+        /// What exceeded its bound (a loss column, the largest weight or reward).
+        what: String,
+        /// Its value.
+        value: f64,
+        /// The bound.
+        bound: f64,
+        /// Where in training (`iteration 7`, `epoch 3`).
+        at: String,
+        /// The configuration field of the bound and its flag
+        /// (`divergence.max_loss, flag --max-loss`).
+        field: String,
+    },
     /// The output directory already holds a run.
     #[error("{} already holds a run; pass --force to overwrite it or --resume to continue it", .0.display())]
     RunExists(PathBuf),

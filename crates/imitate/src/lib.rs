@@ -8,6 +8,7 @@
 //! * [`rl`]: rollouts, GAE, PPO, and SAC with its replay buffer.
 //! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
 //! * [`eval`]: evaluation and normalised scores.
+//! * [`divergence`]: the bounds on losses, weights and rewards beyond which training stops.
 //! * [`trainer`]: the interface every iterative algorithm implements (iterate, checkpoint,
 //!   restore), which the experiments layer (`imitate-experiments`) drives.
 //!
@@ -18,6 +19,7 @@
 
 pub mod checkpoint;
 pub mod distributions;
+pub mod divergence;
 mod error;
 pub mod eval;
 pub mod imitation;

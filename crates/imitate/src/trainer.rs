@@ -3,6 +3,7 @@
 //! itself and the run directory it writes live in the experiments layer (`imitate-experiments`).
 
 use crate::checkpoint::{Checkpoint, Restore};
+pub use crate::divergence::Vitals;
 use crate::Result;
 
 /// A metrics row: named numbers in column order (NaN is written as an empty cell).
@@ -35,4 +36,7 @@ pub trait Trainer {
     fn checkpoint(&self) -> Result<Checkpoint>;
     /// Restores a checkpoint.
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()>;
+    /// Its largest weight and learned reward after the last iteration, which the training loop
+    /// checks against its [`crate::divergence::DivergenceGuard`] before any checkpoint.
+    fn vitals(&self) -> Result<Vitals>;
 }

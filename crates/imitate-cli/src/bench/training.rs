@@ -58,7 +58,8 @@ pub(super) fn bc(demos: &Path, seed: u64) -> Result<()> {
     let demos = pipeline::load_demos_for(demos, "CartPole-v1")?;
     let config = BcConfig::default();
     let t = Instant::now();
-    let (_, rep) = train_bc(&demos, &config, seed, &mut |_| Ok(()))?;
+    let guard = imitate::divergence::DivergenceGuard::DEFAULT;
+    let (_, rep) = train_bc(&demos, &config, &guard, seed, &mut |_| Ok(()))?;
     let secs = t.elapsed().as_secs_f64();
     let rows = demos.len() as f64 * (1.0 - config.val_fraction);
     println!(

@@ -1,5 +1,6 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
+use super::divergence::DivergenceArgs;
 use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
 use anyhow::{bail, Context, Result};
 use imitate::rl::{PpoPreset, SacConfig};
@@ -42,6 +43,8 @@ pub struct Args {
     #[arg(long, default_value_t = 50)]
     eval_episodes: usize,
     #[command(flatten)]
+    divergence: DivergenceArgs,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -68,6 +71,9 @@ pub fn run(a: Args) -> Result<()> {
         }
     };
     config.eval_episodes = a.eval_episodes;
+    config.divergence = a
+        .divergence
+        .guard(false, "an expert learns the environment's")?;
     config.checkpoint_every = a.output.checkpoint_every;
     let pb = bar(&format!("expert ({})", config.algo().to_uppercase()));
     let out = pipeline::train_expert(

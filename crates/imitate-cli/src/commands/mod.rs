@@ -2,6 +2,7 @@
 //! `imitate_experiments`.
 
 pub mod demos;
+pub mod divergence;
 pub mod eval;
 pub mod expert;
 pub mod output;

@@ -15,7 +15,8 @@ pub struct OutputArgs {
     /// configuration (an expert's --steps, if given, becomes its budget).
     #[arg(long, value_name = "DIR", num_args = 0..=1)]
     pub resume: Option<Option<PathBuf>>,
-    /// Iterations between checkpoints.
+    /// Iterations between checkpoints (one is also written before the first iteration and at
+    /// the end; 0: only those).
     #[arg(long, default_value_t = 50)]
     pub checkpoint_every: u64,
 }

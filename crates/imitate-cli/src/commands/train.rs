@@ -1,6 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
+use super::divergence::DivergenceArgs;
 use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
 use anyhow::{bail, Context, Result};
 use imitate::imitation::discriminator::DiscKind;
@@ -185,6 +186,8 @@ pub struct Args {
     #[command(flatten)]
     method: MethodArgs,
     #[command(flatten)]
+    divergence: DivergenceArgs,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -211,6 +214,9 @@ fn config(a: &Args) -> Result<TrainConfig> {
         checkpoint_every: a.output.checkpoint_every,
         bc: a.algo.bc_config(),
         gail,
+        divergence: a
+            .divergence
+            .guard(a.algo.is_adversarial(), "bc learns no reward")?,
         imitate_version: imitate::VERSION.into(),
     })
 }

@@ -3,6 +3,7 @@
 use super::{env_steps_tick, finish, OnTick, OutputMode, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::divergence::DivergenceGuard;
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
 use imitate::trainer::Trainer;
@@ -29,6 +30,10 @@ pub struct ExpertConfig {
     /// The learner when it is SAC.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sac: Option<SacConfig>,
+    /// Bounds on losses and weights beyond which training stops (files written before the
+    /// guard get its defaults).
+    #[serde(default)]
+    pub divergence: DivergenceGuard,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
 }
@@ -45,6 +50,7 @@ impl ExpertConfig {
             checkpoint_every: 50,
             ppo: Some(ppo),
             sac: None,
+            divergence: DivergenceGuard::default(),
             imitate_version: imitate::VERSION.into(),
         }
     }
@@ -155,6 +161,7 @@ pub fn train_expert(
     };
     let config = resolved(config, resumed.as_ref())?;
     // The learner first: a configuration it refuses leaves no run directory behind.
+    config.divergence.validate()?;
     let mut learner = Learner::new(&config, &out.join(run::CONFIG))?;
     let run = match resumed {
         Some(run) => run,
@@ -167,6 +174,7 @@ pub fn train_expert(
         config.total_steps,
         config.checkpoint_every,
         mode.resume,
+        &config.divergence,
         &mut env_steps_tick(on_tick),
     )?;
     let (algo, preset) = learner.names();

@@ -1,8 +1,10 @@
 //! `imitate train`: trains a method of the registry on demonstrations, resumably.
 
+use super::warnings::imitation_warnings;
 use super::{env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::divergence::DivergenceGuard;
 use imitate::imitation::bc::{train_bc, BcConfig};
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
@@ -37,14 +39,19 @@ pub struct TrainConfig {
     pub bc: Option<BcConfig>,
     /// The adversarial methods' hyperparameters, for every other method.
     pub gail: Option<GailConfig>,
+    /// Bounds on losses, weights and rewards beyond which training stops (files written
+    /// before the guard get its defaults).
+    #[serde(default)]
+    pub divergence: DivergenceGuard,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
 }
 
 impl TrainConfig {
-    /// Refuses a configuration for another kind of method: `gail` with `method = bc`, or `bc`
-    /// with an adversarial method.
+    /// Refuses a configuration for another kind of method (`gail` with `method = bc`, or `bc`
+    /// with an adversarial method) and bounds of the divergence guard that are not positive.
     pub fn check(&self) -> Result<()> {
+        self.divergence.validate()?;
         let (method, ok) = match self.method.is_adversarial() {
             true => (self.method, self.bc.is_none()),
             false => (self.method, self.gail.is_none()),
@@ -91,6 +98,7 @@ pub fn train_imitation(
         false => config,
     };
     run.write_config(&config)?;
+    run.record_warnings(&imitation_warnings(&config, &demos)?)?;
     let (actor, env_steps, wall) = match config.method {
         Method::Bc => train_bc_run(&config, &demos, &run, on_tick)?,
         _ => train_adversarial_run(&config, &demos, &run, mode.resume, on_tick)?,
@@ -122,7 +130,8 @@ fn train_bc_run(
     let start = Instant::now();
     let bc = config.bc.clone().unwrap_or_default();
     let max = bc.max_epochs as u64;
-    let (actor, report) = train_bc(demos, &bc, config.seed, &mut |row: &Row| {
+    let guard = &config.divergence;
+    let (actor, report) = train_bc(demos, &bc, guard, config.seed, &mut |row: &Row| {
         run.append_metrics(row)?;
         on_tick(Tick {
             done: row.get("epoch").unwrap_or(0.0) as u64,
@@ -153,6 +162,7 @@ fn train_adversarial_run(
         steps,
         config.checkpoint_every,
         resume,
+        &config.divergence,
         &mut env_steps_tick(on_tick),
     )?;
     let expert = gail.expert_batch(256);

@@ -1,12 +1,14 @@
 //! The jobs a user runs, each end to end: train an expert ([`expert`]), record demonstrations
 //! ([`demos`]), train an imitation method ([`imitation`]), evaluate ([`evaluate`]), and the whole
-//! CartPole pipeline ([`quickstart`]). The CLI is a thin layer over these.
+//! CartPole pipeline ([`quickstart`]); and the [`warnings`] about setups that cannot give a
+//! useful result. The CLI is a thin layer over these.
 
 pub mod demos;
 pub mod evaluate;
 pub mod expert;
 pub mod imitation;
 pub mod quickstart;
+pub mod warnings;
 
 pub use demos::{load_demos_for, record_demos};
 pub use evaluate::{evaluate_policy, EvalReport};

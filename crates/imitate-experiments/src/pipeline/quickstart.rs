@@ -134,6 +134,7 @@ fn learner_config(config: &PipelineConfig, demos: &Path, method: Method) -> Trai
         checkpoint_every: 50,
         bc: method.bc_config(),
         gail: method.gail_config(PpoConfig::default()),
+        divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),
     }
 }

@@ -7,6 +7,7 @@
 
 use super::Demonstrations;
 use crate::distributions::categorical;
+use crate::divergence::{At, DivergenceGuard, Vitals};
 use crate::nn::engine::{self, Tape};
 use crate::nn::{Activation, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
@@ -77,10 +78,11 @@ fn rows_of(demos: &Demonstrations, episodes: &[usize]) -> Vec<u32> {
 
 /// Fits a policy to `demos`; calls `on_epoch` with each epoch's metrics
 /// (`epoch`, `train_loss`, `val_loss`, and `val_accuracy` or, for continuous actions,
-/// `val_action_mse`).
+/// `val_action_mse`), then checks them and the policy's weights against `guard`.
 pub fn train_bc(
     demos: &Demonstrations,
     config: &BcConfig,
+    guard: &DivergenceGuard,
     seed: u64,
     on_epoch: &mut dyn FnMut(&Row) -> Result<()>,
 ) -> Result<(Actor, BcReport)> {
@@ -104,7 +106,17 @@ pub fn train_bc(
         let step = (&mut policy, &mut opt, &mut work);
         let train_loss = train_epoch(step, &data, &order, config.batch_size, epoch)?;
         let (val_loss, metric) = validate(&policy, &data, &mut work, discrete)?;
-        on_epoch(&epoch_row(epoch, train_loss, val_loss, discrete, metric))?;
+        let row = epoch_row(epoch, train_loss, val_loss, discrete, metric);
+        on_epoch(&row)?;
+        let vitals = Vitals {
+            max_abs_weight: policy.max_abs(),
+            max_abs_reward: None,
+        };
+        let at = At {
+            unit: "epoch",
+            n: epoch as u64,
+        };
+        guard.check(&row, &vitals, at)?;
         if val_loss < best.0 {
             best = (val_loss, epoch, policy.clone());
         } else if epoch - best.1 >= config.patience {

@@ -223,6 +223,14 @@ impl Discriminator {
         }
     }
 
+    /// The largest magnitude among its trained parameters.
+    pub fn max_abs_weight(&self) -> Result<f64> {
+        match &self.net {
+            Net::Mlp(net, _) => Ok(net.max_abs()),
+            Net::Attention(_) => self.params.max_abs(),
+        }
+    }
+
     /// Sets (or removes) the map applied to states (not actions) first.
     pub fn set_input_transform(&mut self, t: Option<InputTransform>) {
         self.input = t;

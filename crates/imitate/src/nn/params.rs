@@ -107,6 +107,16 @@ impl ParamStore {
         Ok(())
     }
 
+    /// The largest magnitude among the variables (for [`crate::divergence`]).
+    pub fn max_abs(&self) -> Result<f64> {
+        let mut m = 0.0f64;
+        for var in self.vars.values() {
+            let v = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            m = m.max(crate::divergence::max_abs([&v[..]]));
+        }
+        Ok(m)
+    }
+
     /// Moves every variable towards the same-named one of `src`:
     /// `self = tau * src + (1 - tau) * self` (the Polyak update of target networks).
     pub fn polyak_from(&self, src: &ParamStore, tau: f64) -> Result<()> {

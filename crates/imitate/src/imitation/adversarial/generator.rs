@@ -39,6 +39,8 @@ pub trait Generator {
     fn actor(&self) -> &Actor;
     /// The policy, keeping nothing else.
     fn into_actor(self) -> Actor;
+    /// The largest magnitude among its trained parameters (for [`crate::divergence`]).
+    fn max_abs_weight(&self) -> f64;
     /// Everything a resume needs.
     fn checkpoint(&self) -> Result<Checkpoint>;
     /// Restores a checkpoint.
@@ -91,6 +93,9 @@ impl Generator for Ppo {
     }
     fn into_actor(self) -> Actor {
         Ppo::into_actor(self)
+    }
+    fn max_abs_weight(&self) -> f64 {
+        Ppo::max_abs_weight(self)
     }
     fn checkpoint(&self) -> Result<Checkpoint> {
         Ppo::checkpoint(self)

@@ -28,7 +28,7 @@ use super::windows::{policy_pairs, ExpertPairs, History};
 use super::Demonstrations;
 use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::AdamConfig;
-use crate::trainer::{Row, Trainer};
+use crate::trainer::{Row, Trainer, Vitals};
 use crate::Result;
 
 /// A discriminator trained against the generator `G`.
@@ -50,6 +50,8 @@ pub struct Adversarial<G: Generator> {
     history: History,
     /// The normalization statistics in force, if normalization is on.
     pub norm: Option<NormStats>,
+    /// The largest magnitude of the last iteration's rewards (for [`Trainer::vitals`]).
+    reward_absmax: f64,
 }
 
 impl<G: Generator> Adversarial<G> {
@@ -88,6 +90,7 @@ impl<G: Generator> Adversarial<G> {
             disc,
             disc_opt,
             norm: None,
+            reward_absmax: 0.0,
         };
         base.refresh_normalization()?;
         Ok(base)
@@ -156,6 +159,7 @@ impl<G: Generator> Trainer for Adversarial<G> {
         self.replay.push(&batch);
         let d = self.train_discriminator()?;
         let rewards = self.reward.rewards(&self.disc.logits(&batch)?)?;
+        self.reward_absmax = crate::divergence::max_abs([&rewards[..]]);
         let mut row = self.generator.learn(&rewards)?;
         self.refresh_normalization()?;
         let n = rewards.len().max(1) as f64;
@@ -175,5 +179,13 @@ impl<G: Generator> Trainer for Adversarial<G> {
 
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
         self.load_state(ck)
+    }
+
+    fn vitals(&self) -> Result<Vitals> {
+        let generator = self.generator.max_abs_weight();
+        Ok(Vitals {
+            max_abs_weight: generator.max(self.disc.max_abs_weight()?),
+            max_abs_reward: Some(self.reward_absmax),
+        })
     }
 }

@@ -155,6 +155,12 @@ impl Mlp {
         out
     }
 
+    /// The largest magnitude among the parameters (for [`crate::divergence`]).
+    pub fn max_abs(&self) -> f64 {
+        let params = self.layers.iter().flat_map(|l| [&l.b[..], &l.w[..]]);
+        crate::divergence::max_abs(params)
+    }
+
     /// The parameters, mutably, in [`Mlp::named`]'s order.
     pub fn params_mut(&mut self) -> Vec<&mut [f32]> {
         let mut out = Vec::with_capacity(2 * self.layers.len());

@@ -25,7 +25,7 @@ use crate::nn::engine::{self, Tape};
 use crate::nn::{AdamConfig, InputTransform, MlpSpec, StepStats};
 use crate::policy::EnvActions;
 use crate::policy::{Actor, ActorSpec, Critic};
-use crate::trainer::{Row, Trainer};
+use crate::trainer::{Row, Trainer, Vitals};
 use crate::{Error, Result};
 use imitate_envs::VecEnv;
 use rand::{Rng, SeedableRng};
@@ -266,6 +266,11 @@ impl Ppo {
     /// The value function as a candle [`Critic`] (a copy, current after every update).
     pub fn critic(&self) -> &Critic {
         &self.critic
+    }
+
+    /// The largest magnitude among the policy's and the value function's parameters.
+    pub fn max_abs_weight(&self) -> f64 {
+        self.policy.max_abs().max(self.value.net().max_abs())
     }
 
     /// The last rollout.
@@ -575,6 +580,13 @@ impl Trainer for Ppo {
     }
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
         Ppo::restore(self, ck)
+    }
+    /// The environment's rewards are not learned: only the weights are watched.
+    fn vitals(&self) -> Result<Vitals> {
+        Ok(Vitals {
+            max_abs_weight: self.max_abs_weight(),
+            max_abs_reward: None,
+        })
     }
 }
 

@@ -182,6 +182,17 @@ impl PpoPolicy {
         p
     }
 
+    /// The largest magnitude among the parameters, the log-std's included.
+    pub fn max_abs(&self) -> f64 {
+        match &self.head {
+            Head::Gaussian { log_std } => self
+                .net
+                .max_abs()
+                .max(crate::divergence::max_abs([&log_std[..]])),
+            Head::Categorical { .. } => self.net.max_abs(),
+        }
+    }
+
     /// The Gaussian's dimension (the log-std's length); 0 for a categorical policy.
     pub fn log_std_len(&self) -> usize {
         match &self.head {

@@ -21,7 +21,7 @@ use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::engine::{self, Tape};
 use crate::nn::{Activation, AdamConfig};
 use crate::policy::{Actor, ActorSpec};
-use crate::trainer::{Row, Trainer};
+use crate::trainer::{Row, Trainer, Vitals};
 use crate::{Error, Result};
 use candle_core::Tensor;
 use imitate_envs::{Space, VecActions, VecEnv};
@@ -392,5 +392,15 @@ impl Trainer for Sac {
     }
     fn restore(&mut self, ck: &Restore<'_>) -> Result<()> {
         Sac::restore(self, ck)
+    }
+    /// The policy, both Q-networks and the log-temperature; the environment's rewards are not
+    /// learned.
+    fn vitals(&self) -> Result<Vitals> {
+        let nets = [self.policy.net(), &self.q.q1, &self.q.q2];
+        let w = nets.iter().map(|n| n.max_abs()).fold(0.0, f64::max);
+        Ok(Vitals {
+            max_abs_weight: w.max(crate::divergence::max_abs([&self.log_alpha[..]])),
+            max_abs_reward: None,
+        })
     }
 }

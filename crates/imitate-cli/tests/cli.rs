@@ -739,7 +739,8 @@ fn committed_expert() -> String {
 
 /// `--disc-lr 1e6` blows the discriminator up: training stops with an error naming what
 /// diverged, its bound and the field to change, writes no policy, and keeps the checkpoint of
-/// the iteration before, which restores into a learner.
+/// the iteration before (here the initial one, written before the first iteration), which
+/// restores into a learner.
 #[test]
 fn a_diverging_run_stops_and_keeps_the_checkpoint_before() {
     use imitate::trainer::Trainer;
@@ -786,10 +787,6 @@ fn a_diverging_run_stops_and_keeps_the_checkpoint_before() {
         .and_then(|s| s.split(':').next())
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("names the iteration: {err}"));
-    assert!(
-        at >= 2,
-        "diverged at iteration {at}: no checkpoint before it to keep"
-    );
     let dir = tmp.path().join("gail");
     assert!(
         !dir.join("policy.safetensors").exists(),

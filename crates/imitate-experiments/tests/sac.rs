@@ -3,7 +3,6 @@
 //! `mujoco_learning.rs`).
 
 use candle_core::{Device, Tensor};
-use imitate::divergence::DivergenceGuard;
 use imitate::nn::Activation;
 use imitate::policy::{Actor, ActorSpec};
 use imitate::rl::{ReplayBuffer, SacConfig};
@@ -223,6 +222,7 @@ fn sac_configuration_errors_name_the_field() {
 
 #[cfg(feature = "mujoco")]
 mod mujoco {
+    use imitate::divergence::DivergenceGuard;
     use imitate::rl::{Sac, SacConfig};
     use imitate_experiments::run::{self, RunDir};
 

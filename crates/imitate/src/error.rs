@@ -36,9 +36,9 @@ pub enum Error {
     /// Training produced a finite value beyond a bound of the [`crate::divergence::DivergenceGuard`];
     /// training stops before any checkpoint holds it.
     #[error(
-        "training diverged at {at}: {what} = {value:e} exceeds the bound {bound:e}; the \
-         checkpoint before it is kept. Lower the learning rate, or raise the bound ({field}) \
-         if the run is healthy"
+        "training diverged at {at}: {what} = {value:e} exceeds the bound {bound:e}; training \
+         stopped before saving anything of it (a run keeps its checkpoint from before). Lower \
+         the learning rate, or raise the bound ({field}) if the run is healthy"
     )]
     Diverged {
         /// What exceeded its bound (a loss column, the largest weight or reward).

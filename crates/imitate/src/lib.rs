@@ -9,6 +9,7 @@
 //! * [`imitation`]: demonstrations, behaviour cloning and GAIL.
 //! * [`eval`]: evaluation and normalised scores.
 //! * [`limits`]: the ranges of user-given counts and numbers, checked before any work.
+//! * [`divergence`]: the bounds on losses, weights and rewards beyond which training stops.
 //! * [`trainer`]: the interface every iterative algorithm implements (iterate, checkpoint,
 //!   restore), which the experiments layer (`imitate-experiments`) drives.
 //!
@@ -19,6 +20,7 @@
 
 pub mod checkpoint;
 pub mod distributions;
+pub mod divergence;
 mod error;
 pub mod eval;
 pub mod imitation;

@@ -1,5 +1,6 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
+use super::divergence::DivergenceArgs;
 use super::output::{
     bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
 };
@@ -50,6 +51,8 @@ pub struct Args {
         EPISODES.min, EPISODES.max))]
     eval_episodes: usize,
     #[command(flatten)]
+    divergence: DivergenceArgs,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -75,6 +78,9 @@ pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
         }
     };
     config.eval_episodes = a.eval_episodes;
+    config.divergence = a
+        .divergence
+        .guard(false, "an expert learns the environment's")?;
     config.checkpoint_every = a.output.checkpoint_every;
     let pb = bar(&format!("expert ({})", config.algo().to_uppercase()));
     let out = pipeline::train_expert(

@@ -1,6 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
+use super::divergence::DivergenceArgs;
 use super::output::{
     bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
 };
@@ -197,6 +198,8 @@ pub struct Args {
     #[command(flatten)]
     method: MethodArgs,
     #[command(flatten)]
+    divergence: DivergenceArgs,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -221,6 +224,9 @@ fn config(a: &Args) -> Result<TrainConfig> {
         checkpoint_every: a.output.checkpoint_every,
         bc: algo.bc_config(),
         gail,
+        divergence: a
+            .divergence
+            .guard(algo.is_adversarial(), "bc learns no reward")?,
         imitate_version: imitate::VERSION.into(),
     };
     config.validate()?;

@@ -3,6 +3,7 @@
 use super::{env_steps_tick, finish, OnTick, OutputMode, ResumeOverrides, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
+use imitate::divergence::DivergenceGuard;
 use imitate::eval;
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
@@ -30,6 +31,10 @@ pub struct ExpertConfig {
     /// The learner when it is SAC.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sac: Option<SacConfig>,
+    /// Bounds on losses and weights beyond which training stops (files written before the
+    /// guard get its defaults).
+    #[serde(default)]
+    pub divergence: DivergenceGuard,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
 }
@@ -46,6 +51,7 @@ impl ExpertConfig {
             checkpoint_every: 50,
             ppo: Some(ppo),
             sac: None,
+            divergence: DivergenceGuard::default(),
             imitate_version: imitate::VERSION.into(),
         }
     }
@@ -132,6 +138,7 @@ impl ExpertConfig {
     pub fn validate(&self) -> Result<()> {
         STEP_BUDGET.check("total_steps (--steps)", self.total_steps)?;
         eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
+        self.divergence.validate()?;
         if let Some(p) = &self.ppo {
             p.validate()?;
         }
@@ -196,6 +203,7 @@ fn run_expert(
         config.total_steps,
         config.checkpoint_every,
         resume,
+        &config.divergence,
         &mut env_steps_tick(on_tick),
     )?;
     let (algo, preset) = learner.names();

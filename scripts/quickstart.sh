@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 out="${1:-runs/cartpole}"
 
 if ! command -v cargo >/dev/null 2>&1; then
-  echo "error: cargo (Rust 1.85 or newer) is required; install it with rustup (https://rustup.rs)" >&2
+  echo "error: cargo (Rust 1.89 or newer) is required; install it with rustup (https://rustup.rs)" >&2
   exit 1
 fi
 # Native dependencies of plotters' text rendering (present on most desktops).

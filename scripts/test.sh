@@ -13,7 +13,7 @@ export IMITATE_KERNELS="${IMITATE_KERNELS:-reproducible}"
 echo "== kernels: $IMITATE_KERNELS"
 
 if ! command -v cargo >/dev/null 2>&1; then
-  echo "error: cargo (Rust 1.85 or newer) is required; install it with rustup (https://rustup.rs)" >&2
+  echo "error: cargo (Rust 1.89 or newer) is required; install it with rustup (https://rustup.rs)" >&2
   exit 1
 fi
 if command -v apt-get >/dev/null 2>&1 && ! pkg-config --exists fontconfig freetype2 2>/dev/null; then

@@ -728,3 +728,268 @@ fn threads_are_checked_and_change_no_numbers() {
     };
     assert_eq!(metrics("1"), metrics("2"));
 }
+
+/// A 512-step CartPole expert in `dir` (two PPO iterations: seconds).
+fn tiny_expert(dir: &Path, cache: &Path) {
+    let d = dir.display().to_string();
+    ok(&imitate(
+        &[
+            "expert",
+            "--out",
+            &d,
+            "--steps",
+            "512",
+            "--eval-episodes",
+            "1",
+        ],
+        cache,
+    ));
+}
+
+/// The budgets file of the repository, for `reproduce` and `report`.
+fn budgets() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experiments/budgets.toml")
+        .display()
+        .to_string()
+}
+
+/// Waits until `dir/.lock` names process `pid` (it has taken the lock).
+fn wait_for_lock(dir: &Path, pid: u32) {
+    let want = format!("{pid}\n");
+    for _ in 0..600 {
+        let text = std::fs::read_to_string(dir.join(".lock")).unwrap_or_default();
+        if text.starts_with(&want) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!("process {pid} never locked {}", dir.display());
+}
+
+/// A second process on a run directory is refused naming the first (`--force` too, deleting
+/// nothing); `kill -9` of the first frees it; the killed run, stopped before its first
+/// checkpoint, has nothing to resume and a plain rerun starts it again, without the temporary
+/// the killed write left.
+#[test]
+fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let run = tmp.path().join("run");
+    let d = run.display().to_string();
+    let mut first = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .args(["expert", "--out", &d, "--steps", "100000000"])
+        .args(["--checkpoint-every", "0", "--eval-episodes", "1"])
+        .env("IMITATE_CACHE_DIR", &cache)
+        .env("IMITATE_NO_PROGRESS", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    wait_for_lock(&run, first.id());
+    let holder = format!("pid {}: imitate expert --out {d}", first.id());
+    for extra in [&[][..], &["--force"][..]] {
+        let args = [
+            &["expert", "--out", d.as_str(), "--steps", "512"][..],
+            extra,
+        ]
+        .concat();
+        let err = fails(&imitate(&args, &cache));
+        assert!(err.contains("is in use") && err.contains(&holder), "{err}");
+    }
+    assert!(run.join("config.json").exists(), "--force deleted nothing");
+    first.kill().expect("kill -9");
+    first.wait().expect("wait");
+
+    let err = fails(&imitate(&["expert", "--resume", &d], &cache));
+    assert!(
+        err.contains("before its first checkpoint") && err.contains("without --resume"),
+        "{err}"
+    );
+    let stale = run.join(format!(".checkpoint.safetensors.tmp-{}", first.id()));
+    std::fs::write(&stale, b"half a checkpoint").expect("write");
+    let again = imitate(
+        &[
+            "expert",
+            "--out",
+            &d,
+            "--steps",
+            "512",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    );
+    ok(&again);
+    let said = String::from_utf8_lossy(&again.stderr);
+    assert!(said.contains("starting it again"), "{said}");
+    assert!(
+        said.contains("interrupted write") && !stale.exists(),
+        "{said}"
+    );
+    let rows = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics");
+    assert_eq!(
+        rows.lines().count(),
+        1 + 2,
+        "only the new run's rows: {rows}"
+    );
+}
+
+/// Every command that opens a run directory refuses a bad configuration before writing a file.
+#[test]
+fn a_refused_run_leaves_nothing_behind() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    tiny_expert(&tmp.path().join("expert"), &cache);
+    let one = ["demos", "--expert", &p("expert"), "--episodes", "1"];
+    ok(&imitate(
+        &[&one[..], &["--out", &p("one.npz")]].concat(),
+        &cache,
+    ));
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--demos",
+            &p("one.npz"),
+            "--out",
+            &p("bc"),
+        ],
+        &cache,
+    ));
+    assert!(err.contains("at least 2 episodes"), "{err}");
+    assert!(!tmp.path().join("bc").exists(), "nothing written");
+    let err = fails(&imitate(
+        &[
+            "expert",
+            "--algo",
+            "sac",
+            "--out",
+            &p("sac"),
+            "--steps",
+            "10",
+        ],
+        &cache,
+    ));
+    assert!(err.contains("--algo ppo"), "{err}");
+    assert!(!tmp.path().join("sac").exists(), "nothing written");
+}
+
+/// `reproduce` and `report` hold their results directory: each is refused while another
+/// process holds it, naming that process; the killed writers' temporaries there go.
+#[test]
+fn reproduce_and_report_refuse_a_results_directory_in_use() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let out = tmp.path().join("results");
+    let o = out.display().to_string();
+    let held = imitate_experiments::layout::lock_results(&out).expect("lock");
+    let me = format!("pid {}: ", std::process::id());
+    let reproduce = [
+        "reproduce",
+        "fig6",
+        "--budget",
+        "quick",
+        "--seeds",
+        "1",
+        "--out",
+        &o,
+    ];
+    for args in [
+        &["report", o.as_str(), "--config", &budgets()][..],
+        &[&reproduce[..], &["--config", &budgets()]].concat()[..],
+    ] {
+        let err = fails(&imitate(args, &cache));
+        assert!(err.contains("is in use") && err.contains(&me), "{err}");
+    }
+    assert!(!out.join("runs").exists() && !out.join("demos").exists());
+    drop(held);
+    let stale = out.join(".REPORT.md.tmp-999999999");
+    std::fs::write(&stale, b"half a report").expect("write");
+    let empty = imitate(&["report", &o, "--config", &budgets()], &cache);
+    assert_eq!(empty.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&empty.stderr);
+    assert!(
+        err.contains("interrupted write") && !stale.exists(),
+        "{err}"
+    );
+    assert!(
+        err.contains("error: ") && err.contains("no finished run"),
+        "{err}"
+    );
+}
+
+/// `report` leaves out, and names in its output and in REPORT.md, a run whose `metrics.csv`
+/// holds two runs' rows interleaved.
+#[test]
+fn report_flags_a_run_with_interleaved_metrics() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let out = tmp.path().join("results");
+    let p = |s: &str| out.join(s).display().to_string();
+    tiny_expert(&tmp.path().join("expert"), &cache);
+    let expert = tmp.path().join("expert").display().to_string();
+    std::fs::create_dir_all(out.join("demos")).expect("mkdir");
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &expert,
+            "--episodes",
+            "3",
+            "--out",
+            &p("demos/CartPole-v1.npz"),
+        ],
+        &cache,
+    ));
+    let runs = out.join("runs/CartPole-v1/gail");
+    for seed in ["0", "1"] {
+        let dir = runs.join(format!("quick-seed{seed}")).display().to_string();
+        let demos = p("demos/CartPole-v1.npz");
+        let train = [
+            "train", "--algo", "gail", "--demos", &demos, "--steps", "512",
+        ];
+        let this = ["--seed", seed, "--out", &dir, "--eval-episodes", "1"];
+        ok(&imitate(&[&train[..], &this[..]].concat(), &cache));
+    }
+    let report = |cache: &Path| imitate(&["report", &p(""), "--config", &budgets()], cache);
+    let clean = ok(&report(&cache));
+    assert!(clean.starts_with("2 runs;"), "{clean}");
+
+    // Both seeds' rows in seed 0's metrics, interleaved, as two runs into one directory wrote.
+    let read = |s: &str| std::fs::read_to_string(runs.join(s).join("metrics.csv")).expect("m");
+    let (a, b) = (read("quick-seed0"), read("quick-seed1"));
+    let mut mixed: Vec<&str> = vec![a.lines().next().expect("header")];
+    for (x, y) in a.lines().skip(1).zip(b.lines().skip(1)) {
+        mixed.extend([x, y]);
+    }
+    std::fs::write(
+        runs.join("quick-seed0/metrics.csv"),
+        mixed.join("\n") + "\n",
+    )
+    .expect("w");
+    let flagged = report(&cache);
+    let stdout = ok(&flagged);
+    assert!(
+        stdout.starts_with("1 runs (1 inconsistent, left out);"),
+        "{stdout}"
+    );
+    let stderr = String::from_utf8_lossy(&flagged.stderr);
+    assert!(
+        stderr.contains("quick-seed0") && stderr.contains("row 2 has iteration 1"),
+        "{stderr}"
+    );
+    let md = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
+    assert!(
+        md.contains("WARNING: 1 inconsistent run(s) left out"),
+        "{md}"
+    );
+    assert!(
+        md.contains("quick-seed0`: metrics.csv row 2 has iteration 1"),
+        "{md}"
+    );
+    let csv = std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv");
+    assert_eq!(csv.lines().count(), 2, "seed 0 left out: {csv}");
+}

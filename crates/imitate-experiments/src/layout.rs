@@ -6,8 +6,10 @@
 //! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
 //! OUT/runs/.../COMMIT                        the commit that made the run (RUN_COMMIT)
 //! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
+//! OUT/.lock                                  held by the `reproduce` or `report` using it
 //! ```
 
+use crate::dir_lock::DirLock;
 use crate::{Error, Result};
 use imitate::imitation::Method;
 use imitate::rl::PpoPreset;
@@ -103,6 +105,16 @@ pub fn unavailable(task: &str, budgets: &Budgets) -> Option<String> {
 /// The demonstrations of `task` in a results directory.
 pub fn demos_path(out: &Path, task: &str) -> PathBuf {
     out.join("demos").join(format!("{task}.npz"))
+}
+
+/// Locks the results directory `out` (created if missing) for `reproduce` or `report`
+/// ([`DirLock`]: refused while another process holds it), and removes the temporaries that
+/// killed writers left in it and in `out/demos`. Each run directory below has its own lock.
+pub fn lock_results(out: &Path) -> Result<DirLock> {
+    let lock = DirLock::acquire(out)?;
+    imitate::io::remove_stale_temporaries(out)?;
+    imitate::io::remove_stale_temporaries(&out.join("demos"))?;
+    Ok(lock)
 }
 
 /// The file in a run's directory that names the commit it was made at.

@@ -1,5 +1,6 @@
 //! `imitate-experiments`: the experiments layer over the `imitate` core.
 //!
+//! * [`dir_lock`]: the exclusive lock a run directory or a results directory is held by.
 //! * [`run`]: run directories (`config.json`, `metrics.csv`, atomic checkpoints) and the loop
 //!   that drives any [`imitate::trainer::Trainer`] through them, resumably.
 //! * [`pipeline`]: the `expert`, `demos`, `train` and `eval` jobs, end to end.
@@ -10,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+pub mod dir_lock;
 pub mod layout;
 pub mod pipeline;
 pub mod plot;

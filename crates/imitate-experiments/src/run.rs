@@ -7,8 +7,10 @@
 //! RUN/checkpoint.safetensors weights, optimiser moments and (as metadata) counters, generators,
 //!                            environment states: all a resume needs, in one atomically written file
 //! RUN/policy.{safetensors,json}  the final policy, what `imitate eval` reads
+//! RUN/.lock                  held by the process running it (see [`crate::dir_lock`])
 //! ```
 
+use crate::dir_lock::DirLock;
 use candle_core::Tensor;
 use imitate::checkpoint::{Checkpoint, Restore};
 use imitate::trainer::{Row, Trainer};
@@ -18,9 +20,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// A run directory.
+/// A run directory, locked ([`DirLock`]) for as long as this value lives.
 pub struct RunDir {
     path: PathBuf,
+    _lock: DirLock,
 }
 
 /// The file name of a run's configuration.
@@ -31,41 +34,101 @@ pub const COMPUTE: &str = "compute";
 pub const METRICS: &str = "metrics.csv";
 /// The file name of a run's checkpoint.
 pub const CHECKPOINT: &str = "checkpoint.safetensors";
+/// The file name of behaviour cloning's report (epochs, best epoch, validation loss).
+pub const BC_REPORT: &str = "bc_report.json";
+
+/// Every file a run writes in its directory: what starting it afresh deletes.
+const RUN_FILES: [&str; 8] = [
+    CONFIG,
+    METRICS,
+    CHECKPOINT,
+    BC_REPORT,
+    imitate::policy::POLICY_WEIGHTS,
+    imitate::policy::POLICY_META,
+    crate::pipeline::ATTENTION_FILE,
+    crate::layout::RUN_COMMIT,
+];
+
+/// What a run directory holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Holds {
+    /// No run (none of `config.json`, a checkpoint, a policy).
+    Nothing,
+    /// A run stopped before its first checkpoint: a configuration, no checkpoint, no policy.
+    Unstarted,
+    /// A checkpoint to resume from (and perhaps a policy: a finished run).
+    Checkpoint,
+    /// A policy and no checkpoint (behaviour cloning, which has none).
+    PolicyOnly,
+}
+
+impl Holds {
+    fn of(path: &Path) -> Self {
+        let has = |f: &str| path.join(f).exists();
+        match (
+            has(CONFIG),
+            has(CHECKPOINT),
+            has(imitate::policy::POLICY_META),
+        ) {
+            (_, true, _) => Holds::Checkpoint,
+            (_, false, true) => Holds::PolicyOnly,
+            (true, false, false) => Holds::Unstarted,
+            (false, false, false) => Holds::Nothing,
+        }
+    }
+}
+
+/// The refusal of `--resume` on `path`, which holds `holds` and so nothing to resume.
+fn nothing_to_resume(path: &Path, holds: Holds) -> Error {
+    let p = path.display();
+    Error::Config(match holds {
+        Holds::Unstarted => format!(
+            "--resume: {p} holds a run that stopped before its first checkpoint, so there is \
+             nothing to resume; run the same command without --resume to start it again"
+        ),
+        Holds::PolicyOnly => format!(
+            "--resume: {p} holds a finished run without a checkpoint (nothing to resume); \
+             pass --force instead to train it again"
+        ),
+        _ => format!("--resume: {p} holds no run (no {CHECKPOINT}) to resume from"),
+    })
+}
 
 impl RunDir {
-    /// Opens `path` for a new run, or for resuming one.
+    /// Opens `path` for a new run, or for resuming one, and locks it for the life of the
+    /// value: a directory another process has open is refused ([`Error::InUse`]). Under the
+    /// lock, temporaries that killed writers left are removed.
     ///
-    /// A directory that already holds a run (a `config.json`) is refused unless `force`
-    /// (its run files are deleted first) or `resume` (it must hold a checkpoint).
+    /// A directory that already holds a run (a checkpoint or a policy) is refused unless `force`
+    /// (its run files are deleted first) or `resume` (it must hold a checkpoint). One that holds
+    /// a run stopped before its first checkpoint (a `config.json` alone: nothing to resume) is
+    /// started again, with a warning, and refused with `resume`.
     pub fn open(path: &Path, force: bool, resume: bool) -> Result<Self> {
-        let has_run = path.join(CONFIG).exists();
-        if resume {
-            if !path.join(CHECKPOINT).exists() {
-                return Err(Error::Config(format!(
-                    "--resume: {} holds no checkpoint ({CHECKPOINT}) to resume from",
-                    path.display()
-                )));
+        if resume && !path.is_dir() {
+            return Err(nothing_to_resume(path, Holds::Nothing));
+        }
+        let lock = DirLock::acquire(path)?;
+        imitate::io::remove_stale_temporaries(path)?;
+        let holds = Holds::of(path);
+        match (resume, holds) {
+            (true, Holds::Checkpoint) => {}
+            (true, _) => return Err(nothing_to_resume(path, holds)),
+            (false, Holds::Checkpoint | Holds::PolicyOnly) if !force => {
+                return Err(Error::RunExists(path.to_path_buf()))
             }
-        } else if has_run {
-            if !force {
-                return Err(Error::RunExists(path.to_path_buf()));
-            }
-            for f in [
-                CONFIG,
-                METRICS,
-                CHECKPOINT,
-                imitate::policy::POLICY_WEIGHTS,
-                imitate::policy::POLICY_META,
-            ] {
-                let p = path.join(f);
-                if p.exists() {
-                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+            (false, _) => {
+                if holds == Holds::Unstarted {
+                    tracing::warn!(
+                        "{} holds a run that stopped before its first checkpoint; starting it again",
+                        path.display()
+                    );
                 }
+                remove_run_files(path)?;
             }
         }
-        std::fs::create_dir_all(path).map_err(|e| Error::io(path, e))?;
         Ok(Self {
             path: path.to_path_buf(),
+            _lock: lock,
         })
     }
 
@@ -266,6 +329,17 @@ pub fn train(
     let wall = wall_before + start.elapsed().as_secs_f64();
     save(iteration, wall, trainer)?;
     Ok((rows, wall))
+}
+
+/// Deletes the files of the run in `path` (those there are).
+fn remove_run_files(path: &Path) -> Result<()> {
+    for f in RUN_FILES {
+        let p = path.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// Reads `(env_steps, column)` pairs from a run's `metrics.csv`, skipping empty cells.

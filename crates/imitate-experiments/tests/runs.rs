@@ -230,6 +230,18 @@ fn an_existing_run_is_refused_unless_force_or_resume() {
     let run = RunDir::open(&path, false, false).expect("open");
     run.write_config(&serde_json::json!({"x": 1}))
         .expect("config");
+    // A finished run without a checkpoint (as BC leaves).
+    std::fs::write(path.join(imitate::policy::POLICY_META), "{}").expect("policy");
+    // While it is open, every other open is refused naming this process, --force included,
+    // and nothing is deleted.
+    let me = format!("pid {}: ", std::process::id());
+    for (force, resume) in [(false, false), (true, false), (false, true)] {
+        let err = RunDir::open(&path, force, resume).err().expect("in use");
+        assert!(matches!(err, Error::InUse { .. }), "{err}");
+        assert!(err.to_string().contains(&me), "{err}");
+    }
+    assert!(path.join(run::CONFIG).exists(), "nothing was deleted");
+    drop(run);
     let err = RunDir::open(&path, false, false).err().expect("refused");
     assert!(matches!(err, Error::RunExists(_)));
     assert!(err.to_string().contains("--force"));
@@ -237,9 +249,51 @@ fn an_existing_run_is_refused_unless_force_or_resume() {
     let err = RunDir::open(&path, false, true)
         .err()
         .expect("no checkpoint to resume");
-    assert!(err.to_string().contains("checkpoint"), "{err}");
+    assert!(
+        err.to_string().contains("without a checkpoint") && err.to_string().contains("--force"),
+        "{err}"
+    );
     RunDir::open(&path, true, false).expect("force");
     assert!(!path.join(run::CONFIG).exists(), "force starts afresh");
+}
+
+#[test]
+fn a_run_stopped_before_its_first_checkpoint_starts_again_without_its_temporaries() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let path = tmp.path().join("run");
+    {
+        // Killed after a few iterations, before its first checkpoint.
+        let run = RunDir::open(&path, false, false).expect("open");
+        run.write_config(&serde_json::json!({"x": 1}))
+            .expect("config");
+        run.append_metrics(&imitate::trainer::Row(vec![("iteration".into(), 1.0)]))
+            .expect("metrics");
+    }
+    let stale = path.join(".checkpoint.safetensors.tmp-999999999");
+    std::fs::write(&stale, b"half a checkpoint").expect("write");
+    let err = RunDir::open(&path, false, true)
+        .err()
+        .expect("nothing to resume");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("before its first checkpoint") && msg.contains("without --resume"),
+        "{msg}"
+    );
+    assert!(
+        path.join(run::CONFIG).exists(),
+        "a refused resume deletes nothing"
+    );
+    let _run = RunDir::open(&path, false, false).expect("a plain rerun starts again");
+    assert!(!path.join(run::CONFIG).exists() && !path.join(run::METRICS).exists());
+    assert!(!stale.exists(), "the killed write's temporary is removed");
+    let err = RunDir::open(&tmp.path().join("none"), false, true)
+        .err()
+        .expect("no run");
+    assert!(err.to_string().contains("no checkpoint"), "{err}");
+    assert!(
+        !tmp.path().join("none").exists(),
+        "a refused resume creates nothing"
+    );
 }
 
 #[test]

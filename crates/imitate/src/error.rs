@@ -36,6 +36,15 @@ pub enum Error {
     /// The output directory already holds a run.
     #[error("{} already holds a run; pass --force to overwrite it or --resume to continue it", .0.display())]
     RunExists(PathBuf),
+    /// Another process holds the directory's lock (a run directory, or a results directory of
+    /// `imitate reproduce`); `holder` names it (`pid 1234: imitate train ...`).
+    #[error("{} is in use by another imitate process ({holder}); wait for it or stop it", path.display())]
+    InUse {
+        /// The directory.
+        path: PathBuf,
+        /// The process holding it, as its lock file names it.
+        holder: String,
+    },
 }
 
 /// The library's result type.

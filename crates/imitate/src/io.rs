@@ -11,6 +11,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// The temporary that [`write_atomic`] writes `path` to: `.NAME.tmp-PID`.
 fn tmp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
@@ -19,7 +20,43 @@ fn tmp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+/// The process id in a temporary's name (`.NAME.tmp-PID`), if `name` is one.
+fn tmp_owner(name: &str) -> Option<u32> {
+    let (stem, pid) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
+    if stem.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Removes the temporaries of [`write_atomic`] that other processes left in `dir` (directly in
+/// it, not below) when they were killed mid-write, warning about each; returns them. Call it only
+/// where no other live process can be writing into `dir` (under the directory's lock).
+pub fn remove_stale_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(it) => it,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let stale = tmp_owner(&name).is_some_and(|pid| pid != std::process::id());
+        if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let p = entry.path();
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+            tracing::warn!(
+                "removed {}, a temporary file left by an interrupted write",
+                p.display()
+            );
+            removed.push(p);
+        }
+    }
+    removed.sort();
+    Ok(removed)
+}
+
+/// Writes `bytes` to `path` atomically (temporary file `.NAME.tmp-PID`, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
@@ -71,4 +108,50 @@ pub fn load_tensors(path: &Path) -> Result<(HashMap<String, Tensor>, HashMap<Str
     let tensors = candle_core::safetensors::load_buffer(&bytes, &crate::nn::device())
         .map_err(|e| Error::bad_file(path, format!("cannot read tensors: {e}")))?;
     Ok((tensors, meta.metadata().clone().unwrap_or_default()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temporaries_are_recognised_by_their_name() {
+        assert_eq!(tmp_owner(".checkpoint.safetensors.tmp-1234"), Some(1234));
+        assert_eq!(tmp_owner(".COMMAND.tmp-7"), Some(7));
+        for other in [
+            "checkpoint.safetensors",
+            ".lock",
+            ".tmp-12",
+            ".x.tmp-",
+            ".x.tmp-1a",
+        ] {
+            assert_eq!(tmp_owner(other), None, "{other}");
+        }
+        let name = tmp_path(Path::new("d/metrics.csv"));
+        let name = name.file_name().map(|n| n.to_string_lossy().into_owned());
+        assert_eq!(
+            tmp_owner(&name.unwrap_or_default()),
+            Some(std::process::id())
+        );
+    }
+
+    #[test]
+    fn stale_temporaries_are_removed_and_nothing_else() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        let dir = tmp.path();
+        let stale = dir.join(".checkpoint.safetensors.tmp-999999999");
+        let own = tmp_path(&dir.join("metrics.csv"));
+        for p in [&stale, &own, &dir.join("config.json"), &dir.join(".lock")] {
+            std::fs::write(p, b"x").map_err(|e| Error::io(p, e))?;
+        }
+        assert_eq!(remove_stale_temporaries(dir)?, vec![stale.clone()]);
+        assert!(!stale.exists());
+        assert!(
+            own.exists(),
+            "this process's own temporaries are left alone"
+        );
+        assert!(dir.join("config.json").exists() && dir.join(".lock").exists());
+        assert!(remove_stale_temporaries(&dir.join("missing"))?.is_empty());
+        Ok(())
+    }
 }

@@ -1,6 +1,6 @@
 //! `imitate report`: rebuilds `REPORT.md`, `runs.csv` and the plots of a results directory.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -16,6 +16,14 @@ pub struct Args {
 /// Runs `imitate report`.
 pub fn run(a: Args) -> Result<()> {
     let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
+    if !a.out.is_dir() {
+        bail!(
+            "{} is not a results directory: it does not exist",
+            a.out.display()
+        );
+    }
+    // Refused while `imitate reproduce` (or another report) is writing into it.
+    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     // The commands that made the runs, as `reproduce` recorded them.
     let command = std::fs::read_to_string(a.out.join("COMMAND"))
         .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
@@ -25,10 +33,21 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// Prints what a report wrote.
+/// Prints what a report wrote, and (on stderr) each run it left out as inconsistent.
 pub fn print_summary(r: &imitate_experiments::report::ReportSummary) {
+    for bad in &r.inconsistent {
+        eprintln!(
+            "warning: {} left out of the report, its files disagree: {}",
+            bad.dir.display(),
+            bad.problems.join("; ")
+        );
+    }
+    let left_out = match r.inconsistent.len() {
+        0 => String::new(),
+        n => format!(" ({n} inconsistent, left out)"),
+    };
     println!(
-        "{} runs; report: {}; raw numbers: {}",
+        "{} runs{left_out}; report: {}; raw numbers: {}",
         r.runs,
         r.report.display(),
         r.csv.display()

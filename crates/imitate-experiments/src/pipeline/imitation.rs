@@ -3,7 +3,7 @@
 use super::{env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
-use imitate::imitation::bc::{train_bc, BcConfig};
+use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
@@ -75,25 +75,36 @@ impl TrainConfig {
 }
 
 /// Trains the method of `config` on its demonstrations and saves the policy (with its
-/// evaluation) in `out`.
+/// evaluation) in `out`. Everything a new run's configuration can be refused for is checked
+/// before `out` is touched, so a refused run leaves nothing behind.
 pub fn train_imitation(
     config: TrainConfig,
     out: &Path,
     mode: OutputMode,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
-    // Validate everything before touching the output directory.
     config.check()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
-    let run = RunDir::open(out, mode.force, mode.resume)?;
-    let config = match mode.resume {
-        true => run.read_config()?,
-        false => config,
+    // Resuming, the saved configuration runs (read under the directory's lock).
+    let resumed = match mode.resume {
+        true => Some(RunDir::open(out, false, true)?),
+        false => None,
+    };
+    let config = match &resumed {
+        Some(run) => run.read_config()?,
+        None => config,
+    };
+    let learner = Learner::new(&config, &demos)?;
+    let run = match resumed {
+        Some(run) => run,
+        None => RunDir::open(out, mode.force, false)?,
     };
     run.write_config(&config)?;
-    let (actor, env_steps, wall) = match config.method {
-        Method::Bc => train_bc_run(&config, &demos, &run, on_tick)?,
-        _ => train_adversarial_run(&config, &demos, &run, mode.resume, on_tick)?,
+    let (actor, env_steps, wall) = match learner {
+        Learner::Bc(bc) => train_bc_run(&config, &bc, &demos, &run, on_tick)?,
+        Learner::Adversarial(gail) => {
+            train_adversarial_run(*gail, &config, &run, mode.resume, on_tick)?
+        }
     };
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
@@ -111,18 +122,40 @@ pub fn train_imitation(
     finish(&actor, meta, config.eval_episodes, out)
 }
 
-/// Behaviour cloning into `run`: a metrics row per epoch and `bc_report.json`. Returns the
-/// policy, the environment steps (none) and the wall time.
+/// What trains, made before the run directory is opened: a configuration either refuses is
+/// refused with nothing written.
+enum Learner {
+    /// Behaviour cloning's configuration, checked against the demonstrations.
+    Bc(BcConfig),
+    /// An adversarial learner.
+    Adversarial(Box<Gail>),
+}
+
+impl Learner {
+    fn new(config: &TrainConfig, demos: &Demonstrations) -> Result<Self> {
+        if !config.method.is_adversarial() {
+            let bc = config.bc.clone().unwrap_or_default();
+            check_bc(demos, &bc)?;
+            return Ok(Learner::Bc(bc));
+        }
+        let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
+        let gail = Gail::new(env, demos, config.adversarial()?, seed, steps)?;
+        Ok(Learner::Adversarial(Box::new(gail)))
+    }
+}
+
+/// Behaviour cloning with `bc` into `run`: a metrics row per epoch and [`run::BC_REPORT`].
+/// Returns the policy, the environment steps (none) and the wall time.
 fn train_bc_run(
     config: &TrainConfig,
+    bc: &BcConfig,
     demos: &Demonstrations,
     run: &RunDir,
     on_tick: OnTick<'_>,
 ) -> Result<(Actor, u64, f64)> {
     let start = Instant::now();
-    let bc = config.bc.clone().unwrap_or_default();
     let max = bc.max_epochs as u64;
-    let (actor, report) = train_bc(demos, &bc, config.seed, &mut |row: &Row| {
+    let (actor, report) = train_bc(demos, bc, config.seed, &mut |row: &Row| {
         run.append_metrics(row)?;
         on_tick(Tick {
             done: row.get("epoch").unwrap_or(0.0) as u64,
@@ -131,22 +164,21 @@ fn train_bc_run(
         });
         Ok(())
     })?;
-    imitate::io::write_json_atomic(&run.path().join("bc_report.json"), &report)?;
+    imitate::io::write_json_atomic(&run.path().join(run::BC_REPORT), &report)?;
     Ok((actor, 0, start.elapsed().as_secs_f64()))
 }
 
-/// An adversarial method into `run` (resuming its checkpoint with `resume`), with the attention
-/// weights of the first 256 expert pairs where the discriminator attends. Returns the policy,
-/// the environment steps and the wall time.
+/// `gail` (an adversarial method) into `run` (resuming its checkpoint with `resume`), with the
+/// attention weights of the first 256 expert pairs where the discriminator attends. Returns the
+/// policy, the environment steps and the wall time.
 fn train_adversarial_run(
+    mut gail: Gail,
     config: &TrainConfig,
-    demos: &Demonstrations,
     run: &RunDir,
     resume: bool,
     on_tick: OnTick<'_>,
 ) -> Result<(Actor, u64, f64)> {
-    let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
-    let mut gail = Gail::new(env, demos, config.adversarial()?, seed, steps)?;
+    let steps = config.total_steps;
     let (_, wall) = run::train(
         &mut gail,
         run,

@@ -2,6 +2,8 @@
 //! with verdicts, `runs.csv`, and plots, rebuilt from the finished runs of a results directory
 //! ([`crate::layout`]).
 //!
+//! * `consistency`: whether a finished run's files agree (inconsistent runs are left out, and
+//!   listed at the top of `REPORT.md`).
 //! * `scan`: the finished runs, each task's expert and random returns, the budget reported.
 //! * `curves`: training curves of several runs on one grid.
 //! * `tables`: `runs.csv`, the header, the tasks and the figures' tables.
@@ -10,13 +12,14 @@
 //! * `claims`: the claims as a table of rows, and the one function that evaluates a row.
 
 mod claims;
+mod consistency;
 mod curves;
 mod plots;
 mod scan;
 mod settings;
 mod tables;
 
-pub use scan::{RunResult, Scale};
+pub use scan::{Inconsistent, RunResult, Scale};
 
 use crate::layout::Figure;
 use crate::Result;
@@ -37,11 +40,14 @@ pub struct ReportSummary {
     pub csv: PathBuf,
     /// The plots.
     pub plots: Vec<PathBuf>,
-    /// Runs found.
+    /// Runs found (and reported).
     pub runs: usize,
+    /// Finished runs whose files disagree, left out of the report.
+    pub inconsistent: Vec<Inconsistent>,
 }
 
-/// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs. `commands`
+/// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs whose files
+/// agree (the others are listed at the top of `REPORT.md` and in the summary). `commands`
 /// are the `imitate reproduce` commands that made them, one a line, oldest first.
 pub fn report(
     out: &Path,
@@ -54,6 +60,7 @@ pub fn report(
 
     let mut md = String::new();
     tables::header(&mut md, out, &results, commands, &crate::layout::commit());
+    tables::inconsistent(&mut md, &results.inconsistent);
     tables::tasks(&mut md, &results, budgets);
     let mut plots = Vec::new();
     for fig in Figure::ALL {
@@ -86,5 +93,6 @@ pub fn report(
         csv: csv_path,
         plots,
         runs: results.all.len(),
+        inconsistent: results.inconsistent,
     })
 }

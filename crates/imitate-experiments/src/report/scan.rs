@@ -49,11 +49,22 @@ impl Scale {
     }
 }
 
+/// A finished run whose files disagree ([`super::consistency`]): left out of the report.
+#[derive(Debug, Clone)]
+pub struct Inconsistent {
+    /// Its directory.
+    pub dir: PathBuf,
+    /// What disagrees, one sentence each.
+    pub problems: Vec<String>,
+}
+
 /// What a results directory holds: every finished run, and the runs of the budget reported.
 #[derive(Debug, Clone)]
 pub struct Results {
-    /// Every finished run, by task, method and run directory name.
+    /// Every finished run whose files agree, by task, method and run directory name.
     pub all: Vec<RunResult>,
+    /// The finished runs whose files disagree, left out of `all`.
+    pub inconsistent: Vec<Inconsistent>,
     /// The scale of every task with a run directory.
     pub scales: BTreeMap<String, Scale>,
     /// The budget reported: the full one where any full run exists, else the quick one.
@@ -61,9 +72,11 @@ pub struct Results {
 }
 
 impl Results {
-    /// Reads the finished runs below `out/runs`; an error if there is none.
+    /// Reads the finished runs below `out/runs`, setting aside those whose files disagree; an
+    /// error if no consistent one is left.
     pub fn scan(out: &Path) -> Result<Self> {
         let mut all = Vec::new();
+        let mut inconsistent = Vec::new();
         let mut scales = BTreeMap::new();
         for task_dir in subdirs(&out.join("runs")) {
             let task = file_name(&task_dir);
@@ -74,13 +87,24 @@ impl Results {
                     continue;
                 };
                 for run_dir in subdirs(&method_dir) {
-                    all.extend(finished_run(&run_dir, &task, method, scale)?);
+                    match finished_run(&run_dir, &task, method, scale)? {
+                        Some(Ok(run)) => all.push(run),
+                        Some(Err(bad)) => inconsistent.push(bad),
+                        None => {}
+                    }
                 }
             }
         }
         if all.is_empty() {
+            let set_aside = match inconsistent.len() {
+                0 => String::new(),
+                n => format!(
+                    " whose files agree ({n} inconsistent: {})",
+                    describe(&inconsistent)
+                ),
+            };
             return Err(Error::Config(format!(
-                "{} holds no finished run",
+                "{} holds no finished run{set_aside}",
                 out.join("runs").display()
             )));
         }
@@ -91,6 +115,7 @@ impl Results {
         };
         Ok(Results {
             all,
+            inconsistent,
             scales,
             budget,
         })
@@ -113,6 +138,14 @@ impl Results {
     pub fn has(&self, task: &str) -> bool {
         self.scales.contains_key(task)
     }
+}
+
+/// `DIR: problem; problem`, for each run, separated by `, `.
+fn describe(runs: &[Inconsistent]) -> String {
+    runs.iter()
+        .map(|r| format!("{}: {}", r.dir.display(), r.problems.join("; ")))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The directories in `p`, sorted (none where `p` cannot be read).
@@ -168,13 +201,14 @@ fn expert_return_of(task_dir: &Path) -> Result<Option<f64>> {
     Ok(None)
 }
 
-/// The run in `run_dir` (`<budget>-seed<k>`), if it is finished.
+/// The run in `run_dir` (`<budget>-seed<k>`), if it is finished: its result, or what disagrees
+/// in its files.
 fn finished_run(
     run_dir: &Path,
     task: &str,
     method: Method,
     scale: Scale,
-) -> Result<Option<RunResult>> {
+) -> Result<Option<std::result::Result<RunResult, Inconsistent>>> {
     let meta_path = run_dir.join(POLICY_META);
     if !meta_path.exists() {
         return Ok(None); // unfinished
@@ -187,15 +221,23 @@ fn finished_run(
         .parse()
         .map_err(|_| Error::bad_file(run_dir, "run directory name must end in -seed<k>"))?;
     let meta: PolicyMeta = imitate::io::read_json(&meta_path)?;
+    let key = RunKey {
+        task: task.to_string(),
+        method,
+        seed,
+    };
+    let problems = super::consistency::problems(run_dir, &key, &meta);
+    if !problems.is_empty() {
+        return Ok(Some(Err(Inconsistent {
+            dir: run_dir.to_path_buf(),
+            problems,
+        })));
+    }
     let r = meta
         .eval_return
         .ok_or_else(|| Error::bad_file(&meta_path, "field `eval_return` is empty"))?;
-    Ok(Some(RunResult {
-        key: RunKey {
-            task: task.to_string(),
-            method,
-            seed,
-        },
+    Ok(Some(Ok(RunResult {
+        key,
         budget: budget.to_string(),
         env_steps: meta.env_steps,
         eval_return: r,
@@ -207,5 +249,5 @@ fn finished_run(
             .filter(|c| !c.is_empty())
             .unwrap_or_else(|| "unrecorded".into()),
         dir: run_dir.to_path_buf(),
-    }))
+    })))
 }

@@ -48,6 +48,25 @@ pub fn write_runs_csv(path: &Path, runs: &[RunResult]) -> Result<()> {
     imitate::io::write_atomic(path, &bytes)
 }
 
+/// The warning, right under the header, that runs whose files disagree were left out (nothing
+/// where there are none).
+pub fn inconsistent(md: &mut String, runs: &[super::Inconsistent]) {
+    if runs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## WARNING: {} inconsistent run(s) left out\n\n\
+         These finished runs have files that disagree (two runs written into one directory, or \
+         files of another configuration); they are in no table, plot or claim below. Delete \
+         their `policy.json` and run `imitate reproduce` again to redo them.\n",
+        runs.len()
+    );
+    for r in runs {
+        let _ = writeln!(md, "- `{}`: {}", r.dir.display(), r.problems.join("; "));
+    }
+}
+
 /// The title and the paragraph on how the report was made and how to read it.
 pub fn header(md: &mut String, out: &Path, results: &Results, commands: &str, commit: &str) {
     let command = commands

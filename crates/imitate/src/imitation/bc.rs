@@ -84,7 +84,7 @@ pub fn train_bc(
     seed: u64,
     on_epoch: &mut dyn FnMut(&Row) -> Result<()>,
 ) -> Result<(Actor, BcReport)> {
-    check_config(demos, config)?;
+    check_bc(demos, config)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let split = Split::draw(demos, config.val_fraction, &mut rng);
     let mut actor = Actor::new(actor_spec(demos, config), &mut rng)?;
@@ -124,8 +124,9 @@ pub fn train_bc(
     ))
 }
 
-/// Fails unless the demonstrations hold at least 2 episodes and `config` is usable.
-fn check_config(demos: &Demonstrations, config: &BcConfig) -> Result<()> {
+/// Fails unless the demonstrations hold at least 2 episodes and `config` is usable: what
+/// [`train_bc`] refuses, for checking before any file is written.
+pub fn check_bc(demos: &Demonstrations, config: &BcConfig) -> Result<()> {
     let e = demos.episode_lengths.len();
     if e < 2 {
         return Err(Error::Config(format!(

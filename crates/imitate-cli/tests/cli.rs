@@ -861,6 +861,23 @@ fn a_refused_run_leaves_nothing_behind() {
     ));
     assert!(err.contains("at least 2 episodes"), "{err}");
     assert!(!tmp.path().join("bc").exists(), "nothing written");
+    // No final evaluation: refused before training, not after it.
+    let no_eval = [
+        "--eval-episodes",
+        "0",
+        "--steps",
+        "256",
+        "--out",
+        &p("noeval"),
+    ];
+    for cmd in [
+        &["train", "--algo", "gail", "--demos", &p("one.npz")][..],
+        &["expert"][..],
+    ] {
+        let err = fails(&imitate(&[cmd, &no_eval[..]].concat(), &cache));
+        assert!(err.contains("--eval-episodes"), "{err}");
+        assert!(!tmp.path().join("noeval").exists(), "nothing written");
+    }
     let err = fails(&imitate(
         &[
             "expert",

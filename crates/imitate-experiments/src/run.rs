@@ -322,7 +322,7 @@ pub fn train(
             row: &row,
         });
         rows.push(row);
-        if checkpoint_every > 0 && iteration % checkpoint_every == 0 {
+        if checkpoint_every > 0 && iteration.is_multiple_of(checkpoint_every) {
             save(iteration, wall, trainer)?;
         }
     }

@@ -118,7 +118,7 @@ fn train_to_score(gail: &mut Gail, budget: u64, expert: f64, random: f64) -> Res
         gail.iterate()?;
         run.train_secs += t.elapsed().as_secs_f64();
         // Check every 10 iterations (2560 steps) with 10 greedy episodes.
-        if gail.generator.iteration() % 10 == 0 {
+        if gail.generator.iteration().is_multiple_of(10) {
             let t = Instant::now();
             let s = eval::evaluate(gail.generator.actor(), "CartPole-v1", 10, 1, true)?;
             run.eval_secs += t.elapsed().as_secs_f64();

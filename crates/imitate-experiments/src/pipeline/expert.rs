@@ -1,6 +1,6 @@
 //! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
 
-use super::{env_steps_tick, finish, OnTick, OutputMode, TrainOutcome};
+use super::{check_eval_episodes, env_steps_tick, finish, OnTick, OutputMode, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::policy::{Actor, PolicyMeta};
@@ -155,6 +155,7 @@ pub fn train_expert(
     };
     let config = resolved(config, resumed.as_ref())?;
     // The learner first: a configuration it refuses leaves no run directory behind.
+    check_eval_episodes(config.eval_episodes)?;
     let mut learner = Learner::new(&config, &out.join(run::CONFIG))?;
     let run = match resumed {
         Some(run) => run,

@@ -1,6 +1,9 @@
 //! `imitate train`: trains a method of the registry on demonstrations, resumably.
 
-use super::{env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick, TrainOutcome};
+use super::{
+    check_eval_episodes, env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick,
+    TrainOutcome,
+};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
@@ -94,6 +97,7 @@ pub fn train_imitation(
         Some(run) => run.read_config()?,
         None => config,
     };
+    check_eval_episodes(config.eval_episodes)?;
     let learner = Learner::new(&config, &demos)?;
     let run = match resumed {
         Some(run) => run,

@@ -70,6 +70,17 @@ pub(crate) fn env_steps_tick(on_tick: OnTick<'_>) -> impl FnMut(&run::Progress<'
     }
 }
 
+/// Refuses a final evaluation of no episodes before any training (the evaluation itself refuses
+/// it only once training is done).
+pub(crate) fn check_eval_episodes(episodes: usize) -> Result<()> {
+    if episodes == 0 {
+        return Err(crate::Error::Config(
+            "eval_episodes (--eval-episodes) must be at least 1".into(),
+        ));
+    }
+    Ok(())
+}
+
 /// Evaluates a trained `actor` on its final seeds, saves it in `out` with `meta` (its evaluation
 /// added) and says what the job produced.
 pub(crate) fn finish(

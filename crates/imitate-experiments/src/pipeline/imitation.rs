@@ -8,7 +8,7 @@ use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::divergence::DivergenceGuard;
 use imitate::eval;
-use imitate::imitation::bc::{train_bc, BcConfig};
+use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
@@ -98,8 +98,10 @@ impl TrainConfig {
 }
 
 /// Trains the method of `config` on its demonstrations and saves the policy (with its
-/// evaluation) in `out`. With `mode.resume`, continues the run in `out` with its saved
-/// configuration instead (as [`resume_imitation`] with no overrides; `config` is not used).
+/// evaluation) in `out`. Everything a new run's configuration can be refused for (its values,
+/// its demonstrations, the learner's constructor) is checked before `out` is touched, so a
+/// refused run leaves nothing behind. With `mode.resume`, continues the run in `out` with its
+/// saved configuration instead (as [`resume_imitation`] with no overrides; `config` is not used).
 pub fn train_imitation(
     config: TrainConfig,
     out: &Path,
@@ -109,17 +111,17 @@ pub fn train_imitation(
     if mode.resume {
         return resume_imitation(out, ResumeOverrides::default(), on_tick);
     }
-    // Validate everything before touching the output directory.
     config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
+    let learner = Learner::new(&config, &demos)?;
     let run = RunDir::open(out, mode.force, false)?;
-    run_imitation(config, &demos, &run, false, on_tick)
+    run_imitation(config, learner, &demos, &run, false, on_tick)
 }
 
 /// Continues the run in `out` from its checkpoint with the configuration saved in its
-/// `config.json`, the evaluation settings of `overrides` replacing the saved ones (and recorded
-/// there). A run whose training had finished trains no further: it writes its policy and
-/// evaluates it.
+/// `config.json` (read under the directory's lock), the evaluation settings of `overrides`
+/// replacing the saved ones (and recorded there). A run whose training had finished trains no
+/// further: it writes its policy and evaluates it.
 pub fn resume_imitation(
     out: &Path,
     overrides: ResumeOverrides,
@@ -130,13 +132,15 @@ pub fn resume_imitation(
     overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
     config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
-    run_imitation(config, &demos, &run, true, on_tick)
+    let learner = Learner::new(&config, &demos)?;
+    run_imitation(config, learner, &demos, &run, true, on_tick)
 }
 
-/// Records `config` in `run`, trains (resuming its checkpoint with `resume`), saves and
-/// evaluates the policy.
+/// Records `config` in `run`, trains `learner` (resuming its checkpoint with `resume`), saves
+/// and evaluates the policy.
 fn run_imitation(
     config: TrainConfig,
+    learner: Learner,
     demos: &Demonstrations,
     run: &RunDir,
     resume: bool,
@@ -144,9 +148,9 @@ fn run_imitation(
 ) -> Result<TrainOutcome> {
     run.write_config(&config)?;
     run.record_warnings(&imitation_warnings(&config, demos)?)?;
-    let (actor, env_steps, wall) = match config.method {
-        Method::Bc => train_bc_run(&config, demos, run, on_tick)?,
-        _ => train_adversarial_run(&config, demos, run, resume, on_tick)?,
+    let (actor, env_steps, wall) = match learner {
+        Learner::Bc(bc) => train_bc_run(&config, &bc, demos, run, on_tick)?,
+        Learner::Adversarial(gail) => train_adversarial_run(*gail, &config, run, resume, on_tick)?,
     };
     let meta = PolicyMeta {
         env_id: config.env_id.clone(),
@@ -164,19 +168,41 @@ fn run_imitation(
     finish(&actor, meta, config.eval_episodes, run.path())
 }
 
-/// Behaviour cloning into `run`: a metrics row per epoch and `bc_report.json`. Returns the
-/// policy, the environment steps (none) and the wall time.
+/// What trains, made before the run directory is opened: a configuration either refuses is
+/// refused with nothing written.
+enum Learner {
+    /// Behaviour cloning's configuration, checked against the demonstrations.
+    Bc(BcConfig),
+    /// An adversarial learner.
+    Adversarial(Box<Gail>),
+}
+
+impl Learner {
+    fn new(config: &TrainConfig, demos: &Demonstrations) -> Result<Self> {
+        if !config.method.is_adversarial() {
+            let bc = config.bc.clone().unwrap_or_default();
+            check_bc(demos, &bc)?;
+            return Ok(Learner::Bc(bc));
+        }
+        let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
+        let gail = Gail::new(env, demos, config.adversarial()?, seed, steps)?;
+        Ok(Learner::Adversarial(Box::new(gail)))
+    }
+}
+
+/// Behaviour cloning with `bc` into `run`: a metrics row per epoch and [`run::BC_REPORT`].
+/// Returns the policy, the environment steps (none) and the wall time.
 fn train_bc_run(
     config: &TrainConfig,
+    bc: &BcConfig,
     demos: &Demonstrations,
     run: &RunDir,
     on_tick: OnTick<'_>,
 ) -> Result<(Actor, u64, f64)> {
     let start = Instant::now();
-    let bc = config.bc.clone().unwrap_or_default();
     let max = bc.max_epochs as u64;
     let guard = &config.divergence;
-    let (actor, report) = train_bc(demos, &bc, guard, config.seed, &mut |row: &Row| {
+    let (actor, report) = train_bc(demos, bc, guard, config.seed, &mut |row: &Row| {
         run.append_metrics(row)?;
         on_tick(Tick {
             done: row.get("epoch").unwrap_or(0.0) as u64,
@@ -185,26 +211,24 @@ fn train_bc_run(
         });
         Ok(())
     })?;
-    imitate::io::write_json_atomic(&run.path().join("bc_report.json"), &report)?;
+    imitate::io::write_json_atomic(&run.path().join(run::BC_REPORT), &report)?;
     Ok((actor, 0, start.elapsed().as_secs_f64()))
 }
 
-/// An adversarial method into `run` (resuming its checkpoint with `resume`), with the attention
-/// weights of the first 256 expert pairs where the discriminator attends. Returns the policy,
-/// the environment steps and the wall time.
+/// `gail` (an adversarial method) into `run` (resuming its checkpoint with `resume`), with the
+/// attention weights of the first 256 expert pairs where the discriminator attends. Returns the
+/// policy, the environment steps and the wall time.
 fn train_adversarial_run(
+    mut gail: Gail,
     config: &TrainConfig,
-    demos: &Demonstrations,
     run: &RunDir,
     resume: bool,
     on_tick: OnTick<'_>,
 ) -> Result<(Actor, u64, f64)> {
-    let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
-    let mut gail = Gail::new(env, demos, config.adversarial()?, seed, steps)?;
     let (_, wall) = run::train(
         &mut gail,
         run,
-        steps,
+        config.total_steps,
         config.checkpoint_every,
         resume,
         &config.divergence,

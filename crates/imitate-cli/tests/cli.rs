@@ -1144,7 +1144,10 @@ fn too_few_demonstrations_are_warned_about_and_recorded() {
         first[0].as_str().is_some_and(|w| w.contains("one.npz")),
         "{first:?}"
     );
-    ok(&train(&["--resume", &p("g")]));
+    ok(&imitate(
+        &["train", "--resume", &p("g"), "--eval-episodes", "1"],
+        &cache,
+    ));
     assert_eq!(warnings(), first, "kept, once, on resume");
 
     for bad in ["0", "-1", "NaN", "inf"] {
@@ -1208,10 +1211,21 @@ fn wait_for_lock(dir: &Path, pid: u32) {
     panic!("process {pid} never locked {}", dir.display());
 }
 
+/// Polls until `path` exists (at most 30 s).
+fn wait_for_file(path: &Path) {
+    for _ in 0..600 {
+        if path.exists() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!("{} never appeared", path.display());
+}
+
 /// A second process on a run directory is refused naming the first (`--force` too, deleting
-/// nothing); `kill -9` of the first frees it; the killed run, stopped before its first
-/// checkpoint, has nothing to resume and a plain rerun starts it again, without the temporary
-/// the killed write left.
+/// nothing); `kill -9` of the first frees it, and its initial checkpoint (written before the first
+/// iteration) resumes to a new budget, without the temporary a killed write left. A run killed
+/// before even that checkpoint has nothing to resume and a plain rerun starts it again.
 #[test]
 fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -1239,16 +1253,45 @@ fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
         assert!(err.contains("is in use") && err.contains(&holder), "{err}");
     }
     assert!(run.join("config.json").exists(), "--force deleted nothing");
+    wait_for_file(&run.join("checkpoint.safetensors"));
     first.kill().expect("kill -9");
     first.wait().expect("wait");
 
+    let stale = run.join(format!(".checkpoint.safetensors.tmp-{}", first.id()));
+    std::fs::write(&stale, b"half a checkpoint").expect("write");
+    let resumed = imitate(
+        &[
+            "expert",
+            "--resume",
+            &d,
+            "--steps",
+            "1024",
+            "--eval-episodes",
+            "1",
+        ],
+        &cache,
+    );
+    ok(&resumed);
+    let said = String::from_utf8_lossy(&resumed.stderr);
+    assert!(
+        said.contains("interrupted write") && !stale.exists(),
+        "{said}"
+    );
+    assert!(run.join("policy.json").exists());
+
+    // Killed before its initial checkpoint: nothing to resume, and a plain rerun starts again.
+    for f in [
+        "checkpoint.safetensors",
+        "policy.json",
+        "policy.safetensors",
+    ] {
+        std::fs::remove_file(run.join(f)).expect("remove");
+    }
     let err = fails(&imitate(&["expert", "--resume", &d], &cache));
     assert!(
         err.contains("before its first checkpoint") && err.contains("without --resume"),
         "{err}"
     );
-    let stale = run.join(format!(".checkpoint.safetensors.tmp-{}", first.id()));
-    std::fs::write(&stale, b"half a checkpoint").expect("write");
     let again = imitate(
         &[
             "expert",
@@ -1264,10 +1307,6 @@ fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
     ok(&again);
     let said = String::from_utf8_lossy(&again.stderr);
     assert!(said.contains("starting it again"), "{said}");
-    assert!(
-        said.contains("interrupted write") && !stale.exists(),
-        "{said}"
-    );
     let rows = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics");
     assert_eq!(
         rows.lines().count(),

@@ -49,6 +49,13 @@ pub const SEEDS: Count = Count::new(1, 1_000);
 /// Runs a reproduction may run side by side (`--jobs`), each with its own thread.
 pub const JOBS: Count = Count::new(1, 1_024);
 
+/// Refuses a number of seeds outside [`SEEDS`] or of parallel jobs outside [`JOBS`], naming
+/// the flag (checked before the results directory is locked or created).
+pub fn check_counts(seeds: u64, jobs: usize) -> Result<()> {
+    SEEDS.check("--seeds", seeds)?;
+    JOBS.check_usize("--jobs", jobs)
+}
+
 /// Runs (or resumes) every run of `figures` with `seeds` seeds (in [`SEEDS`]), `jobs` (in
 /// [`JOBS`]) at a time, into `out`.
 pub fn reproduce(
@@ -60,8 +67,7 @@ pub fn reproduce(
     budgets: &Budgets,
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<()> {
-    SEEDS.check("--seeds", seeds)?;
-    JOBS.check_usize("--jobs", jobs)?;
+    check_counts(seeds, jobs)?;
     let keys = plan(figures, seeds, budgets, on_event);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     record_missing_demos(&keys, out, budgets)?;

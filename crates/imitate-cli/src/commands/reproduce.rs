@@ -67,13 +67,14 @@ pub fn run(a: Args) -> Result<()> {
         BudgetArg::Full => Budget::Full,
         BudgetArg::Quick => Budget::Quick,
     };
-    // Held until the report is written: a second reproduce or a report is refused meanwhile.
-    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     let jobs = a.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
     });
+    reproduce::check_counts(a.seeds, jobs)?;
+    // Held until the report is written: a second reproduce or a report is refused meanwhile.
+    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     let on_event = |e: Event| {
         match e {
     Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),

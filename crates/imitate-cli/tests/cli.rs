@@ -504,6 +504,32 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("gail-norm-robust"));
 }
 
+/// The committed CartPole expert, which records demonstrations in a second.
+fn committed_expert() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experts/CartPole-v1")
+        .display()
+        .to_string()
+}
+
+/// Records `episodes` demonstrations of [`committed_expert`] into `dir/d.npz`, its path.
+fn committed_demos(dir: &Path, episodes: usize, cache: &Path) -> String {
+    let out = dir.join("d.npz").display().to_string();
+    let n = episodes.to_string();
+    let expert = committed_expert();
+    let args = [
+        "demos",
+        "--expert",
+        &expert,
+        "--episodes",
+        &n,
+        "--out",
+        &out,
+    ];
+    ok(&imitate(&args, cache));
+    out
+}
+
 /// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,
 /// which it exports as IMITATE_PYTHON).
 #[test]
@@ -775,31 +801,11 @@ fn bounded_counts_and_bad_numbers_are_refused_naming_the_flag() {
     let tmp = tempfile::tempdir().expect("tmp");
     let cache = tmp.path().join("cache");
     let p = |s: &str| tmp.path().join(s).display().to_string();
-    ok(&imitate(
-        &[
-            "expert",
-            "--out",
-            &p("e"),
-            "--steps",
-            "256",
-            "--eval-episodes",
-            "1",
-        ],
-        &cache,
-    ));
-    ok(&imitate(
-        &[
-            "demos",
-            "--expert",
-            &p("e"),
-            "--episodes",
-            "2",
-            "--out",
-            &p("d.npz"),
-        ],
-        &cache,
-    ));
-    let (e, d, out) = (p("e"), p("d.npz"), p("run"));
+    let (e, d, out) = (
+        committed_expert(),
+        committed_demos(tmp.path(), 2, &cache),
+        p("run"),
+    );
     let huge = "1000000000000";
     let budgets = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -1011,14 +1017,6 @@ fn resume_changes_evaluation_only_and_saves_a_finished_runs_policy() {
     assert!(err.contains("--seed") && err.contains("--steps"), "{err}");
 }
 
-/// The committed CartPole expert, which records demonstrations in a second.
-fn committed_expert() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../experts/CartPole-v1")
-        .display()
-        .to_string()
-}
-
 /// `--disc-lr 1e6` blows the discriminator up: training stops with an error naming what
 /// diverged, its bound and the field to change, writes no policy, and keeps the checkpoint of
 /// the iteration before (here the initial one, written before the first iteration), which
@@ -1029,12 +1027,7 @@ fn a_diverging_run_stops_and_keeps_the_checkpoint_before() {
     let tmp = tempfile::tempdir().expect("tmp");
     let cache = tmp.path().join("cache");
     let p = |s: &str| tmp.path().join(s).display().to_string();
-    let expert = committed_expert();
-    let demos = ["demos", "--expert", &expert, "--episodes", "2"];
-    ok(&imitate(
-        &[&demos[..], &["--out", &p("d.npz")]].concat(),
-        &cache,
-    ));
+    committed_demos(tmp.path(), 2, &cache);
     let err = fails(&imitate(
         &[
             "train",
@@ -1102,12 +1095,7 @@ fn too_few_demonstrations_are_warned_about_and_recorded() {
     let tmp = tempfile::tempdir().expect("tmp");
     let cache = tmp.path().join("cache");
     let p = |s: &str| tmp.path().join(s).display().to_string();
-    let expert = committed_expert();
-    let demos = ["demos", "--expert", &expert, "--episodes", "1"];
-    ok(&imitate(
-        &[&demos[..], &["--out", &p("d.npz")]].concat(),
-        &cache,
-    ));
+    committed_demos(tmp.path(), 1, &cache);
     let mut d =
         imitate::imitation::Demonstrations::load(&tmp.path().join("d.npz"), None).expect("load");
     let (od, w) = (d.obs_dim(), d.act_width());

@@ -504,6 +504,115 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("gail-norm-robust"));
 }
 
+/// `train --algo dagger` labels with a committed expert, writes a run like every method's,
+/// resumes to more rounds, prints its configuration, and refuses a missing or mismatched
+/// expert, DAgger flags for another method and bad values before writing anything.
+#[test]
+fn dagger_trains_resumes_and_refuses_bad_input() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    let expert = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experts/CartPole-v1");
+    let expert = expert.display().to_string();
+    let demos = p("demos.npz");
+    ok(&imitate(
+        &[
+            "demos",
+            "--expert",
+            &expert,
+            "--episodes",
+            "2",
+            "--out",
+            &demos,
+        ],
+        &cache,
+    ));
+    let run = p("dagger");
+    let common = [
+        "train",
+        "--algo",
+        "dagger",
+        "--env",
+        "CartPole-v1",
+        "--demos",
+        &demos,
+        "--eval-episodes",
+        "2",
+    ];
+    let mut first = common.to_vec();
+    first.extend(["--expert", &expert, "--out", &run, "--rounds", "1"]);
+    first.extend(["--round-steps", "200", "--round-eval-episodes", "1"]);
+    let out = ok(&imitate(&first, &cache));
+    assert!(out.contains("200 env steps"), "{out}");
+    let mut more = common.to_vec();
+    more.extend(["--resume", &run, "--rounds", "2"]);
+    let out = ok(&imitate(&more, &cache));
+    assert!(out.contains("400 env steps"), "{out}");
+    let read = |f: &str| std::fs::read_to_string(tmp.path().join("dagger").join(f)).expect(f);
+    let meta: serde_json::Value = serde_json::from_str(&read("policy.json")).expect("json");
+    assert_eq!(meta["algo"], "dagger");
+    assert_eq!(meta["env_steps"], 400);
+    let config: serde_json::Value = serde_json::from_str(&read("config.json")).expect("json");
+    assert_eq!(config["dagger"]["rounds"], 2);
+    assert_eq!(
+        config["dagger"]["round_steps"], 200,
+        "the saved configuration"
+    );
+    assert!(config["expert"]
+        .as_str()
+        .expect("expert")
+        .ends_with("CartPole-v1"));
+    let metrics = read("metrics.csv");
+    let header = metrics.lines().next().expect("header");
+    assert!(
+        header.contains("round,beta,aggregate_size,action_mismatch"),
+        "{header}"
+    );
+    assert_eq!(metrics.lines().count(), 1 + 3, "rounds 0, 1 and 2");
+
+    let printed = ok(&imitate(
+        &[
+            "train",
+            "--algo",
+            "dagger",
+            "--print-config",
+            "--beta-decay",
+            "0.5",
+        ],
+        &cache,
+    ));
+    let printed: serde_json::Value = serde_json::from_str(&printed).expect("json");
+    assert_eq!(printed["dagger"]["beta"]["kind"], "exponential");
+    assert_eq!(printed["dagger"]["beta"]["decay"], 0.5);
+
+    let x = p("x");
+    let refused = |extra: &[&str]| {
+        let mut args = common.to_vec();
+        args.extend(["--out", &x]);
+        args.extend(extra);
+        fails(&imitate(&args, &cache))
+    };
+    assert!(refused(&[]).contains("--expert"));
+    let lunar = expert.replace("CartPole-v1", "LunarLander-v3");
+    let err = refused(&["--expert", &lunar]);
+    assert!(
+        err.contains("--expert") && err.contains("do not match"),
+        "{err}"
+    );
+    let err = refused(&["--expert", &expert, "--beta-decay", "1.5"]);
+    assert!(err.contains("dagger.beta.decay"), "{err}");
+    let err = refused(&["--expert", &expert, "--rounds", "0"]);
+    assert!(err.contains("dagger.rounds"), "{err}");
+    let err = fails(&imitate(
+        &[
+            "train", "--algo", "bc", "--demos", &demos, "--out", &x, "--expert", &expert,
+        ],
+        &cache,
+    ));
+    assert!(err.contains("--algo dagger"), "{err}");
+    assert!(!tmp.path().join("x").exists(), "nothing written");
+}
+
 /// numpy opens the demonstrations (run where the set-up script provided a Python with numpy,
 /// which it exports as IMITATE_PYTHON).
 #[test]

@@ -115,6 +115,8 @@ fn main() -> Res<()> {
             checkpoint_every: 0,
             bc,
             gail,
+            dagger: None,
+            expert: None,
             imitate_version: imitate::VERSION.into(),
         };
         let o = pipeline::train_imitation(cfg, &out, OutputMode::default(), &mut |_| {})?;

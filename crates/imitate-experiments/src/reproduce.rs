@@ -204,6 +204,8 @@ fn run_one(key: &RunKey, budget: Budget, out: &Path, budgets: &Budgets) -> Resul
         checkpoint_every: 10,
         bc: key.method.bc_config(),
         gail: key.method.gail_config(b.preset.config()),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     };
     let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;

@@ -88,6 +88,8 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
             checkpoint_every: 100,
             bc: (algo == Method::Bc).then(Default::default),
             gail: (algo == Method::Gail).then(Default::default),
+            dagger: None,
+            expert: None,
             imitate_version: imitate::VERSION.into(),
         };
         let out = dir.path().join(format!("{algo:?}-{seed}"));

@@ -64,6 +64,8 @@ fn train(gail: GailConfig, seed: u64) -> (f64, TrainOutcome, tempfile::TempDir) 
         checkpoint_every: 0,
         bc: None,
         gail: Some(gail),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     };
     let o = pipeline::train_imitation(cfg, out.path(), OutputMode::default(), &mut |_| {})

@@ -258,6 +258,8 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
         checkpoint_every: 0,
         bc: None,
         gail: Some(GailConfig::default()),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     };
     let err = pipeline::train_imitation(cfg.clone(), &out, OutputMode::default(), &mut |_| {})

@@ -23,7 +23,8 @@ fn names_are_unique_and_parse_back() {
             "gail-2",
             "gail-norm",
             "gail-norm-robust",
-            "gail-obsnorm"
+            "gail-obsnorm",
+            "dagger"
         ]
     );
     for m in Method::ALL {
@@ -51,7 +52,13 @@ fn only_bc_has_a_bc_configuration() {
     assert!(Method::Bc.bc_config().is_some());
     assert!(Method::Bc.gail_config(PpoConfig::default()).is_none());
     assert!(!Method::Bc.is_adversarial());
-    for m in &Method::ALL[1..] {
+    assert!(!Method::Dagger.is_adversarial());
+    assert!(Method::Dagger.bc_config().is_none());
+    assert!(Method::Dagger.gail_config(PpoConfig::default()).is_none());
+    assert!(Method::Dagger.dagger_config().is_some());
+    let adversarial = Method::ALL.iter().filter(|m| m.is_adversarial()).count();
+    assert_eq!(adversarial, Method::ALL.len() - 2, "all but bc and dagger");
+    for m in Method::ALL.iter().filter(|m| m.is_adversarial()) {
         assert!(m.bc_config().is_none(), "{m}");
         assert!(m.is_adversarial(), "{m}");
         config(*m)
@@ -90,7 +97,7 @@ fn each_configuration_is_what_its_name_says() {
         "gail-norm-robust differs from gail-norm in the normalization mode only"
     );
     // Everything but the methods' own fields is GailConfig's default.
-    for m in &Method::ALL[1..] {
+    for m in Method::ALL.iter().filter(|m| m.is_adversarial()) {
         let g = config(*m);
         assert_eq!(
             (
@@ -117,7 +124,7 @@ fn the_method_decides_the_learners_observation_normalization() {
     // The mujoco preset normalizes observations; only gail-obsnorm keeps that.
     let ppo = PpoPreset::Mujoco.config();
     assert!(ppo.normalize_obs);
-    for m in &Method::ALL[1..] {
+    for m in Method::ALL.iter().filter(|m| m.is_adversarial()) {
         let g = m.gail_config(ppo.clone()).expect("adversarial");
         assert_eq!(g.ppo.normalize_obs, *m == Method::GailObsNorm, "{m}");
         assert_eq!(g.ppo.preset, PpoPreset::Mujoco);

@@ -1,6 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
+use super::dagger_args::DaggerArgs;
 use super::output::{bar, out_dir, output_mode, print_outcome, ticker, OutputArgs};
 use anyhow::{bail, Context, Result};
 use imitate::imitation::discriminator::DiscKind;
@@ -185,6 +186,8 @@ pub struct Args {
     #[command(flatten)]
     method: MethodArgs,
     #[command(flatten)]
+    dagger: DaggerArgs,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -196,21 +199,26 @@ fn config(a: &Args) -> Result<TrainConfig> {
             g.validate().context("invalid method flags")?;
             Some(g)
         }
-        None if a.method.any() => {
-            bail!("the discriminator and normalization flags are for adversarial methods, not bc")
-        }
+        None if a.method.any() => bail!(
+            "the discriminator and normalization flags are for adversarial methods, not {}",
+            a.algo
+        ),
         None => None,
     };
+    let dagger = a.dagger.config(a.algo, a.output.resume.is_some())?;
     Ok(TrainConfig {
         method: a.algo,
         env_id: a.env.clone(),
         demos: a.demos.clone().unwrap_or_default(),
         seed: a.seed,
-        total_steps: a.steps,
+        total_steps: dagger.as_ref().map_or(a.steps, |d| d.total_steps()),
         eval_episodes: a.eval_episodes,
-        checkpoint_every: a.output.checkpoint_every,
+        // DAgger checkpoints every round (a round is costly).
+        checkpoint_every: dagger.as_ref().map_or(a.output.checkpoint_every, |_| 1),
         bc: a.algo.bc_config(),
         gail,
+        dagger,
+        expert: a.dagger.expert(),
         imitate_version: imitate::VERSION.into(),
     })
 }

@@ -4,6 +4,7 @@ use super::{env_steps_tick, finish, load_demos_for, OnTick, OutputMode, Tick, Tr
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::imitation::bc::{train_bc, BcConfig};
+use imitate::imitation::dagger::DaggerConfig;
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
@@ -37,26 +38,29 @@ pub struct TrainConfig {
     pub bc: Option<BcConfig>,
     /// The adversarial methods' hyperparameters, for every other method.
     pub gail: Option<GailConfig>,
+    /// DAgger's hyperparameters, for `method = dagger`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dagger: Option<DaggerConfig>,
+    /// The saved policy that labels DAgger's states (`--expert`), for `method = dagger`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expert: Option<PathBuf>,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
 }
 
 impl TrainConfig {
-    /// Refuses a configuration for another kind of method: `gail` with `method = bc`, or `bc`
-    /// with an adversarial method.
+    /// Refuses a configuration for another kind of method: `gail` with `method = bc`, `bc`
+    /// with an adversarial method, `dagger` with any but `dagger`.
     pub fn check(&self) -> Result<()> {
-        let (method, ok) = match self.method.is_adversarial() {
-            true => (self.method, self.bc.is_none()),
-            false => (self.method, self.gail.is_none()),
+        let method = self.method;
+        let (takes, ok) = match method {
+            Method::Bc => ("bc", self.gail.is_none() && self.dagger.is_none()),
+            Method::Dagger => ("dagger", self.bc.is_none() && self.gail.is_none()),
+            _ => ("gail", self.bc.is_none() && self.dagger.is_none()),
         };
         if ok {
             return Ok(());
         }
-        let takes = if method.is_adversarial() {
-            "gail"
-        } else {
-            "bc"
-        };
         Err(Error::Config(format!(
             "method `{method}` takes a `{takes}` configuration only"
         )))
@@ -82,6 +86,9 @@ pub fn train_imitation(
     mode: OutputMode,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
+    if config.method == Method::Dagger {
+        return super::dagger::train_dagger(config, out, mode, on_tick);
+    }
     // Validate everything before touching the output directory.
     config.check()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;

@@ -1,7 +1,8 @@
 //! The jobs a user runs, each end to end: train an expert ([`expert`]), record demonstrations
-//! ([`demos`]), train an imitation method ([`imitation`]), evaluate ([`evaluate`]), and the whole
-//! CartPole pipeline ([`quickstart`]). The CLI is a thin layer over these.
+//! ([`demos`]), train an imitation method ([`imitation`], DAgger in [`dagger`]), evaluate
+//! ([`evaluate`]), and the whole CartPole pipeline ([`quickstart`]). The CLI is a thin layer over these.
 
+pub mod dagger;
 pub mod demos;
 pub mod evaluate;
 pub mod expert;

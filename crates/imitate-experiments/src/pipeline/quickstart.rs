@@ -134,6 +134,8 @@ fn learner_config(config: &PipelineConfig, demos: &Path, method: Method) -> Trai
         checkpoint_every: 50,
         bc: method.bc_config(),
         gail: method.gail_config(PpoConfig::default()),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     }
 }

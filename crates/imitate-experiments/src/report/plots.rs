@@ -96,7 +96,7 @@ pub fn diagnostics(out: &Path, results: &Results) -> Result<Vec<PathBuf>> {
     for t in results.scales.keys() {
         for (col, what) in DIAGNOSTICS {
             let mut bands = Vec::new();
-            for m in Method::ALL.into_iter().filter(|&m| m != Method::Bc) {
+            for m in Method::ALL.into_iter().filter(|m| m.is_adversarial()) {
                 let rs = results.runs(t, m);
                 if rs.is_empty() {
                     continue;

@@ -12,8 +12,10 @@
 //! | `episode_lengths` | int64 | (E,) | length of each episode; transitions are stored episode after episode |
 //! | `metadata` | uint8 | (bytes,) | UTF-8 JSON [`DemoMeta`]: `json.loads(d["metadata"].tobytes())` |
 
+use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
 use crate::eval::Episodes;
 use crate::{Error, Result};
+use candle_core::Tensor;
 use imitate_envs::Space;
 use ndarray::{Array, Array1, Array2, Dimension, Ix1, Ix2};
 use ndarray_npy::{NpzReader, NpzWriter, ReadableElement};
@@ -94,7 +96,7 @@ impl Demonstrations {
                 expert_return: 0.0,
                 expert_return_std: 0.0,
                 seed,
-                episodes: eps.transitions.len(),
+                episodes: 0,
                 deterministic,
                 expert,
                 imitate_version: crate::VERSION.into(),
@@ -105,23 +107,33 @@ impl Demonstrations {
             next_obs: vec![],
             terminated: vec![],
             truncated: vec![],
-            episode_returns: eps.returns.clone(),
-            episode_lengths: eps.lengths.iter().map(|&l| l as i64).collect(),
+            episode_returns: vec![],
+            episode_lengths: vec![],
         };
-        for ep in &eps.transitions {
-            for t in ep {
-                d.obs.extend_from_slice(&t.obs);
-                d.actions.extend_from_slice(&t.action);
-                d.rewards.push(t.reward as f32);
-                d.next_obs.extend_from_slice(&t.next_obs);
-                d.terminated.push(t.terminated);
-                d.truncated.push(t.truncated);
-            }
-        }
+        d.append_episodes(eps);
         let (m, s) = crate::eval::mean_std(&eps.returns);
         d.meta.expert_return = m;
         d.meta.expert_return_std = s;
         d
+    }
+
+    /// Appends the recorded episodes of `eps` (their transitions, returns and lengths) after
+    /// those held, counting them in `meta.episodes`; the expert's return is left as it is.
+    pub fn append_episodes(&mut self, eps: &Episodes) {
+        for ep in &eps.transitions {
+            for t in ep {
+                self.obs.extend_from_slice(&t.obs);
+                self.actions.extend_from_slice(&t.action);
+                self.rewards.push(t.reward as f32);
+                self.next_obs.extend_from_slice(&t.next_obs);
+                self.terminated.push(t.terminated);
+                self.truncated.push(t.truncated);
+            }
+        }
+        self.episode_returns.extend_from_slice(&eps.returns);
+        self.episode_lengths
+            .extend(eps.lengths.iter().map(|&l| l as i64));
+        self.meta.episodes += eps.transitions.len();
     }
 
     /// Number of transitions.
@@ -528,5 +540,83 @@ impl RawArrays {
             episode_returns: self.episode_returns.to_vec(),
             episode_lengths: self.episode_lengths.to_vec(),
         }
+    }
+}
+
+/// Demonstrations in a checkpoint (DAgger's aggregate dataset): every array as a tensor under
+/// `name/` (flags as `u8`), the metadata as field `name`; restoring checks the lengths agree.
+impl Checkpointed for Demonstrations {
+    fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        let dev = crate::nn::device();
+        let flags = |b: &[bool]| b.iter().map(|&x| x as u8).collect::<Vec<u8>>();
+        let (n, e) = (self.len(), self.episode_lengths.len());
+        let t = &mut ck.tensors;
+        let mut put = |k: &str, v: Tensor| t.insert(format!("{name}/{k}"), v);
+        put("obs", Tensor::from_slice(&self.obs, self.obs.len(), &dev)?);
+        put(
+            "actions",
+            Tensor::from_slice(&self.actions, self.actions.len(), &dev)?,
+        );
+        put("rewards", Tensor::from_slice(&self.rewards, n, &dev)?);
+        put(
+            "next_obs",
+            Tensor::from_slice(&self.next_obs, self.next_obs.len(), &dev)?,
+        );
+        put(
+            "terminated",
+            Tensor::from_vec(flags(&self.terminated), n, &dev)?,
+        );
+        put(
+            "truncated",
+            Tensor::from_vec(flags(&self.truncated), n, &dev)?,
+        );
+        put(
+            "episode_returns",
+            Tensor::from_slice(&self.episode_returns, e, &dev)?,
+        );
+        put(
+            "episode_lengths",
+            Tensor::from_slice(&self.episode_lengths, e, &dev)?,
+        );
+        ck.set(name, &self.meta)
+    }
+
+    fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        let get =
+            |k: &str| -> Result<Tensor> { Ok(ck.tensor(&format!("{name}/{k}"))?.flatten_all()?) };
+        let flags = |k: &str| -> Result<Vec<bool>> {
+            Ok(get(k)?
+                .to_vec1::<u8>()?
+                .into_iter()
+                .map(|x| x != 0)
+                .collect())
+        };
+        let d = Demonstrations {
+            meta: ck.parse(name)?,
+            obs: get("obs")?.to_vec1::<f32>()?,
+            actions: get("actions")?.to_vec1::<f32>()?,
+            rewards: get("rewards")?.to_vec1::<f32>()?,
+            next_obs: get("next_obs")?.to_vec1::<f32>()?,
+            terminated: flags("terminated")?,
+            truncated: flags("truncated")?,
+            episode_returns: get("episode_returns")?.to_vec1::<f64>()?,
+            episode_lengths: get("episode_lengths")?.to_vec1::<i64>()?,
+        };
+        let n = d.len();
+        let lengths_sum: i64 = d.episode_lengths.iter().sum();
+        let consistent = d.obs.len() == n * d.obs_dim()
+            && d.next_obs.len() == n * d.obs_dim()
+            && d.actions.len() == n * d.act_width()
+            && d.terminated.len() == n
+            && d.truncated.len() == n
+            && d.episode_returns.len() == d.episode_lengths.len()
+            && lengths_sum == n as i64;
+        if !consistent {
+            return Err(ck.bad(format!(
+                "the arrays of `{name}` disagree on the number of transitions"
+            )));
+        }
+        *self = d;
+        Ok(())
     }
 }

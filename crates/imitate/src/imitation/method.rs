@@ -12,8 +12,10 @@
 //! | `gail-norm`        | the paper's method: both                                          |
 //! | `gail-norm-robust` | `gail-norm` without the mid-range step (robust z-score); not in the paper |
 //! | `gail-obsnorm`     | plain GAIL whose learner normalizes its observations with running statistics (SB3's `VecNormalize`); not in the paper |
+//! | `dagger`           | DAgger: BC on the states the learner visits, labelled by a saved expert; not in the paper |
 
 use super::bc::BcConfig;
+use super::dagger::DaggerConfig;
 use super::discriminator::DiscKind;
 use super::gail::{GailConfig, DEFAULT_HISTORY};
 use super::residual_state_norm::{NormMode, StateNormConfig};
@@ -42,11 +44,14 @@ pub enum Method {
     /// with running statistics (SB3's `VecNormalize`), the field's usual practice; the
     /// discriminator sees raw states. Not in the paper.
     GailObsNorm,
+    /// DAgger (Ross et al. 2011): behaviour cloning on the aggregate of the demonstrations and
+    /// the states its own rollouts visit, labelled by a saved expert. Not in the paper.
+    Dagger,
 }
 
 impl Method {
     /// Every method, BC first.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Bc,
         Method::Gail,
         Method::Gail1,
@@ -54,6 +59,7 @@ impl Method {
         Method::GailNorm,
         Method::GailNormRobust,
         Method::GailObsNorm,
+        Method::Dagger,
     ];
 
     /// Its name in flags, paths, tables, plots and `policy.json`.
@@ -66,6 +72,7 @@ impl Method {
             Method::GailNorm => "gail-norm",
             Method::GailNormRobust => "gail-norm-robust",
             Method::GailObsNorm => "gail-obsnorm",
+            Method::Dagger => "dagger",
         }
     }
 
@@ -79,6 +86,9 @@ impl Method {
             Method::GailNorm => "the paper's method: residual `paper` normalization and attention",
             Method::GailNormRobust => "gail-norm without the mid-range step (robust z-score)",
             Method::GailObsNorm => "plain GAIL, the learner normalizing its observations",
+            Method::Dagger => {
+                "DAgger: BC on states it visits, labelled by a saved expert (--expert)"
+            }
         }
     }
 
@@ -87,9 +97,10 @@ impl Method {
         Method::ALL.into_iter().find(|m| m.name() == name)
     }
 
-    /// Whether it trains a discriminator against a reinforcement learner (every method but BC).
+    /// Whether it trains a discriminator against a reinforcement learner (every method but BC
+    /// and DAgger).
     pub fn is_adversarial(self) -> bool {
-        self != Method::Bc
+        !matches!(self, Method::Bc | Method::Dagger)
     }
 
     /// BC's configuration, for `bc`.
@@ -97,8 +108,13 @@ impl Method {
         (self == Method::Bc).then(BcConfig::default)
     }
 
+    /// DAgger's configuration, for `dagger`.
+    pub fn dagger_config(self) -> Option<DaggerConfig> {
+        (self == Method::Dagger).then(DaggerConfig::default)
+    }
+
     /// The adversarial configuration, with `ppo` as the learner's hyperparameters, for every
-    /// method but `bc`. The method decides `ppo.normalize_obs`: on for `gail-obsnorm` only, so
+    /// method but `bc` and `dagger`. The method decides `ppo.normalize_obs`: on for `gail-obsnorm` only, so
     /// that every other learner sees raw observations, as the paper's GAIL (normalization is
     /// what the methods test, not part of the baseline).
     pub fn gail_config(self, mut ppo: PpoConfig) -> Option<GailConfig> {
@@ -110,7 +126,7 @@ impl Method {
         };
         let paper_norm = StateNormConfig::paper();
         let g = match self {
-            Method::Bc => return None,
+            Method::Bc | Method::Dagger => return None,
             Method::Gail | Method::GailObsNorm => GailConfig::default(),
             Method::Gail1 => attention,
             Method::Gail2 => GailConfig {

@@ -1,9 +1,10 @@
-//! Imitation learning: expert demonstrations, behaviour cloning, GAIL, and the registry of named
-//! methods ([`Method`]).
+//! Imitation learning: expert demonstrations, behaviour cloning, DAgger, GAIL, and the registry
+//! of named methods ([`Method`]).
 
 pub mod adversarial;
 pub mod attention_discriminator;
 pub mod bc;
+pub mod dagger;
 pub mod demos;
 pub mod discriminator;
 pub mod gail;

@@ -185,8 +185,9 @@ pub struct Args {
     print_config: bool,
     #[command(flatten)]
     method: MethodArgs,
+    // Boxed: the arguments of `train` are the largest of any command.
     #[command(flatten)]
-    dagger: DaggerArgs,
+    dagger: Box<DaggerArgs>,
     #[command(flatten)]
     output: OutputArgs,
 }

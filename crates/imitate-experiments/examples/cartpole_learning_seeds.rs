@@ -116,6 +116,8 @@ fn main() -> Res<()> {
             bc,
             gail,
             divergence: Default::default(),
+            dagger: None,
+            expert: None,
             imitate_version: imitate::VERSION.into(),
         };
         let o = pipeline::train_imitation(cfg, &out, OutputMode::default(), &mut |_| {})?;

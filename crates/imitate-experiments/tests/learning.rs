@@ -90,6 +90,8 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
             bc: (algo == Method::Bc).then(Default::default),
             gail: (algo == Method::Gail).then(Default::default),
             divergence: Default::default(),
+            dagger: None,
+            expert: None,
             imitate_version: imitate::VERSION.into(),
         };
         let out = dir.path().join(format!("{algo:?}-{seed}"));

@@ -65,6 +65,8 @@ fn train(gail: GailConfig, seed: u64) -> (f64, TrainOutcome, tempfile::TempDir) 
         bc: None,
         gail: Some(gail),
         divergence: Default::default(),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     };
     let o = pipeline::train_imitation(cfg, out.path(), OutputMode::default(), &mut |_| {})

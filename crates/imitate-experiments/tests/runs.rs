@@ -347,6 +347,8 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
         bc: None,
         gail: Some(GailConfig::default()),
         divergence: Default::default(),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     };
     let err = pipeline::train_imitation(cfg.clone(), &out, OutputMode::default(), &mut |_| {})

@@ -1,6 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
+use super::dagger_args::DaggerArgs;
 use super::divergence::DivergenceArgs;
 use super::output::{
     bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
@@ -197,6 +198,9 @@ pub struct Args {
     print_config: bool,
     #[command(flatten)]
     method: MethodArgs,
+    // Boxed: the arguments of `train` are the largest of any command.
+    #[command(flatten)]
+    dagger: Box<DaggerArgs>,
     #[command(flatten)]
     divergence: DivergenceArgs,
     #[command(flatten)]
@@ -209,21 +213,25 @@ fn config(a: &Args) -> Result<TrainConfig> {
     let algo = a.algo.ok_or_else(|| anyhow!("--algo is required"))?;
     let gail = match algo.gail_config(a.preset.config()) {
         Some(g) => Some(a.method.apply(g)),
-        None if a.method.any() => {
-            bail!("the discriminator and normalization flags are for adversarial methods, not bc")
-        }
+        None if a.method.any() => bail!(
+            "the discriminator and normalization flags are for adversarial methods, not {algo}"
+        ),
         None => None,
     };
+    let dagger = a.dagger.config(algo)?;
     let config = TrainConfig {
         method: algo,
         env_id: a.env.clone(),
         demos: a.demos.clone().unwrap_or_default(),
         seed: a.seed,
-        total_steps: a.steps,
+        total_steps: dagger.as_ref().map_or(a.steps, |d| d.total_steps()),
         eval_episodes: a.eval_episodes,
-        checkpoint_every: a.output.checkpoint_every,
+        // DAgger checkpoints every round (a round is costly).
+        checkpoint_every: dagger.as_ref().map_or(a.output.checkpoint_every, |_| 1),
         bc: algo.bc_config(),
         gail,
+        dagger,
+        expert: a.dagger.expert(),
         divergence: a
             .divergence
             .guard(algo.is_adversarial(), "bc learns no reward")?,
@@ -262,9 +270,11 @@ pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
 fn resume(a: &Args, m: &ArgMatches) -> Result<()> {
     let dir = out_dir(&a.out, &a.output)?;
     let given = given_flags::<Args>(m);
-    let overrides = resume_overrides(&given, &[], a.eval_episodes, &a.output, &dir)?;
+    // DAgger's rounds are its budget, as an expert's steps are (refused for other methods).
+    let overrides = resume_overrides(&given, &["rounds"], a.eval_episodes, &a.output, &dir)?;
     let pb = bar("resumed");
-    let out = pipeline::resume_imitation(&dir, overrides, &mut ticker(&pb, "return"))
+    let rounds = a.dagger.rounds();
+    let out = pipeline::resume_imitation(&dir, rounds, overrides, &mut ticker(&pb, "return"))
         .with_context(|| format!("resuming the run in {}", dir.display()))?;
     pb.finish_and_clear();
     print_outcome("policy", &out);

@@ -9,6 +9,7 @@ use crate::{Error, Result};
 use imitate::divergence::DivergenceGuard;
 use imitate::eval;
 use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
+use imitate::imitation::dagger::DaggerConfig;
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
@@ -42,6 +43,12 @@ pub struct TrainConfig {
     pub bc: Option<BcConfig>,
     /// The adversarial methods' hyperparameters, for every other method.
     pub gail: Option<GailConfig>,
+    /// DAgger's hyperparameters, for `method = dagger`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dagger: Option<DaggerConfig>,
+    /// The saved policy that labels DAgger's states (`--expert`), for `method = dagger`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expert: Option<PathBuf>,
     /// Bounds on losses, weights and rewards beyond which training stops (files written
     /// before the guard get its defaults).
     #[serde(default)]
@@ -51,22 +58,20 @@ pub struct TrainConfig {
 }
 
 impl TrainConfig {
-    /// Refuses a configuration for another kind of method (`gail` with `method = bc`, or `bc`
-    /// with an adversarial method) and bounds of the divergence guard that are not positive.
+    /// Refuses a configuration for another kind of method (`gail` with `method = bc`, `bc`
+    /// with an adversarial method, `dagger` with any but `dagger`) and bounds of the divergence
+    /// guard that are not positive.
     pub fn check(&self) -> Result<()> {
         self.divergence.validate()?;
-        let (method, ok) = match self.method.is_adversarial() {
-            true => (self.method, self.bc.is_none()),
-            false => (self.method, self.gail.is_none()),
+        let method = self.method;
+        let (takes, ok) = match method {
+            Method::Bc => ("bc", self.gail.is_none() && self.dagger.is_none()),
+            Method::Dagger => ("dagger", self.bc.is_none() && self.gail.is_none()),
+            _ => ("gail", self.bc.is_none() && self.dagger.is_none()),
         };
         if ok {
             return Ok(());
         }
-        let takes = if method.is_adversarial() {
-            "gail"
-        } else {
-            "bc"
-        };
         Err(Error::Config(format!(
             "method `{method}` takes a `{takes}` configuration only"
         )))
@@ -81,6 +86,9 @@ impl TrainConfig {
         eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
         if let Some(g) = &self.gail {
             g.validate()?;
+        }
+        if let Some(d) = &self.dagger {
+            d.validate()?;
         }
         self.bc.as_ref().map_or(Ok(()), BcConfig::validate)
     }
@@ -109,7 +117,10 @@ pub fn train_imitation(
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     if mode.resume {
-        return resume_imitation(out, ResumeOverrides::default(), on_tick);
+        return resume_imitation(out, None, ResumeOverrides::default(), on_tick);
+    }
+    if config.method == Method::Dagger {
+        return super::dagger::train_dagger(config, out, mode.force, on_tick);
     }
     config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
@@ -120,16 +131,28 @@ pub fn train_imitation(
 
 /// Continues the run in `out` from its checkpoint with the configuration saved in its
 /// `config.json` (read under the directory's lock), the evaluation settings of `overrides`
-/// replacing the saved ones (and recorded there). A run whose training had finished trains no
+/// replacing the saved ones (and recorded there), and for DAgger `rounds`, if given, as its new
+/// budget (`--rounds`; refused for other methods). A run whose training had finished trains no
 /// further: it writes its policy and evaluates it.
 pub fn resume_imitation(
     out: &Path,
+    rounds: Option<usize>,
     overrides: ResumeOverrides,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     let run = RunDir::open(out, false, true)?;
     let mut config: TrainConfig = run.read_config()?;
     overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
+    match (config.method, rounds) {
+        (Method::Dagger, _) => return super::dagger::resume_dagger(config, rounds, &run, on_tick),
+        (m, Some(_)) => {
+            return Err(Error::Config(format!(
+                "--rounds is for DAgger runs; the run in {} is `{m}`",
+                out.display()
+            )))
+        }
+        _ => {}
+    }
     config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;
     let learner = Learner::new(&config, &demos)?;

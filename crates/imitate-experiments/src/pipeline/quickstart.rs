@@ -135,6 +135,8 @@ fn learner_config(config: &PipelineConfig, demos: &Path, method: Method) -> Trai
         bc: method.bc_config(),
         gail: method.gail_config(PpoConfig::default()),
         divergence: Default::default(),
+        dagger: None,
+        expert: None,
         imitate_version: imitate::VERSION.into(),
     }
 }

@@ -22,7 +22,8 @@ pub fn imitation_warnings(config: &TrainConfig, demos: &Demonstrations) -> Resul
                 config.demos.display()
             ));
         }
-    } else {
+    } else if config.method == imitate::imitation::Method::Bc {
+        // DAgger's aggregate grows past its demonstrations from round 1.
         let bc = config.bc.clone().unwrap_or_default();
         // BC fits on the episodes not held out for validation.
         let train = (n as f64 * (1.0 - bc.val_fraction)).floor() as usize;

@@ -104,6 +104,8 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
     .expect("to 8");
     let ckpt = path.join(run::CHECKPOINT);
     let at8 = std::fs::read(&ckpt).expect("checkpoint");
+    // The run stops (its directory's lock is released) before it resumes.
+    drop(first);
     let cont = RunDir::open(&path, false, true).expect("resume");
     run::train(
         &mut gail(&demos, 5, total),
@@ -117,6 +119,7 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
     .expect("to 10");
     assert_eq!(metrics_without_time(&path).len(), 11);
     std::fs::write(&ckpt, at8).expect("crash: the newest checkpoint is from iteration 8");
+    drop(cont);
     let again = RunDir::open(&path, false, true).expect("resume");
     run::train(
         &mut gail(&demos, 5, total),
@@ -172,6 +175,7 @@ fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
         &mut |_| {},
     )
     .expect("part 1");
+    drop(first);
     let again = RunDir::open(&path, false, true).expect("resume");
     run::train(
         &mut mk(),

@@ -279,6 +279,7 @@ mod mujoco {
             &mut |_| {},
         )
         .expect("to 5");
+        drop(first);
         let cont = RunDir::open(&path, false, true).expect("resume");
         let mut c = Sac::new("HalfCheetah-v5", config, 7).expect("sac");
         run::train(

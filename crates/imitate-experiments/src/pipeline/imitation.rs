@@ -82,13 +82,14 @@ impl TrainConfig {
     /// hyperparameters, naming the first bad one with its flag and range.
     pub fn validate(&self) -> Result<()> {
         self.check()?;
+        // DAgger's budget is its rounds x round_steps: its fields are named first.
+        if let Some(d) = &self.dagger {
+            d.validate()?;
+        }
         STEP_BUDGET.check("total_steps (--steps)", self.total_steps)?;
         eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
         if let Some(g) = &self.gail {
             g.validate()?;
-        }
-        if let Some(d) = &self.dagger {
-            d.validate()?;
         }
         self.bc.as_ref().map_or(Ok(()), BcConfig::validate)
     }

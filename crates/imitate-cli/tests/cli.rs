@@ -249,7 +249,15 @@ fn expert_demos_bc_eval_json_and_bad_input() {
     assert!(err.contains("nowhere"), "{err}");
     // Bad flag values are clap's errors (exit 2), never panics.
     let out = imitate(
-        &["train", "--algo", "dagger", "--demos", "x", "--out", "y"],
+        &[
+            "train",
+            "--algo",
+            "no-such-method",
+            "--demos",
+            "x",
+            "--out",
+            "y",
+        ],
         &cache,
     );
     assert_eq!(out.status.code(), Some(2));

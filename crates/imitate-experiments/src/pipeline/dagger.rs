@@ -6,7 +6,7 @@ use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::imitation::dagger::Dagger;
 use imitate::imitation::Demonstrations;
-use imitate::policy::{Actor, PolicyMeta};
+use imitate::policy::Actor;
 use imitate::trainer::Trainer;
 use std::path::Path;
 
@@ -95,18 +95,6 @@ fn run_dagger(
     })?;
     let env_steps = dagger.env_steps();
     let actor = dagger.into_learner()?;
-    let meta = PolicyMeta {
-        env_id: config.env_id.clone(),
-        spec: actor.spec.clone(),
-        algo: config.method.name().into(),
-        preset: None,
-        seed: config.seed,
-        env_steps,
-        wall_seconds: wall,
-        expert_return: Some(demos.meta.expert_return),
-        eval_return: None,
-        imitate_version: imitate::VERSION.into(),
-        source: Some(config.demos.clone()),
-    };
+    let meta = super::imitation::policy_meta(&config, &actor, demos, env_steps, wall);
     finish(&actor, meta, config.eval_episodes, run.path())
 }

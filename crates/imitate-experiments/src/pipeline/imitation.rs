@@ -176,7 +176,20 @@ fn run_imitation(
         Learner::Bc(bc) => train_bc_run(&config, &bc, demos, run, on_tick)?,
         Learner::Adversarial(gail) => train_adversarial_run(*gail, &config, run, resume, on_tick)?,
     };
-    let meta = PolicyMeta {
+    let meta = policy_meta(&config, &actor, demos, env_steps, wall);
+    finish(&actor, meta, config.eval_episodes, run.path())
+}
+
+/// What `policy.json` says of `actor`, trained by `config`'s method on `demos` in `env_steps`
+/// environment steps and `wall` seconds (its evaluation is added by [`finish`]).
+pub(super) fn policy_meta(
+    config: &TrainConfig,
+    actor: &Actor,
+    demos: &Demonstrations,
+    env_steps: u64,
+    wall: f64,
+) -> PolicyMeta {
+    PolicyMeta {
         env_id: config.env_id.clone(),
         spec: actor.spec.clone(),
         algo: config.method.name().into(),
@@ -188,8 +201,7 @@ fn run_imitation(
         eval_return: None,
         imitate_version: imitate::VERSION.into(),
         source: Some(config.demos.clone()),
-    };
-    finish(&actor, meta, config.eval_episodes, run.path())
+    }
 }
 
 /// What trains, made before the run directory is opened: a configuration either refuses is

@@ -461,9 +461,25 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["state_norm"]["mode"], "paper");
     assert_eq!(g["gail"]["state_norm"]["eps"], 0.001);
     assert_eq!(g["gail"]["reward"], "minus-log-d", "the paper's form");
+    assert_eq!(g["gail"]["grad_penalty"], 0.0);
+    assert_eq!(g["gail"]["grad_penalty_target"], 1.0);
+    assert_eq!(g["gail"]["absorbing"], false);
     let g = config(&["--algo", "gail-norm", "--reward-form", "logit"]);
     assert_eq!(g["gail"]["reward"], "logit");
     assert_eq!(g["gail"]["state_norm"]["mode"], "paper");
+    let g = config(&[
+        "--algo",
+        "gail",
+        "--grad-penalty",
+        "10",
+        "--grad-penalty-target",
+        "0",
+        "--absorbing",
+        "true",
+    ]);
+    assert_eq!(g["gail"]["grad_penalty"], 10.0);
+    assert_eq!(g["gail"]["grad_penalty_target"], 0.0);
+    assert_eq!(g["gail"]["absorbing"], true);
     let g = config(&["--algo", "gail", "--disc", "attention"]);
     assert_eq!(
         g["gail"]["history"], 4,

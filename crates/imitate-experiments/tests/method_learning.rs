@@ -238,3 +238,50 @@ fn gail_with_an_always_negative_reward_ends_episodes_early() {
         );
     }
 }
+
+/// Absorbing states (`--absorbing true`) remove the negative reward's bias above: the
+/// discriminator learns that ending an episode is the policy's (the expert's episodes are all
+/// truncated at 500 steps), so a terminal step costs the absorbing state's discounted value and
+/// the learner keeps the pole up. Asserted on every seed, with the cause in the log: a negative
+/// reward for the absorbing state and episodes of at least 400 steps (reproducible kernels:
+/// 1.000 on seeds 0, 1 and 2, 500-step episodes, absorbing rewards -1.32, -1.29, -1.59).
+#[test]
+fn absorbing_states_remove_the_negative_rewards_short_episode_bias() {
+    for seed in SEEDS {
+        let g = GailConfig {
+            reward: RewardForm::LogOneMinusD,
+            absorbing: true,
+            ..GailConfig::default()
+        };
+        let (score, o, dir) = train(g, seed);
+        let row = last_row(dir.path());
+        eprintln!(
+            "log(1 - D) with absorbing states, seed {seed}: normalized {score:.3}, last \
+             episodes {:.1} steps, absorbing reward {:.2}",
+            row["ep_length_mean"], row["absorbing_reward"]
+        );
+        assert!(score >= 0.9, "seed {seed}: {score} ({:?})", o.eval);
+        assert!(row["absorbing_reward"] < 0.0, "seed {seed}: {row:?}");
+        assert!(row["ep_length_mean"] >= 400.0, "seed {seed}: {row:?}");
+    }
+}
+
+/// GAIL with DAC's gradient penalty (weight 10, target norm 1) learns, and the penalty holds
+/// the discriminator's input gradient near its target: the logged mean norm at the
+/// interpolated points is within 0.5 of 1 on every seed trained (measured 0.998 and 0.999).
+#[test]
+fn gail_with_a_gradient_penalty_learns() {
+    let g = GailConfig {
+        grad_penalty: 10.0,
+        ..GailConfig::default()
+    };
+    for dir in learns_on_most_seeds("GAIL, gradient penalty 10", g) {
+        let row = last_row(dir.path());
+        eprintln!(
+            "input-gradient norm {:.3}, penalty {:.4}",
+            row["disc_input_grad_norm"], row["disc_grad_penalty"]
+        );
+        assert!((row["disc_input_grad_norm"] - 1.0).abs() < 0.5, "{row:?}");
+        assert!(row["disc_grad_penalty"].is_finite(), "{row:?}");
+    }
+}

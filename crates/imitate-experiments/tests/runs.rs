@@ -137,63 +137,65 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
     );
 }
 
-#[test]
-fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
+/// Trains `cfg` for 4,096 steps straight through and in two parts (stopped at 1,536 steps,
+/// checkpoint every 3 iterations), and asserts the metrics agree; the header must name
+/// `columns`.
+fn resumes_exactly(cfg: GailConfig, columns: &[&str]) {
     let tmp = tempfile::tempdir().expect("tmp");
     let demos = small_demos(tmp.path());
     let total = 4096;
-    let mk = || {
-        gail_with(
-            &demos,
-            8,
-            total,
-            imitate::imitation::Method::GailNorm
-                .gail_config(imitate::rl::PpoConfig::default())
-                .expect("adversarial"),
-        )
-    };
+    let mk = || gail_with(&demos, 8, total, cfg.clone());
     let straight = RunDir::open(&tmp.path().join("straight"), false, false).expect("open");
-    run::train(
-        &mut mk(),
-        &straight,
-        total,
-        3,
-        false,
-        &DivergenceGuard::DEFAULT,
-        &mut |_| {},
-    )
-    .expect("train");
+    let guard = DivergenceGuard::DEFAULT;
+    run::train(&mut mk(), &straight, total, 3, false, &guard, &mut |_| {}).expect("train");
     let path = tmp.path().join("resumed");
     let first = RunDir::open(&path, false, false).expect("open");
-    run::train(
-        &mut mk(),
-        &first,
-        1536,
-        3,
-        false,
-        &DivergenceGuard::DEFAULT,
-        &mut |_| {},
-    )
-    .expect("part 1");
+    run::train(&mut mk(), &first, 1536, 3, false, &guard, &mut |_| {}).expect("part 1");
     drop(first);
     let again = RunDir::open(&path, false, true).expect("resume");
-    run::train(
-        &mut mk(),
-        &again,
-        total,
-        3,
-        true,
-        &DivergenceGuard::DEFAULT,
-        &mut |_| {},
-    )
-    .expect("part 2");
+    run::train(&mut mk(), &again, total, 3, true, &guard, &mut |_| {}).expect("part 2");
     let a = metrics_without_time(&tmp.path().join("straight"));
-    assert!(
-        a[0].contains("norm_input_absmax") && a[0].contains("grad_norm/disc.wq"),
-        "{}",
-        a[0]
-    );
+    for c in columns {
+        assert!(a[0].contains(c), "{c} in {}", a[0]);
+    }
     assert_eq!(a, metrics_without_time(&path));
+}
+
+#[test]
+fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
+    resumes_exactly(
+        Method::GailNorm
+            .gail_config(PpoConfig::default())
+            .expect("adversarial"),
+        &["norm_input_absmax", "grad_norm/disc.wq"],
+    );
+}
+
+/// The tuned options together: the gradient penalty's interpolation weights come from the
+/// same stream, the replay holds flagged states and absorbing pairs, the statistics skip them.
+#[test]
+fn gail_with_a_gradient_penalty_and_absorbing_states_resumes_exactly() {
+    use imitate::imitation::adversarial::RewardForm;
+    use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
+    let cfg = GailConfig {
+        grad_penalty: 10.0,
+        absorbing: true,
+        reward: RewardForm::Logit,
+        state_norm: StateNormConfig {
+            mode: NormMode::Zscore,
+            ..StateNormConfig::default()
+        },
+        ..GailConfig::default()
+    };
+    resumes_exactly(
+        cfg,
+        &[
+            "disc_grad_penalty",
+            "disc_input_grad_norm",
+            "absorbing_reward",
+            "norm_input_absmax",
+        ],
+    );
 }
 
 #[test]

@@ -48,6 +48,16 @@ pub fn positive(name: &str, value: f64) -> Result<()> {
     )))
 }
 
+/// Refuses a `value` that is not a finite number of at least 0, naming `name`.
+pub fn non_negative(name: &str, value: f64) -> Result<()> {
+    if value >= 0.0 && value.is_finite() {
+        return Ok(());
+    }
+    Err(Error::Config(format!(
+        "{name} {value}: expected a finite number of at least 0"
+    )))
+}
+
 /// Refuses a NaN or infinite `value`, naming `name`.
 pub fn finite(name: &str, value: f64) -> Result<()> {
     if value.is_finite() {

@@ -111,6 +111,23 @@ pub struct MethodArgs {
         flag_value(GailConfig::default().reward),
     ))]
     reward_form: Option<RewardForm>,
+    #[arg(long, help = shared_default(
+        "Weight of the gradient penalty on the discriminator's input gradient, at points \
+         between policy and expert pairs (0: none; DAC uses 10)",
+        GailConfig::default().grad_penalty,
+    ))]
+    grad_penalty: Option<f64>,
+    #[arg(long, help = shared_default(
+        "Input-gradient norm the penalty pulls towards (1: Gulrajani et al.; 0: zero-centred)",
+        GailConfig::default().grad_penalty_target,
+    ))]
+    grad_penalty_target: Option<f64>,
+    #[arg(long, help = shared_default(
+        "Terminal transitions lead to an absorbing state the discriminator scores \
+         (`true`/`false`; Kostrikov et al. 2019)",
+        GailConfig::default().absorbing,
+    ))]
+    absorbing: Option<bool>,
     /// The learner normalizes its observations with running statistics (`true`/`false`)
     /// [default: the method's: on for gail-obsnorm only].
     #[arg(long)]
@@ -134,6 +151,9 @@ impl MethodArgs {
             || self.replay_capacity.is_some()
             || self.obs_norm.is_some()
             || self.reward_form.is_some()
+            || self.grad_penalty.is_some()
+            || self.grad_penalty_target.is_some()
+            || self.absorbing.is_some()
     }
 
     /// `g` with the flags given applied.
@@ -159,6 +179,9 @@ impl MethodArgs {
         g.replay_capacity = self.replay_capacity.unwrap_or(g.replay_capacity);
         g.ppo.normalize_obs = self.obs_norm.unwrap_or(g.ppo.normalize_obs);
         g.reward = self.reward_form.unwrap_or(g.reward);
+        g.grad_penalty = self.grad_penalty.unwrap_or(g.grad_penalty);
+        g.grad_penalty_target = self.grad_penalty_target.unwrap_or(g.grad_penalty_target);
+        g.absorbing = self.absorbing.unwrap_or(g.absorbing);
         // A discriminator changed by --disc gets the usual window unless --history says.
         g.history = match (self.history, g.disc) {
             (Some(k), _) => k,

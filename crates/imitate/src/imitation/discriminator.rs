@@ -9,7 +9,7 @@
 
 use super::attention_discriminator::{self, AttentionNet};
 use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
-use crate::nn::engine::{self, Grads, Tape};
+use crate::nn::engine::{self, GradPenalty, Grads, PenaltyValue, Tape};
 use crate::nn::{
     self, Activation, Adam, AdamConfig, InputTransform, MlpSpec, ParamStore, StepStats,
 };
@@ -116,7 +116,7 @@ impl Batch {
 
 enum Net {
     /// On the MLP engine, with the buffers of its passes.
-    Mlp(engine::Mlp, RefCell<MlpWork>),
+    Mlp(engine::Mlp, Box<RefCell<MlpWork>>),
     /// On candle.
     Attention(AttentionNet),
 }
@@ -130,6 +130,21 @@ struct MlpWork {
     tape: Tape,
     dout: Vec<f32>,
     grads: Option<Grads>,
+    /// The gradient penalty's points, pass and gradients.
+    gp_x: Vec<f32>,
+    gp_tape: Tape,
+    gp_grads: Option<Grads>,
+}
+
+/// A gradient penalty ([`GradPenalty`]) at points between a batch's two halves, in the
+/// network's input space: point `i` is `alpha_i * first_i + (1 - alpha_i) * second_i` (the
+/// adversarial base puts policy pairs first, expert pairs second).
+#[derive(Debug, Clone, Copy)]
+pub struct Interpolated<'a> {
+    /// Weight and target.
+    pub penalty: GradPenalty,
+    /// One weight in `[0, 1]` per point (half the batch).
+    pub alphas: &'a [f32],
 }
 
 /// The optimiser of a [`Discriminator`]: over the engine network's buffers (MLP) or candle's
@@ -149,6 +164,8 @@ pub struct DiscStep {
     pub logits: Vec<f32>,
     /// The optimiser's gradient norms.
     pub stats: StepStats,
+    /// The gradient penalty, when one was asked for.
+    pub penalty: Option<PenaltyValue>,
 }
 
 /// `D(s, a)` as a logit.
@@ -183,7 +200,7 @@ impl Discriminator {
                     activation: spec.activation,
                 };
                 let net = engine::Mlp::new("disc", &mlp_spec, 1.0, rng);
-                Net::Mlp(net, RefCell::new(MlpWork::default()))
+                Net::Mlp(net, Box::new(RefCell::new(MlpWork::default())))
             }
             DiscKind::Attention => {
                 if spec.history == 0 {
@@ -364,6 +381,18 @@ impl Discriminator {
         batch: &Batch,
         y: &[f32],
     ) -> Result<DiscStep> {
+        self.train_step_with(opt, batch, y, None)
+    }
+
+    /// [`Self::train_step`] with the loss plus the gradient penalty `gp` (the MLP
+    /// discriminator only).
+    pub fn train_step_with(
+        &mut self,
+        opt: &mut DiscOptimizer,
+        batch: &Batch,
+        y: &[f32],
+        gp: Option<Interpolated<'_>>,
+    ) -> Result<DiscStep> {
         if y.len() != batch.len() {
             return Err(Error::Config(format!(
                 "{} labels for {} pairs",
@@ -372,7 +401,10 @@ impl Discriminator {
             )));
         }
         match (&mut self.net, opt) {
-            (Net::Mlp(..), DiscOptimizer::Engine(adam)) => self.mlp_step(adam, batch, y),
+            (Net::Mlp(..), DiscOptimizer::Engine(adam)) => self.mlp_step(adam, batch, y, gp),
+            (Net::Attention(_), _) if gp.is_some() => Err(Error::Config(
+                "the gradient penalty is implemented for the MLP discriminator only".into(),
+            )),
             (Net::Attention(_), DiscOptimizer::Candle(adam)) => {
                 let x = self.logits(batch)?;
                 let labels = Tensor::from_slice(y, y.len(), &nn::device())?;
@@ -384,6 +416,7 @@ impl Discriminator {
                     loss: l,
                     logits,
                     stats,
+                    penalty: None,
                 })
             }
             _ => Err(Error::Config(
@@ -394,7 +427,13 @@ impl Discriminator {
 
     /// [`Self::train_step`] on the engine: `dL/dx_i = (sigmoid(x_i) - y_i) / n`, with
     /// `sigmoid` in the stable form of `softplus`'s derivative.
-    fn mlp_step(&mut self, adam: &mut engine::Adam, batch: &Batch, y: &[f32]) -> Result<DiscStep> {
+    fn mlp_step(
+        &mut self,
+        adam: &mut engine::Adam,
+        batch: &Batch,
+        y: &[f32],
+        gp: Option<Interpolated<'_>>,
+    ) -> Result<DiscStep> {
         let logits = self.mlp_logits(batch)?;
         let Net::Mlp(net, work) = &mut self.net else {
             return Err(Error::Config("not an MLP discriminator".into()));
@@ -416,13 +455,48 @@ impl Discriminator {
         let loss = finite_loss(sum / n)?;
         let grads = w.grads.get_or_insert_with(|| net.grads());
         net.backward(&w.x, &mut w.tape, &w.dout, Some(grads), None);
+        let penalty = match gp {
+            Some(gp) => {
+                let (x, width) = (&w.x, net.input());
+                interpolate(x, width, gp.alphas, &mut w.gp_x)?;
+                let g = w.gp_grads.get_or_insert_with(|| net.grads());
+                let b = gp.alphas.len();
+                let v = net.grad_penalty(&w.gp_x, b, gp.penalty, &mut w.gp_tape, g);
+                grads.add(g);
+                Some(v)
+            }
+            None => None,
+        };
         let stats = adam.step(net.params_mut(), grads.slices())?;
         Ok(DiscStep {
             loss,
             logits,
             stats,
+            penalty,
         })
     }
+}
+
+/// Rows `alpha_i * x_i + (1 - alpha_i) * x_{b+i}` of the `2b` rows `x` into `out`.
+fn interpolate(x: &[f32], width: usize, alphas: &[f32], out: &mut Vec<f32>) -> Result<()> {
+    let b = alphas.len();
+    if x.len() != 2 * b * width {
+        return Err(Error::Config(format!(
+            "a gradient penalty between two halves needs {} rows, the batch has {}",
+            2 * b,
+            x.len() / width.max(1)
+        )));
+    }
+    out.clear();
+    let (first, second) = x.split_at(b * width);
+    for (i, &a) in alphas.iter().enumerate() {
+        let (p, e) = (
+            &first[i * width..(i + 1) * width],
+            &second[i * width..(i + 1) * width],
+        );
+        out.extend(p.iter().zip(e).map(|(&p, &e)| a * p + (1.0 - a) * e));
+    }
+    Ok(())
 }
 
 /// `loss` as `f64`, or [`Error::NonFinite`].

@@ -40,6 +40,23 @@ pub struct GailConfig {
     /// the paper's `-log D`).
     #[serde(default)]
     pub reward: RewardForm,
+    /// Weight of the gradient penalty on the discriminator's input gradient at points between
+    /// policy and expert pairs (0, the paper's and older files', is none; DAC uses 10).
+    #[serde(default)]
+    pub grad_penalty: f64,
+    /// The input-gradient norm the penalty pulls towards (1, Gulrajani et al. 2017; 0 is the
+    /// zero-centred penalty).
+    #[serde(default = "one")]
+    pub grad_penalty_target: f64,
+    /// Terminal transitions lead to an absorbing state that the discriminator scores like any
+    /// other (Kostrikov et al. 2019), so a reward of one sign no longer pays for ending or
+    /// prolonging episodes (off, the paper's and older files', by default).
+    #[serde(default)]
+    pub absorbing: bool,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Default for GailConfig {
@@ -58,6 +75,9 @@ impl Default for GailConfig {
             attn_dim: 32,
             state_norm: StateNormConfig::default(),
             reward: RewardForm::default(),
+            grad_penalty: 0.0,
+            grad_penalty_target: one(),
+            absorbing: false,
         }
     }
 }
@@ -100,6 +120,29 @@ impl GailConfig {
             self.replay_capacity,
         )?;
         check_hidden("gail.disc_hidden", &self.disc_hidden)?;
+        limits::non_negative("gail.grad_penalty (--grad-penalty)", self.grad_penalty)?;
+        limits::non_negative(
+            "gail.grad_penalty_target (--grad-penalty-target)",
+            self.grad_penalty_target,
+        )?;
+        if self.disc == DiscKind::Attention && self.grad_penalty > 0.0 {
+            return bad(
+                "grad_penalty",
+                "the gradient penalty is implemented for the MLP discriminator only",
+            );
+        }
+        if self.absorbing && self.ppo.gamma >= 1.0 {
+            return bad(
+                "absorbing",
+                "an absorbing state's value r / (1 - gamma) needs ppo.gamma below 1",
+            );
+        }
+        if self.disc == DiscKind::Attention && self.absorbing {
+            return bad(
+                "absorbing",
+                "absorbing states are implemented for the MLP discriminator only",
+            );
+        }
         if self.disc == DiscKind::Attention {
             HISTORY.check_usize("gail.history (--history)", self.history)?;
             ATTN_DIM.check_usize("gail.attn_dim", self.attn_dim)?;

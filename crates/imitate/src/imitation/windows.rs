@@ -98,6 +98,23 @@ impl ExpertPairs {
         }
     }
 
+    /// Window-less pairs from flat rows (`obs_dim` floats of state, `act_width` of action).
+    pub(crate) fn from_flat(
+        obs: Vec<f32>,
+        actions: Vec<f32>,
+        obs_dim: usize,
+        act_width: usize,
+    ) -> Self {
+        Self {
+            ep_start: vec![0; obs.len() / obs_dim.max(1)],
+            obs,
+            actions,
+            obs_dim,
+            act_width,
+            k: 0,
+        }
+    }
+
     /// Number of pairs.
     pub fn len(&self) -> usize {
         self.ep_start.len()

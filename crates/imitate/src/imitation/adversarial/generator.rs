@@ -35,6 +35,8 @@ pub trait Generator {
     fn action_space(&self) -> &Space;
     /// Environments collected from in parallel.
     fn n_envs(&self) -> usize;
+    /// The discount of its returns (what an absorbing state's value is discounted by).
+    fn gamma(&self) -> f64;
     /// The policy.
     fn actor(&self) -> &Actor;
     /// The policy, keeping nothing else.
@@ -87,6 +89,9 @@ impl Generator for Ppo {
     }
     fn n_envs(&self) -> usize {
         self.config().n_envs
+    }
+    fn gamma(&self) -> f64 {
+        self.config().gamma
     }
     fn actor(&self) -> &Actor {
         Ppo::actor(self)

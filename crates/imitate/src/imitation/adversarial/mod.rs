@@ -12,6 +12,7 @@
 //!    the policy states held) and the new input map goes to the networks (lines 12-13). The
 //!    statistics stay fixed within an iteration; the first come from the expert alone (line 1).
 
+mod absorbing;
 mod checkpoint;
 mod discriminator_step;
 mod generator;
@@ -63,7 +64,8 @@ impl<G: Generator> Adversarial<G> {
         config.validate()?;
         let space = generator.action_space().clone();
         let spec = DiscriminatorSpec {
-            obs_dim: generator.obs_dim(),
+            // With absorbing states, the discriminator's states carry a flag.
+            obs_dim: generator.obs_dim() + config.absorbing as usize,
             n_actions: match &space {
                 imitate_envs::Space::Discrete { n } => *n,
                 imitate_envs::Space::Box { low, .. } => low.len(),
@@ -78,9 +80,13 @@ impl<G: Generator> Adversarial<G> {
         let disc = Discriminator::new(spec, generator.rng_mut())?;
         let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));
         let (d, k, w) = (generator.obs_dim(), disc.history(), disc.spec.act_width());
+        let expert = match config.absorbing {
+            true => absorbing::expert_pairs(demos, d, w),
+            false => ExpertPairs::new(demos, d, w, k),
+        };
         let mut base = Self {
-            replay: PairReplay::new(config.replay_capacity, d, k, w),
-            expert: ExpertPairs::new(demos, d, w, k),
+            replay: PairReplay::new(config.replay_capacity, disc.spec.obs_dim, k, w),
+            expert,
             history: History::new(generator.n_envs(), k),
             config,
             generator,
@@ -91,6 +97,22 @@ impl<G: Generator> Adversarial<G> {
         };
         base.refresh_normalization()?;
         Ok(base)
+    }
+
+    /// The generator's rewards for the collected `batch` from the reward form, and with
+    /// absorbing states the absorbing pair's reward, whose value is added to each terminal
+    /// step's (`absorbing.rs`).
+    fn rewards(&self, batch: &Batch, terminated: &[bool]) -> Result<(Vec<f32>, Option<f32>)> {
+        let form = self.config.reward;
+        if !self.config.absorbing {
+            return Ok((form.rewards(&self.disc.logits(batch)?)?, None));
+        }
+        let (d, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
+        let mut rewards = form.rewards(&self.disc.logits(&absorbing::flagged(batch, d))?)?;
+        let pair = absorbing::absorbing_pair(d, w);
+        let r_a = form.rewards(&self.disc.logits(&pair)?)?[0];
+        absorbing::add_terminal_value(&mut rewards, terminated, r_a, self.generator.gamma());
+        Ok((rewards, Some(r_a)))
     }
 
     /// The first `n` expert pairs (for exporting attention weights).
@@ -105,8 +127,14 @@ impl<G: Generator> Adversarial<G> {
         if !cfg.enabled() {
             return Ok(());
         }
-        let parts = [self.expert.states(), self.replay.states()];
-        let stats = compute_stats_of(&parts, self.generator.obs_dim(), &cfg)?;
+        let d = self.generator.obs_dim();
+        let stats = if self.config.absorbing {
+            let expert = absorbing::real_states(self.expert.states(), d);
+            let policy = absorbing::real_states(self.replay.states(), d);
+            compute_stats_of(&[&expert, &policy], d, &cfg)?
+        } else {
+            compute_stats_of(&[self.expert.states(), self.replay.states()], d, &cfg)?
+        };
         self.apply_normalization(stats)
     }
 
@@ -115,7 +143,12 @@ impl<G: Generator> Adversarial<G> {
         let t = stats.transform(cfg.residual)?;
         self.generator
             .set_input_transform(t.clone(), cfg.inputs.policy, cfg.inputs.value)?;
-        self.disc.set_input_transform(cfg.inputs.disc.then_some(t));
+        let disc = match (cfg.inputs.disc, self.config.absorbing) {
+            (false, _) => None,
+            (true, false) => Some(t),
+            (true, true) => Some(absorbing::widen(&t)?),
+        };
+        self.disc.set_input_transform(disc);
         self.norm = Some(stats);
         Ok(())
     }
@@ -153,11 +186,19 @@ impl<G: Generator> Trainer for Adversarial<G> {
     fn iterate(&mut self) -> Result<Row> {
         self.generator.collect()?;
         let batch = policy_pairs(&self.generator.transitions(), &mut self.history);
-        self.replay.push(&batch);
+        let terminated = self.generator.transitions().terminated.to_vec();
+        let (od, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
+        match self.config.absorbing {
+            true => (self.replay).push(&absorbing::with_absorbing(&batch, &terminated, od, w)),
+            false => self.replay.push(&batch),
+        }
         let d = self.train_discriminator()?;
-        let rewards = self.config.reward.rewards(&self.disc.logits(&batch)?)?;
+        let (rewards, absorbing_reward) = self.rewards(&batch, &terminated)?;
         self.reward_absmax = crate::divergence::max_abs([&rewards[..]]);
         let mut row = self.generator.learn(&rewards)?;
+        if let Some(r) = absorbing_reward {
+            row.push("absorbing_reward", r as f64);
+        }
         self.refresh_normalization()?;
         let n = rewards.len().max(1) as f64;
         let mean_reward = rewards.iter().map(|&r| r as f64).sum::<f64>() / n;

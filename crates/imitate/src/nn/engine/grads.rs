@@ -36,4 +36,12 @@ impl Grads {
             .flat_map(|(b, w)| [b.as_slice(), w.as_slice()])
             .collect()
     }
+
+    /// Adds `other` (same shapes) element by element.
+    pub fn add(&mut self, other: &Grads) {
+        for ((b, w), (ob, ow)) in self.layers.iter_mut().zip(&other.layers) {
+            b.iter_mut().zip(ob).for_each(|(d, &s)| *d += s);
+            w.iter_mut().zip(ow).for_each(|(d, &s)| *d += s);
+        }
+    }
 }

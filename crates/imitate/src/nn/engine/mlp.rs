@@ -41,7 +41,7 @@ pub struct Mlp {
 pub struct Tape {
     batch: usize,
     out_len: usize,
-    outs: Vec<Vec<f32>>,
+    pub(super) outs: Vec<Vec<f32>>,
     delta: Vec<f32>,
     delta_prev: Vec<f32>,
 }
@@ -64,7 +64,7 @@ impl Tape {
     }
 }
 
-fn grow(buf: &mut Vec<f32>, n: usize) {
+pub(super) fn grow(buf: &mut Vec<f32>, n: usize) {
     if buf.len() < n {
         buf.resize(n, 0.0);
     }
@@ -121,6 +121,11 @@ impl Mlp {
     /// Input width.
     pub fn input(&self) -> usize {
         self.layers[0].fan_in
+    }
+
+    /// Hidden non-linearity.
+    pub fn activation(&self) -> Activation {
+        self.activation
     }
 
     /// Output width.

@@ -14,11 +14,13 @@
 //! autodiff of the same parameters, and against finite differences.
 
 mod adam;
+mod grad_penalty;
 mod grads;
 mod mlp;
 mod product;
 
 pub use adam::Adam;
+pub use grad_penalty::{GradPenalty, PenaltyValue};
 pub use grads::Grads;
 pub use mlp::{Dense, Mlp, Tape};
 

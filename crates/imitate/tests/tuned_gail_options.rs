@@ -1,0 +1,84 @@
+//! The tuned-GAIL options of `config.json` (`gail.grad_penalty`, `gail.grad_penalty_target`,
+//! `gail.absorbing`): what older files read as, and every bad value or combination refused,
+//! naming the field and its flag.
+
+use imitate::imitation::discriminator::DiscKind;
+use imitate::imitation::gail::GailConfig;
+
+#[test]
+fn files_written_before_the_options_read_as_the_papers_gail() {
+    let mut old = serde_json::to_value(GailConfig::default()).expect("json");
+    for k in ["grad_penalty", "grad_penalty_target", "absorbing"] {
+        assert!(
+            old.as_object_mut().expect("object").remove(k).is_some(),
+            "{k}"
+        );
+    }
+    let back: GailConfig = serde_json::from_value(old).expect("read back");
+    assert_eq!(back.grad_penalty, 0.0);
+    assert_eq!(back.grad_penalty_target, 1.0);
+    assert!(!back.absorbing);
+    assert_eq!(back, GailConfig::default());
+}
+
+fn refused(cfg: GailConfig, needles: &[&str]) {
+    let err = cfg.validate().expect_err("refused").to_string();
+    for n in needles {
+        assert!(err.contains(n), "`{n}` in: {err}");
+    }
+}
+
+#[test]
+fn bad_values_and_combinations_are_refused_naming_them() {
+    let base = GailConfig::default;
+    for v in [-1.0, f64::NAN, f64::INFINITY] {
+        refused(
+            GailConfig {
+                grad_penalty: v,
+                ..base()
+            },
+            &["gail.grad_penalty", "--grad-penalty"],
+        );
+        refused(
+            GailConfig {
+                grad_penalty_target: v,
+                ..base()
+            },
+            &["--grad-penalty-target"],
+        );
+    }
+    let attention = || GailConfig {
+        disc: DiscKind::Attention,
+        history: 4,
+        ..base()
+    };
+    attention().validate().expect("attention alone is fine");
+    refused(
+        GailConfig {
+            grad_penalty: 10.0,
+            ..attention()
+        },
+        &["grad_penalty", "MLP discriminator"],
+    );
+    refused(
+        GailConfig {
+            absorbing: true,
+            ..attention()
+        },
+        &["absorbing", "MLP discriminator"],
+    );
+    let mut undiscounted = GailConfig {
+        absorbing: true,
+        ..base()
+    };
+    undiscounted.ppo.gamma = 1.0;
+    refused(undiscounted, &["absorbing", "gamma"]);
+    GailConfig {
+        grad_penalty: 10.0,
+        grad_penalty_target: 0.0,
+        absorbing: true,
+        ..base()
+    }
+    .validate()
+    .expect("the options together");
+}

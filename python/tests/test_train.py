@@ -36,7 +36,8 @@ def test_gail_reports_progress_and_takes_config_overrides(cartpole_demos, tmp_pa
     seen = []
     policy = imitate.train(
         "gail", "CartPole-v1", cartpole_demos, steps=4096, seed=1, out=tmp_path / "g",
-        config={"gail": {"disc_lr": 1e-4, "reward": "logit"}, "eval_episodes": 3},
+        config={"gail": {"disc_lr": 1e-4, "reward": "logit", "grad_penalty": 10.0,
+                         "absorbing": True}, "eval_episodes": 3},
         progress=lambda done, total, latest: seen.append((done, total)),
     )
     # Called once per iteration of 8 envs x 32 steps.
@@ -44,6 +45,9 @@ def test_gail_reports_progress_and_takes_config_overrides(cartpole_demos, tmp_pa
     config = json.loads((tmp_path / "g" / "config.json").read_text())
     assert config["gail"]["disc_lr"] == 1e-4 and config["eval_episodes"] == 3
     assert config["gail"]["reward"] == "logit"
+    assert config["gail"]["grad_penalty"] == 10.0 and config["gail"]["absorbing"] is True
+    header = (tmp_path / "g" / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert {"disc_grad_penalty", "disc_input_grad_norm", "absorbing_reward"} <= set(header)
     assert config["method"] == "gail" and config["seed"] == 1
     assert policy.meta["env_steps"] == 4096
 

@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# The tuned-GAIL sweep: a grid of the discriminator choices the literature found to matter
+# (reward form, absorbing states, gradient penalty, discriminator updates per iteration), each
+# trained with `imitate train` on seeds the reported runs do not use (100 and up; the reports use
+# 0-4), then summarised as normalized scores in OUT/summary.csv (one row per run) and
+# OUT/summary.md (the mean per configuration, best first).
+#
+#   scripts/sweep_tuned_gail.sh ENV STEPS OUT [SEEDS] [CONFIG...]
+#
+# ENV: a Gymnasium id with committed demonstrations in results/demos; STEPS: env steps per run;
+# SEEDS: comma separated (default 100); CONFIG: names of the grid below to run (default all).
+# A run already finished (its policy.json exists) is not redone. IMITATE_BIN names the binary
+# (default: the release build), JOBS the parallel runs (default 2). The grid's axes can be
+# narrowed or widened with GP, FORMS, ABSORBING and UPDATES (space separated values).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+env_id=${1:?ENV}
+steps=${2:?STEPS}
+out=${3:?OUT}
+seeds=${4:-100}
+shift $(( $# < 4 ? $# : 4 ))
+bin=${IMITATE_BIN:-target/release/imitate}
+jobs=${JOBS:-2}
+demos=results/demos/$env_id.npz
+case "$env_id" in
+  LunarLander*) preset=lunar ;;
+  HalfCheetah* | Humanoid*) preset=mujoco ;;
+  *) preset=default ;;
+esac
+
+# name: flags. The paper's GAIL (gp0-...-minus-log-d-u1) is in the grid.
+declare -A grid
+for gp in ${GP:-0 10}; do
+  for form in ${FORMS:-minus-log-d logit log-one-minus-d}; do
+    for abs in ${ABSORBING:-false true}; do
+      for upd in ${UPDATES:-1 8}; do
+        name="gp$gp-$form-abs$abs-u$upd"
+        grid[$name]="--grad-penalty $gp --reward-form $form --absorbing $abs --disc-updates $upd"
+      done
+    done
+  done
+done
+names=("$@")
+if [ ${#names[@]} -eq 0 ]; then
+  mapfile -t names < <(printf '%s\n' "${!grid[@]}" | sort)
+fi
+
+mkdir -p "$out"
+# The reports' demonstrations: 50 greedy episodes of the committed expert from seed 0.
+if [ ! -f "$demos" ]; then
+  mkdir -p results/demos
+  "$bin" demos --expert "experts/$env_id" --episodes 50 --seed 0 --out "$demos"
+fi
+tasks=()
+for name in "${names[@]}"; do
+  flags=${grid[$name]:?unknown configuration $name}
+  for seed in ${seeds//,/ }; do
+    dir=$out/$name/seed$seed
+    [ -f "$dir/policy.json" ] && continue
+    tasks+=("$bin train --algo gail --env $env_id --demos $demos --preset $preset --steps $steps --seed $seed --eval-episodes 50 --checkpoint-every 0 --force --out $dir $flags")
+  done
+done
+echo "sweep: ${#tasks[@]} runs to do in $out (${jobs} at a time)" >&2
+printf '%s\n' "${tasks[@]}" | xargs -r -P "$jobs" -I{} sh -c '{} > /dev/null 2>&1 || echo "failed: {}" >&2'
+
+python3 - "$env_id" "$out" <<'EOF'
+import csv, json, pathlib, random as rnd, statistics, sys
+env_id, out = sys.argv[1], pathlib.Path(sys.argv[2])
+randoms = json.load(open("results/cache/random_returns.json"))
+random = next(v["mean_return"] for v in randoms.values() if v["env"] == env_id)
+rows = []
+for p in sorted(out.glob("*/seed*/policy.json")):
+    m = json.loads(p.read_text())
+    score = (m["eval_return"] - random) / (m["expert_return"] - random)
+    rows.append(dict(config=p.parent.parent.name, seed=m["seed"], env_steps=m["env_steps"],
+                     eval_return=m["eval_return"], normalized=score,
+                     wall_seconds=m["wall_seconds"]))
+with open(out / "summary.csv", "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["config"])
+    w.writeheader()
+    w.writerows(rows)
+def ci95(xs, resamples=10_000):
+    """Percentile-bootstrap 95% interval of the mean (numpy's linear percentile rule)."""
+    if len(xs) < 2:
+        return (xs[0], xs[0])
+    g = rnd.Random(0)
+    ms = sorted(statistics.mean(g.choices(xs, k=len(xs))) for _ in range(resamples))
+    def pct(q):
+        pos = q * (len(ms) - 1)
+        lo = int(pos)
+        hi = min(lo + 1, len(ms) - 1)
+        return ms[lo] + (ms[hi] - ms[lo]) * (pos - lo)
+    return (pct(0.025), pct(0.975))
+by = {}
+for r in rows:
+    by.setdefault(r["config"], []).append(r)
+lines = [f"# Sweep on {env_id} (random {random:.2f})", "",
+         "| configuration | seeds | mean normalized | 95% CI | per seed | mean return | env steps/s |",
+         "|---|---|---|---|---|---|---|"]
+for name, rs in sorted(by.items(), key=lambda kv: -statistics.mean(r["normalized"] for r in kv[1])):
+    per = ", ".join(f"{r['normalized']:.3f}" for r in sorted(rs, key=lambda r: r["seed"]))
+    sps = statistics.mean(r["env_steps"] / r["wall_seconds"] for r in rs)
+    lo, hi = ci95([r["normalized"] for r in rs])
+    lines.append(f"| `{name}` | {','.join(str(r['seed']) for r in rs)} | "
+                 f"{statistics.mean(r['normalized'] for r in rs):.3f} | [{lo:.3f}, {hi:.3f}] | {per} | "
+                 f"{statistics.mean(r['eval_return'] for r in rs):.1f} | {sps:,.0f} |")
+(out / "summary.md").write_text("\n".join(lines) + "\n")
+print("\n".join(lines))
+EOF

@@ -480,6 +480,54 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["grad_penalty"], 10.0);
     assert_eq!(g["gail"]["grad_penalty_target"], 0.0);
     assert_eq!(g["gail"]["absorbing"], true);
+    // The tuned preset of a swept task, with a flag overriding one of its fields.
+    let g = config(&[
+        "--algo",
+        "gail",
+        "--env",
+        "LunarLander-v3",
+        "--disc-preset",
+        "tuned",
+        "--disc-lr",
+        "0.0003",
+    ]);
+    assert_eq!(g["gail"]["disc_updates"], 32);
+    assert_eq!(g["gail"]["reward"], "log-one-minus-d");
+    assert_eq!(g["gail"]["disc_lr"], 0.0003);
+    let g = config(&[
+        "--algo",
+        "gail",
+        "--env",
+        "LunarLander-v3",
+        "--disc-preset",
+        "tuned",
+        "--disc-updates",
+        "8",
+    ]);
+    assert_eq!(g["gail"]["disc_updates"], 8, "a flag beats the preset");
+    let refused = |args: &[&str]| {
+        fails(&imitate(
+            &[&["train", "--print-config"], args].concat(),
+            tmp.path(),
+        ))
+    };
+    let err = refused(&[
+        "--algo",
+        "gail",
+        "--env",
+        "CartPole-v1",
+        "--disc-preset",
+        "tuned",
+    ]);
+    assert!(
+        err.contains("no tuned discriminator preset for CartPole-v1"),
+        "{err}"
+    );
+    let err = refused(&["--algo", "bc", "--disc-preset", "tuned"]);
+    assert!(
+        err.contains("--disc-preset is for adversarial methods"),
+        "{err}"
+    );
     let g = config(&["--algo", "gail", "--disc", "attention"]);
     assert_eq!(
         g["gail"]["history"], 4,

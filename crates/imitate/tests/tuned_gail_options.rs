@@ -82,3 +82,35 @@ fn bad_values_and_combinations_are_refused_naming_them() {
     .validate()
     .expect("the options together");
 }
+
+/// The tuned preset of a swept task replaces the discriminator settings it names and nothing
+/// else; its sweep is committed; a task without a sweep is an error that names the swept ones.
+#[test]
+fn tuned_presets_come_from_committed_sweeps_and_unswept_tasks_have_none() {
+    use imitate::imitation::adversarial::RewardForm;
+    use imitate::imitation::tuned;
+    let lunar = tuned::for_task("LunarLander-v3").expect("swept");
+    let base = GailConfig {
+        disc_lr: 3e-4,
+        ..GailConfig::default()
+    };
+    let g = lunar.apply(base.clone());
+    assert_eq!(g.reward, RewardForm::LogOneMinusD);
+    assert_eq!(g.disc_updates, 32);
+    assert_eq!((g.grad_penalty, g.absorbing), (0.0, false));
+    assert_eq!(g.disc_lr, 3e-4, "other fields are the method's");
+    assert_eq!(g.ppo, base.ppo);
+    g.validate().expect("valid");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for t in tuned::TUNED {
+        let summary = root.join(t.sweep).join("summary.md");
+        assert!(summary.is_file(), "{}: {}", t.task, summary.display());
+    }
+    let err = tuned::for_task("Humanoid-v5")
+        .expect_err("no sweep")
+        .to_string();
+    assert!(
+        err.contains("Humanoid-v5") && err.contains("LunarLander-v3"),
+        "{err}"
+    );
+}

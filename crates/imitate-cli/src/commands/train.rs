@@ -14,7 +14,7 @@ use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::gail_config::HISTORY;
 use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode};
-use imitate::imitation::Method;
+use imitate::imitation::{tuned, Method};
 use imitate::rl::PpoPreset;
 use imitate::trainer::STEP_BUDGET;
 use imitate_experiments::pipeline::{self, TrainConfig, IMITATION_STEPS};
@@ -59,6 +59,15 @@ pub enum NetArg {
     Value,
     /// The discriminator.
     Disc,
+}
+
+/// Which discriminator settings the adversarial methods start from.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum DiscPreset {
+    /// The method's own (the paper's Table 1 and GAIL's defaults).
+    Paper,
+    /// The settings a committed sweep chose for `--env` (README, "Tuning GAIL").
+    Tuned,
 }
 
 /// Overrides of single fields of the method's adversarial configuration; a flag not given
@@ -220,6 +229,10 @@ pub struct Args {
     /// PPO hyperparameters of the adversarial methods' learner.
     #[arg(long, value_enum, default_value = "default")]
     preset: PpoPreset,
+    /// Discriminator settings the adversarial methods start from (the flags below override
+    /// single fields of either).
+    #[arg(long, value_enum, default_value = "paper")]
+    disc_preset: DiscPreset,
     #[arg(long, default_value_t = pipeline::EVAL_EPISODES, help = format!(
         "Episodes of the final evaluation, {} to {} (may change at --resume)",
         EPISODES.min, EPISODES.max))]
@@ -246,7 +259,13 @@ fn config(a: &Args) -> Result<TrainConfig> {
     let mut config =
         TrainConfig::for_method(algo, &a.env, demos, a.seed, a.steps, a.preset.config());
     config.gail = match config.gail.take() {
+        Some(g) if a.disc_preset == DiscPreset::Tuned => {
+            Some(a.method.apply(tuned::for_task(&a.env)?.apply(g)))
+        }
         Some(g) => Some(a.method.apply(g)),
+        None if a.disc_preset == DiscPreset::Tuned => {
+            bail!("--disc-preset is for adversarial methods, not {algo}")
+        }
         None if a.method.any() => bail!(
             "the discriminator and normalization flags are for adversarial methods, not {algo}"
         ),

@@ -12,6 +12,7 @@ pub mod gail_config;
 pub mod method;
 pub mod replay;
 pub mod residual_state_norm;
+pub mod tuned;
 pub mod windows;
 
 pub use demos::{DemoMeta, Demonstrations};

@@ -48,7 +48,9 @@ pub(crate) fn flagged(pairs: &Batch, d: usize) -> Batch {
     flag_rows(&pairs.obs, d, &mut obs);
     Batch {
         obs,
-        ..pairs.clone()
+        actions: pairs.actions.clone(),
+        hist_len: pairs.hist_len.clone(),
+        ..Batch::default()
     }
 }
 

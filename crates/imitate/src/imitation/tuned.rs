@@ -1,0 +1,64 @@
+//! Tuned discriminator settings per task (`imitate train --disc-preset tuned`), each chosen by a
+//! sweep whose runs are committed under `results/sweeps/` (`scripts/sweep_tuned_gail.sh`), on
+//! seeds that no reported run uses. The paper's settings stay every method's default; a task
+//! without a sweep has no tuned preset (asking for one is an error, not a guess).
+
+use super::adversarial::RewardForm;
+use super::gail_config::GailConfig;
+use crate::{Error, Result};
+
+/// The discriminator settings a sweep chose for one task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunedDisc {
+    /// The Gymnasium id the sweep ran on.
+    pub task: &'static str,
+    /// `gail.reward`.
+    pub reward: RewardForm,
+    /// `gail.disc_updates`.
+    pub disc_updates: usize,
+    /// `gail.grad_penalty`.
+    pub grad_penalty: f64,
+    /// `gail.absorbing`.
+    pub absorbing: bool,
+    /// Where the sweep's runs and summary are, from the repository's root.
+    pub sweep: &'static str,
+}
+
+/// Every tuned preset.
+pub const TUNED: &[TunedDisc] = &[
+    // Stage 2 (2M steps, seeds 100-101): 0.975 and 0.994 normalized; every 8-update
+    // configuration <= 0.529 and the paper's 1 update 0.085 (stage 1, 1M steps, seed 100).
+    TunedDisc {
+        task: "LunarLander-v3",
+        reward: RewardForm::LogOneMinusD,
+        disc_updates: 32,
+        grad_penalty: 0.0,
+        absorbing: false,
+        sweep: "results/sweeps/LunarLander-v3/stage2-2M",
+    },
+];
+
+/// The tuned preset of `task`, or an error naming the tasks that have one.
+pub fn for_task(task: &str) -> Result<&'static TunedDisc> {
+    TUNED.iter().find(|t| t.task == task).ok_or_else(|| {
+        let have: Vec<&str> = TUNED.iter().map(|t| t.task).collect();
+        Error::Config(format!(
+            "no tuned discriminator preset for {task}: a sweep chose one for {} only \
+             (scripts/sweep_tuned_gail.sh makes one)",
+            have.join(", ")
+        ))
+    })
+}
+
+impl TunedDisc {
+    /// `g` with this preset's settings (everything else, the learner's included, unchanged).
+    pub fn apply(&self, g: GailConfig) -> GailConfig {
+        GailConfig {
+            reward: self.reward,
+            disc_updates: self.disc_updates,
+            grad_penalty: self.grad_penalty,
+            absorbing: self.absorbing,
+            ..g
+        }
+    }
+}

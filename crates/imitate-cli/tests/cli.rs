@@ -515,12 +515,12 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
         "--algo",
         "gail",
         "--env",
-        "CartPole-v1",
+        "Humanoid-v5",
         "--disc-preset",
         "tuned",
     ]);
     assert!(
-        err.contains("no tuned discriminator preset for CartPole-v1"),
+        err.contains("no tuned discriminator preset for Humanoid-v5"),
         "{err}"
     );
     let err = refused(&["--algo", "bc", "--disc-preset", "tuned"]);

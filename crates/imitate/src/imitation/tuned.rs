@@ -24,8 +24,19 @@ pub struct TunedDisc {
     pub sweep: &'static str,
 }
 
-/// Every tuned preset.
+/// Every tuned preset. Among configurations tied at the best score, the one nearest the
+/// paper's settings.
 pub const TUNED: &[TunedDisc] = &[
+    // 200k steps, seeds 100-101: 16 of the 24 configurations score 1.000 on both, the paper's
+    // settings among them, so they stay.
+    TunedDisc {
+        task: "CartPole-v1",
+        reward: RewardForm::MinusLogD,
+        disc_updates: 1,
+        grad_penalty: 0.0,
+        absorbing: false,
+        sweep: "results/sweeps/CartPole-v1/stage1-200k",
+    },
     // Stage 2 (2M steps, seeds 100-101): 0.975 and 0.994 normalized; every 8-update
     // configuration <= 0.529 and the paper's 1 update 0.085 (stage 1, 1M steps, seed 100).
     TunedDisc {

@@ -11,7 +11,9 @@
 # SEEDS: comma separated (default 100); CONFIG: names of the grid below to run (default all).
 # A run already finished (its policy.json exists) is not redone. IMITATE_BIN names the binary
 # (default: the release build), JOBS the parallel runs (default 2). The grid's axes can be
-# narrowed or widened with GP, FORMS, ABSORBING and UPDATES (space separated values).
+# narrowed or widened with GP, FORMS, ABSORBING and UPDATES (space separated values); ALGO
+# names the method the flags apply to (default gail; another's names start with it, e.g.
+# `gail-norm-gp0-logit-absfalse-u32`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,6 +23,9 @@ out=${3:?OUT}
 seeds=${4:-100}
 shift $(( $# < 4 ? $# : 4 ))
 bin=${IMITATE_BIN:-target/release/imitate}
+algo=${ALGO:-gail}
+prefix=""
+[ "$algo" = gail ] || prefix="$algo-"
 jobs=${JOBS:-2}
 demos=results/demos/$env_id.npz
 case "$env_id" in
@@ -35,7 +40,7 @@ for gp in ${GP:-0 10}; do
   for form in ${FORMS:-minus-log-d logit log-one-minus-d}; do
     for abs in ${ABSORBING:-false true}; do
       for upd in ${UPDATES:-1 8}; do
-        name="gp$gp-$form-abs$abs-u$upd"
+        name="${prefix}gp$gp-$form-abs$abs-u$upd"
         grid[$name]="--grad-penalty $gp --reward-form $form --absorbing $abs --disc-updates $upd"
       done
     done
@@ -58,7 +63,7 @@ for name in "${names[@]}"; do
   for seed in ${seeds//,/ }; do
     dir=$out/$name/seed$seed
     [ -f "$dir/policy.json" ] && continue
-    tasks+=("$bin train --algo gail --env $env_id --demos $demos --preset $preset --steps $steps --seed $seed --eval-episodes 50 --checkpoint-every 0 --force --out $dir $flags")
+    tasks+=("$bin train --algo $algo --env $env_id --demos $demos --preset $preset --steps $steps --seed $seed --eval-episodes 50 --checkpoint-every 0 --force --out $dir $flags")
   done
 done
 echo "sweep: ${#tasks[@]} runs to do in $out (${jobs} at a time)" >&2

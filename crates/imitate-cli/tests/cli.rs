@@ -481,29 +481,19 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["grad_penalty_target"], 0.0);
     assert_eq!(g["gail"]["absorbing"], true);
     // The tuned preset of a swept task, with a flag overriding one of its fields.
-    let g = config(&[
+    let lunar = [
         "--algo",
         "gail",
         "--env",
         "LunarLander-v3",
         "--disc-preset",
         "tuned",
-        "--disc-lr",
-        "0.0003",
-    ]);
+    ];
+    let g = config(&[&lunar[..], &["--disc-lr", "0.0003"]].concat());
     assert_eq!(g["gail"]["disc_updates"], 32);
     assert_eq!(g["gail"]["reward"], "log-one-minus-d");
     assert_eq!(g["gail"]["disc_lr"], 0.0003);
-    let g = config(&[
-        "--algo",
-        "gail",
-        "--env",
-        "LunarLander-v3",
-        "--disc-preset",
-        "tuned",
-        "--disc-updates",
-        "8",
-    ]);
+    let g = config(&[&lunar[..], &["--disc-updates", "8"]].concat());
     assert_eq!(g["gail"]["disc_updates"], 8, "a flag beats the preset");
     let refused = |args: &[&str]| {
         fails(&imitate(

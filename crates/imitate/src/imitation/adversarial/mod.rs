@@ -186,12 +186,17 @@ impl<G: Generator> Trainer for Adversarial<G> {
     fn iterate(&mut self) -> Result<Row> {
         self.generator.collect()?;
         let batch = policy_pairs(&self.generator.transitions(), &mut self.history);
-        let terminated = self.generator.transitions().terminated.to_vec();
-        let (od, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
-        match self.config.absorbing {
-            true => (self.replay).push(&absorbing::with_absorbing(&batch, &terminated, od, w)),
-            false => self.replay.push(&batch),
-        }
+        // Only absorbing states read the terminal flags.
+        let terminated = if self.config.absorbing {
+            let t = self.generator.transitions().terminated.to_vec();
+            let (d, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
+            self.replay
+                .push(&absorbing::with_absorbing(&batch, &t, d, w));
+            t
+        } else {
+            self.replay.push(&batch);
+            Vec::new()
+        };
         let d = self.train_discriminator()?;
         let (rewards, absorbing_reward) = self.rewards(&batch, &terminated)?;
         self.reward_absmax = crate::divergence::max_abs([&rewards[..]]);

@@ -13,7 +13,8 @@
 # (default: the release build), JOBS the parallel runs (default 2). The grid's axes can be
 # narrowed or widened with GP, FORMS, ABSORBING and UPDATES (space separated values); ALGO
 # names the method the flags apply to (default gail; another's names start with it, e.g.
-# `gail-norm-gp0-logit-absfalse-u32`).
+# `gail-norm-gp0-logit-absfalse-u32`); EXTRA adds flags to every run and TAG names them (its
+# names then start with TAG, e.g. TAG=robust EXTRA="--state-norm robust").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -26,6 +27,7 @@ bin=${IMITATE_BIN:-target/release/imitate}
 algo=${ALGO:-gail}
 prefix=""
 [ "$algo" = gail ] || prefix="$algo-"
+[ -z "${TAG:-}" ] || prefix="$prefix$TAG-"
 jobs=${JOBS:-2}
 demos=results/demos/$env_id.npz
 case "$env_id" in
@@ -63,7 +65,7 @@ for name in "${names[@]}"; do
   for seed in ${seeds//,/ }; do
     dir=$out/$name/seed$seed
     [ -f "$dir/policy.json" ] && continue
-    tasks+=("$bin train --algo $algo --env $env_id --demos $demos --preset $preset --steps $steps --seed $seed --eval-episodes 50 --checkpoint-every 0 --force --out $dir $flags")
+    tasks+=("$bin train --algo $algo --env $env_id --demos $demos --preset $preset --steps $steps --seed $seed --eval-episodes 50 --checkpoint-every 0 --force --out $dir $flags ${EXTRA:-}")
   done
 done
 echo "sweep: ${#tasks[@]} runs to do in $out (${jobs} at a time)" >&2

@@ -115,6 +115,7 @@ def train(
     resume: bool = False,
     force: bool = False,
     progress: Progress = None,
+    disc_preset: Optional[str] = None,
 ) -> Policy: ...
 def record_demos(
     policy: Union[Policy, PathArg],

@@ -52,6 +52,37 @@ def test_gail_reports_progress_and_takes_config_overrides(cartpole_demos, tmp_pa
     assert policy.meta["env_steps"] == 4096
 
 
+def test_airl_saves_its_reward_and_ppo_learns_from_it(cartpole_demos, tmp_path):
+    imitate.train("airl", "CartPole-v1", cartpole_demos, steps=4096, out=tmp_path / "airl",
+                  config={"gail": {"absorbing": True}}, eval_episodes=2, progress=False)
+    meta = json.loads((tmp_path / "airl" / "reward.json").read_text())
+    assert meta["env_id"] == "CartPole-v1" and meta["absorbing"] is True
+    assert meta["airl"]["state_only"] is True
+    reward = {"run": str(tmp_path / "airl"), "terms": "shaped"}
+    policy = imitate.train("ppo", "CartPole-v1", steps=2048, out=tmp_path / "ppo", eval_episodes=2,
+                           config={"reward": reward}, progress=False)
+    assert policy.algo == "ppo"
+    config = json.loads((tmp_path / "ppo" / "config.json").read_text())
+    assert config["reward"] == reward
+    header = (tmp_path / "ppo" / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert "learned_reward_mean" in header
+
+
+def test_the_tuned_discriminator_preset_is_applied_before_config(cartpole_demos, tmp_path):
+    lunar = imitate.record_demos(EXPERTS / "LunarLander-v3", episodes=1, out=tmp_path / "lunar.npz")
+    imitate.train("gail", "LunarLander-v3", lunar, steps=256, out=tmp_path / "t", eval_episodes=1,
+                  disc_preset="tuned", config={"gail": {"disc_lr": 3e-4}}, progress=False)
+    gail = json.loads((tmp_path / "t" / "config.json").read_text())["gail"]
+    # The sweep's choice for LunarLander-v3, and the config dict over it.
+    assert (gail["disc_updates"], gail["reward"], gail["disc_lr"]) == (32, "log-one-minus-d", 3e-4)
+    with pytest.raises(ValueError, match="disc_preset: is for adversarial methods, not bc"):
+        imitate.train("bc", "CartPole-v1", cartpole_demos, out=tmp_path / "a", disc_preset="tuned")
+    with pytest.raises(ValueError, match="disc_preset: unknown `best`"):
+        imitate.train("gail", "CartPole-v1", cartpole_demos, out=tmp_path / "b", disc_preset="best")
+    with pytest.raises(ValueError, match="no tuned discriminator preset for Acrobot-v1"):
+        imitate.train("gail", "Acrobot-v1", cartpole_demos, out=tmp_path / "c", disc_preset="tuned")
+
+
 def test_an_expert_trains_through_a_gymnasium_env_object(tmp_path):
     import gymnasium as gym
 

@@ -177,6 +177,29 @@ fn expert_demos_bc_eval_json_and_bad_input() {
         err.contains("Pong-v9") && err.contains("CartPole-v1"),
         "{err}"
     );
+    // A learned reward that is not there, and reward terms without one.
+    let err = fails(&imitate(
+        &["expert", "--reward", &p("expert"), "--out", &p("rewarded")],
+        &cache,
+    ));
+    assert!(
+        err.contains("reward.json") && err.contains("--algo airl"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("rewarded").exists(), "nothing written");
+    let usage = imitate(
+        &[
+            "expert",
+            "--reward-terms",
+            "shaped",
+            "--out",
+            &p("rewarded"),
+        ],
+        &cache,
+    );
+    assert_eq!(usage.status.code(), Some(2), "a usage error");
+    let err = String::from_utf8_lossy(&usage.stderr);
+    assert!(err.contains("--reward <REWARD>"), "{err}");
     // A corrupt demonstrations file.
     std::fs::write(tmp.path().join("bad.npz"), b"PK\x03\x04 truncated").expect("w");
     let err = fails(&imitate(
@@ -518,6 +541,17 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
         err.contains("--disc-preset is for adversarial methods"),
         "{err}"
     );
+    // AIRL: its discriminator and the logit reward; the state-only reward unless told.
+    let g = config(&["--algo", "airl", "--absorbing", "true"]);
+    assert_eq!(g["method"], "airl");
+    assert_eq!(g["gail"]["disc"], "airl");
+    assert_eq!(g["gail"]["reward"], "logit");
+    assert_eq!(g["gail"]["airl_state_only"], true);
+    assert_eq!(g["gail"]["absorbing"], true);
+    let g = config(&["--algo", "airl", "--airl-state-only", "false"]);
+    assert_eq!(g["gail"]["airl_state_only"], false);
+    let err = refused(&["--algo", "airl", "--state-norm", "zscore"]);
+    assert!(err.contains("not implemented for the AIRL"), "{err}");
     let g = config(&["--algo", "gail", "--disc", "attention"]);
     assert_eq!(
         g["gail"]["history"], 4,

@@ -44,6 +44,7 @@ fn expert(dir: &Path, seed: u64) -> f64 {
         ppo: Some(PpoConfig::default()),
         sac: None,
         divergence: Default::default(),
+        reward: None,
         imitate_version: imitate::VERSION.into(),
     };
     let out = pipeline::train_expert(cfg, dir, OutputMode::default(), &mut |_| {}).expect("expert");

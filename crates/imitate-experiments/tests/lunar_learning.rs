@@ -21,6 +21,7 @@ fn ppo_improves_on_random_on_lunar_lander() {
         ppo: Some(PpoConfig::lunar()),
         sac: None,
         divergence: Default::default(),
+        reward: None,
         imitate_version: imitate::VERSION.into(),
     };
     let out =

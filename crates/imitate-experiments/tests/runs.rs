@@ -30,6 +30,7 @@ fn small_demos(dir: &Path) -> std::path::PathBuf {
         ppo: Some(PpoConfig::default()),
         sac: None,
         divergence: Default::default(),
+        reward: None,
         imitate_version: imitate::VERSION.into(),
     };
     pipeline::train_expert(cfg, &dir.join("expert"), OutputMode::default(), &mut |_| {})
@@ -194,6 +195,27 @@ fn gail_with_a_gradient_penalty_and_absorbing_states_resumes_exactly() {
             "disc_input_grad_norm",
             "absorbing_reward",
             "norm_input_absmax",
+        ],
+    );
+}
+
+/// AIRL with absorbing states: its two networks, their optimiser and the replay buffer of
+/// transition rows (absorbing rows among them) resume exactly; the policy's `log pi` is
+/// recomputed from the restored policy.
+#[test]
+fn airl_with_absorbing_states_resumes_exactly() {
+    let cfg = GailConfig {
+        absorbing: true,
+        ..Method::Airl
+            .gail_config(PpoConfig::default())
+            .expect("adversarial")
+    };
+    resumes_exactly(
+        cfg,
+        &[
+            "airl_reward_mean",
+            "absorbing_reward",
+            "grad_norm/disc_h.l0",
         ],
     );
 }

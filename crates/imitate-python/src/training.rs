@@ -10,7 +10,7 @@ use crate::overrides;
 use crate::policy::Policy;
 use crate::progress::{Progress, Show};
 use imitate::eval;
-use imitate::imitation::{Demonstrations as Demos, Method};
+use imitate::imitation::{tuned, Demonstrations as Demos, Method};
 use imitate::rl::{PpoConfig, SacConfig};
 use imitate_experiments::pipeline::{
     self, ExpertConfig, OutputMode, Tick, TrainConfig, TrainOutcome, EXPERT_STEPS, IMITATION_STEPS,
@@ -61,14 +61,18 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 /// Trains `algo` on `env` and returns the trained policy (its run directory is `out`, or a
 /// new temporary directory).
 ///
-/// * `algo`: `ppo` or `sac` (an expert on the environment's reward), or an imitation method:
-///   `bc`, `gail`, `gail-1`, `gail-2`, `gail-norm`, `gail-norm-robust`, `gail-obsnorm`,
-///   `dagger` (which needs `expert`).
+/// * `algo`: `ppo` or `sac` (an expert on the environment's reward; PPO on a reward AIRL
+///   learned with `config={"reward": {"run": DIR, "terms": "base" | "shaped"}}`), or an
+///   imitation method: `bc`, `gail`, `gail-1`, `gail-2`, `gail-norm`, `gail-norm-robust`,
+///   `gail-obsnorm`, `airl`, `dagger` (which needs `expert`).
 /// * `env`: a native id, any Gymnasium id, a `gymnasium.Env`, a function returning one, or a
 ///   Gymnasium vector environment.
 /// * `demos`: a `Demonstrations` or the path of a `.npz` file (imitation methods).
 /// * `steps`: the environment-step budget (default 150,000 for experts, 200,000 for the
 ///   adversarial methods; BC takes none; DAgger's is its rounds x round steps).
+/// * `disc_preset`: `"paper"` (the method's discriminator settings, the default) or `"tuned"`
+///   (the settings a committed sweep chose for the environment; adversarial methods), applied
+///   before `config`.
 /// * `config`: a dict replacing fields of the saved configuration (`config.json`), nested
 ///   dicts for nested fields, e.g. `{"gail": {"disc_lr": 1e-4}}`.
 /// * `resume`: continue the run in `out` from its checkpoint (its saved configuration).
@@ -80,7 +84,8 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 #[pyfunction]
 #[pyo3(signature = (
     algo, env, demos = None, *, steps = None, seed = 0, config = None, out = None,
-    expert = None, eval_episodes = None, resume = false, force = false, progress = None
+    expert = None, eval_episodes = None, resume = false, force = false, progress = None,
+    disc_preset = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn train(
@@ -97,8 +102,25 @@ pub fn train(
     resume: bool,
     force: bool,
     progress: Option<&Bound<'_, PyAny>>,
+    disc_preset: Option<&str>,
 ) -> PyResult<Policy> {
     let parsed = parse_algo(algo)?;
+    let tuned = match (disc_preset, &parsed) {
+        (None | Some("paper"), _) => false,
+        (Some("tuned"), Algo::Imitation(m)) if m.is_adversarial() => true,
+        (Some("tuned"), _) => {
+            return Err(bad_arg(
+                "disc_preset",
+                format!("is for adversarial methods, not {algo}"),
+            ))
+        }
+        (Some(other), _) => {
+            return Err(bad_arg(
+                "disc_preset",
+                format!("unknown `{other}`; expected paper or tuned"),
+            ))
+        }
+    };
     let expert_algo = matches!(parsed, Algo::Ppo | Algo::Sac);
     if expert_algo && (demos.is_some() || expert.is_some()) {
         return Err(bad_arg(
@@ -137,7 +159,7 @@ pub fn train(
             })
         }
         Algo::Imitation(method) => {
-            let c = job.imitation_config(py, method, demos, expert, config)?;
+            let c = job.imitation_config(py, (method, tuned), demos, expert, config)?;
             run(py, &mut progress, |tick| {
                 pipeline::train_imitation(c, &out, mode, tick)
             })
@@ -198,7 +220,7 @@ impl Job<'_> {
     fn imitation_config(
         &self,
         py: Python<'_>,
-        method: Method,
+        (method, tuned): (Method, bool),
         demos: Option<&Bound<'_, PyAny>>,
         expert: Option<&Bound<'_, PyAny>>,
         config: Option<&Bound<'_, PyAny>>,
@@ -214,6 +236,9 @@ impl Job<'_> {
         let ppo = PpoConfig::default();
         let mut c = TrainConfig::for_method(method, &self.arg.id, demos, self.seed, steps, ppo);
         c.eval_episodes = self.eval_episodes.unwrap_or(c.eval_episodes);
+        if let Some(g) = c.gail.take_if(|_| tuned) {
+            c.gail = Some(tuned::for_task(&self.arg.id).py()?.apply(g));
+        }
         c.expert = match (expert, method) {
             (Some(e), Method::Dagger) => Some(policy_arg(e)?.get().dir.clone()),
             (None, Method::Dagger) if !self.mode.resume => {

@@ -26,6 +26,7 @@ fn spec(discrete: bool) -> DiscriminatorSpec {
         kind: DiscKind::Mlp,
         history: 0,
         attn_dim: 0,
+        airl: None,
     }
 }
 

@@ -187,6 +187,7 @@ fn attention_disc(activation: Activation, k: usize, seed: u64) -> Discriminator 
         kind: DiscKind::Attention,
         history: k,
         attn_dim: 4,
+        airl: None,
     };
     Discriminator::new(spec, &mut ChaCha8Rng::seed_from_u64(seed)).expect("disc")
 }
@@ -467,6 +468,7 @@ fn invalid_method_combinations_are_rejected() {
         kind: DiscKind::Attention,
         history: 0,
         attn_dim: 4,
+        airl: None,
     };
     assert!(Discriminator::new(spec, &mut ChaCha8Rng::seed_from_u64(0)).is_err());
     // The registry's names (before it, `GailConfig::variant()` named configurations).

@@ -24,6 +24,7 @@ fn names_are_unique_and_parse_back() {
             "gail-norm",
             "gail-norm-robust",
             "gail-obsnorm",
+            "airl",
             "dagger"
         ]
     );
@@ -96,6 +97,44 @@ fn each_configuration_is_what_its_name_says() {
         norm,
         "gail-norm-robust differs from gail-norm in the normalization mode only"
     );
+    let airl = config(Method::Airl);
+    assert_eq!(
+        GailConfig {
+            disc: DiscKind::Airl,
+            reward: imitate::imitation::adversarial::RewardForm::Logit,
+            ..plain.clone()
+        },
+        airl,
+        "airl: GAIL but for its discriminator and the logit reward (AIRL's f - log pi)"
+    );
+    assert!(airl.airl_state_only, "the state-only reward by default");
+    // AIRL refuses the options it does not implement, by name.
+    for (bad, field) in [
+        (
+            GailConfig {
+                state_norm: StateNormConfig::paper(),
+                ..airl.clone()
+            },
+            "state_norm",
+        ),
+        (
+            GailConfig {
+                grad_penalty: 10.0,
+                ..airl.clone()
+            },
+            "grad_penalty",
+        ),
+        (
+            GailConfig {
+                history: 4,
+                ..airl.clone()
+            },
+            "history",
+        ),
+    ] {
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains(field), "{err}");
+    }
     // Everything but the methods' own fields is GailConfig's default.
     for m in Method::ALL.iter().filter(|m| m.is_adversarial()) {
         let g = config(*m);

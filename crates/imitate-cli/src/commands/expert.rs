@@ -1,4 +1,5 @@
-//! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
+//! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably, or PPO
+//! on a reward AIRL learned (`--reward RUN`).
 
 use super::divergence::DivergenceArgs;
 use super::output::{
@@ -7,9 +8,10 @@ use super::output::{
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
 use imitate::eval::EPISODES;
+use imitate::imitation::learned_reward::RewardTerms;
 use imitate::rl::{PpoPreset, SacConfig};
 use imitate::trainer::STEP_BUDGET;
-use imitate_experiments::pipeline::{self, ExpertConfig, EXPERT_STEPS};
+use imitate_experiments::pipeline::{self, ExpertConfig, RewardSource, EXPERT_STEPS};
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -46,6 +48,13 @@ pub struct Args {
     /// PPO: normalise observations with running statistics (saved with the policy).
     #[arg(long)]
     normalize_obs: bool,
+    /// Learn from the reward an AIRL run learned (its directory, with `reward.json`) instead of
+    /// the environment's, which is still what is logged and evaluated (PPO only).
+    #[arg(long)]
+    reward: Option<PathBuf>,
+    /// With --reward: `base`, AIRL's recovered reward g, or `shaped`, f = g + gamma h(s') - h(s).
+    #[arg(long, value_enum, requires = "reward")]
+    reward_terms: Option<RewardTerms>,
     #[arg(long, default_value_t = 50, help = format!(
         "Episodes of the final evaluation, {} to {} (may change at --resume)",
         EPISODES.min, EPISODES.max))]
@@ -77,6 +86,10 @@ pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
             ExpertConfig::sac(&a.env, a.seed, steps, SacConfig::default())
         }
     };
+    config.reward = a.reward.clone().map(|run| RewardSource {
+        run,
+        terms: a.reward_terms.unwrap_or_default(),
+    });
     config.eval_episodes = a.eval_episodes;
     config.divergence = a
         .divergence

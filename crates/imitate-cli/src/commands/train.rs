@@ -137,6 +137,12 @@ pub struct MethodArgs {
         GailConfig::default().absorbing,
     ))]
     absorbing: Option<bool>,
+    #[arg(long, help = shared_default(
+        "AIRL's reward of the state alone, g(s), rather than of the pair, g(s, a) \
+         (`true`/`false`; --algo airl)",
+        GailConfig::default().airl_state_only,
+    ))]
+    airl_state_only: Option<bool>,
     /// The learner normalizes its observations with running statistics (`true`/`false`)
     /// [default: the method's: on for gail-obsnorm only].
     #[arg(long)]
@@ -163,6 +169,7 @@ impl MethodArgs {
             || self.grad_penalty.is_some()
             || self.grad_penalty_target.is_some()
             || self.absorbing.is_some()
+            || self.airl_state_only.is_some()
     }
 
     /// `g` with the flags given applied.
@@ -191,11 +198,12 @@ impl MethodArgs {
         g.grad_penalty = self.grad_penalty.unwrap_or(g.grad_penalty);
         g.grad_penalty_target = self.grad_penalty_target.unwrap_or(g.grad_penalty_target);
         g.absorbing = self.absorbing.unwrap_or(g.absorbing);
+        g.airl_state_only = self.airl_state_only.unwrap_or(g.airl_state_only);
         // A discriminator changed by --disc gets the usual window unless --history says.
         g.history = match (self.history, g.disc) {
             (Some(k), _) => k,
             (None, DiscKind::Attention) if g.history == 0 => DEFAULT_HISTORY,
-            (None, DiscKind::Mlp) => 0,
+            (None, DiscKind::Mlp | DiscKind::Airl) => 0,
             (None, DiscKind::Attention) => g.history,
         };
         g

@@ -1,15 +1,17 @@
-//! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably.
+//! `imitate expert`: trains a PPO or SAC expert on the environment's reward, resumably, or PPO
+//! on a reward AIRL learned (`--reward RUN`), the test of reward recovery.
 
 use super::{env_steps_tick, finish, OnTick, OutputMode, ResumeOverrides, TrainOutcome};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::divergence::DivergenceGuard;
 use imitate::eval;
+use imitate::imitation::learned_reward::{LearnedReward, RewardTerms, RewardedPpo};
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
 use imitate::trainer::{Trainer, STEP_BUDGET};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The environment-step budget of an expert when none is given.
 pub const EXPERT_STEPS: u64 = 150_000;
@@ -38,6 +40,11 @@ pub struct ExpertConfig {
     /// guard get its defaults).
     #[serde(default)]
     pub divergence: DivergenceGuard,
+    /// A learned reward the PPO learner optimises instead of the environment's (whose returns
+    /// are still what is logged and evaluated; `null` for none, so that Python's `config` dict
+    /// can set it).
+    #[serde(default)]
+    pub reward: Option<RewardSource>,
     /// Version of `imitate` that ran it.
     pub imitate_version: String,
 }
@@ -55,6 +62,7 @@ impl ExpertConfig {
             ppo: Some(ppo),
             sac: None,
             divergence: DivergenceGuard::default(),
+            reward: None,
             imitate_version: imitate::VERSION.into(),
         }
     }
@@ -78,10 +86,21 @@ impl ExpertConfig {
     }
 }
 
+/// Where a learned reward comes from, and which of its terms rewards the learner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardSource {
+    /// The run of `imitate train --algo airl` that saved it.
+    pub run: PathBuf,
+    /// `base` (the recovered reward `g`) or `shaped` (`f`, with the potential's shaping).
+    pub terms: RewardTerms,
+}
+
 /// The learner of an expert run.
 enum Learner {
     Ppo(Box<Ppo>),
     Sac(Box<Sac>),
+    Rewarded(Box<RewardedPpo>),
 }
 
 impl Learner {
@@ -89,6 +108,10 @@ impl Learner {
     /// configuration lives, for the error.
     fn new(config: &ExpertConfig, file: &Path) -> Result<Self> {
         match (&config.ppo, &config.sac) {
+            (Some(p), None) if config.reward.is_some() => Self::rewarded(config, p),
+            (None, Some(_)) if config.reward.is_some() => Err(Error::Config(
+                "a learned reward (--reward) trains PPO only (--algo ppo)".into(),
+            )),
             (Some(p), None) => Ok(Learner::Ppo(Box::new(Ppo::new(
                 &config.env_id,
                 p.clone(),
@@ -107,10 +130,23 @@ impl Learner {
         }
     }
 
+    /// PPO rewarded by the learned reward `config.reward` names.
+    fn rewarded(config: &ExpertConfig, ppo: &PpoConfig) -> Result<Self> {
+        let Some(source) = &config.reward else {
+            return Err(Error::Config("no learned reward named".into()));
+        };
+        let reward = LearnedReward::load(&source.run)?;
+        let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
+        let ppo = Ppo::new(env, ppo.clone(), seed, steps)?;
+        let learner = RewardedPpo::new(ppo, reward, source.terms, env)?;
+        Ok(Learner::Rewarded(Box::new(learner)))
+    }
+
     fn trainer(&mut self) -> &mut dyn Trainer {
         match self {
             Learner::Ppo(p) => p.as_mut(),
             Learner::Sac(s) => s.as_mut(),
+            Learner::Rewarded(r) => r.as_mut(),
         }
     }
 
@@ -122,6 +158,10 @@ impl Learner {
                 (p.into_actor(), steps)
             }
             Learner::Sac(s) => (s.actor()?, s.env_steps),
+            Learner::Rewarded(r) => {
+                let steps = r.ppo.env_steps();
+                (r.ppo.into_actor(), steps)
+            }
         })
     }
 
@@ -130,6 +170,7 @@ impl Learner {
         match self {
             Learner::Ppo(p) => ("ppo", p.config().preset.name().to_string()),
             Learner::Sac(s) => ("sac", s.config.preset.clone()),
+            Learner::Rewarded(r) => ("ppo", r.ppo.config().preset.name().to_string()),
         }
     }
 }

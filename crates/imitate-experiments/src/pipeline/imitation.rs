@@ -11,6 +11,7 @@ use imitate::eval;
 use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
 use imitate::imitation::dagger::DaggerConfig;
 use imitate::imitation::gail::{Gail, GailConfig};
+use imitate::imitation::learned_reward::LearnedReward;
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::PpoConfig;
@@ -302,7 +303,8 @@ fn train_bc_run(
 }
 
 /// `gail` (an adversarial method) into `run` (resuming its checkpoint with `resume`), with the
-/// attention weights of the first 256 expert pairs where the discriminator attends. Returns the
+/// attention weights of the first 256 expert pairs where the discriminator attends, and AIRL's
+/// learned reward ([`LearnedReward::save`]) where it is AIRL's. Returns the
 /// policy, the environment steps and the wall time.
 fn train_adversarial_run(
     mut gail: Gail,
@@ -323,6 +325,15 @@ fn train_adversarial_run(
     let expert = gail.expert_batch(256);
     if let Some(w) = gail.disc.attention_weights(&expert)? {
         save_attention(&run.path().join(ATTENTION_FILE), &w, &expert.hist_len)?;
+    }
+    if let Some(net) = gail.disc.airl() {
+        let layers = (
+            gail.config.disc_hidden.as_slice(),
+            gail.config.disc_activation,
+        );
+        let space = gail.generator.action_space();
+        let absorbing = gail.config.absorbing;
+        LearnedReward::new(net, &config.env_id, space, layers, absorbing).save(run.path())?;
     }
     let env_steps = gail.env_steps();
     Ok((gail.generator.into_actor(), env_steps, wall))

@@ -14,7 +14,7 @@ pub mod warnings;
 
 pub use demos::{load_demos_for, record_demos};
 pub use evaluate::{evaluate_policy, EvalReport};
-pub use expert::{resume_expert, train_expert, ExpertConfig, EXPERT_STEPS};
+pub use expert::{resume_expert, train_expert, ExpertConfig, RewardSource, EXPERT_STEPS};
 pub use imitation::{
     resume_imitation, train_imitation, TrainConfig, ATTENTION_FILE, CHECKPOINT_EVERY,
     EVAL_EPISODES, IMITATION_STEPS,

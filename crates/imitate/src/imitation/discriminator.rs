@@ -4,9 +4,11 @@
 //! comes from the *policy*; the discriminator is trained towards 1 on policy samples and 0 on
 //! expert samples, and the policy is rewarded with `-log D(s, a)`.
 //!
-//! Two architectures: an MLP on `[s, one_hot(a)]` (plain GAIL), and the self-attention network
-//! of [`super::attention_discriminator`], which also sees a window of the episode's past.
+//! Three architectures: an MLP on `[s, one_hot(a)]` (plain GAIL), the self-attention network
+//! of [`super::attention_discriminator`], which also sees a window of the episode's past, and
+//! AIRL's `log pi(a|s) - f(s, a, s')` ([`super::airl`]).
 
+use super::airl::{AirlNet, AirlSpec, AirlWork};
 use super::attention_discriminator::{self, AttentionNet};
 use crate::checkpoint::{Checkpoint, Checkpointed, Restore};
 use crate::nn::engine::{self, GradPenalty, Grads, PenaltyValue, Tape};
@@ -28,12 +30,15 @@ pub enum DiscKind {
     Mlp,
     /// Self-attention over the past `history` steps (the paper's Figure 4).
     Attention,
+    /// AIRL's reward and potential networks (Fu et al. 2018; [`super::airl`]).
+    Airl,
 }
 
 /// The discriminator's shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DiscriminatorSpec {
-    /// Observation width.
+    /// Width of a state row: the observation's (one more with absorbing states; AIRL's
+    /// `[s | s' | terminated]` rows, [`super::airl::row_width`]).
     pub obs_dim: usize,
     /// Width of the encoded action: the number of actions (one-hot) for a discrete space, the
     /// dimension (the raw vector) for a box.
@@ -51,6 +56,9 @@ pub struct DiscriminatorSpec {
     pub history: usize,
     /// Key/query/value width (attention only).
     pub attn_dim: usize,
+    /// AIRL's choices (AIRL only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub airl: Option<AirlSpec>,
 }
 
 fn yes() -> bool {
@@ -82,6 +90,9 @@ pub struct Batch {
     pub hist_actions: Vec<f32>,
     /// `n`: real (unmasked) slots of each window, the last ones.
     pub hist_len: Vec<usize>,
+    /// `n`: the current policy's `log pi(a|s)` of each pair, for AIRL's discriminator only
+    /// (filled just before it sees the batch; never stored, copied or checkpointed).
+    pub log_pi: Vec<f32>,
 }
 
 impl Batch {
@@ -119,6 +130,8 @@ enum Net {
     Mlp(engine::Mlp, Box<RefCell<MlpWork>>),
     /// On candle.
     Attention(AttentionNet),
+    /// AIRL's `g` and `h`, on the engine.
+    Airl(AirlNet, Box<RefCell<AirlWork>>),
 }
 
 /// The MLP discriminator's input rows `[T(s) | enc(a)]`, tape and gradients, kept between
@@ -223,6 +236,20 @@ impl Discriminator {
                     rng,
                 )?)
             }
+            DiscKind::Airl => {
+                let airl = spec.airl.ok_or_else(|| {
+                    Error::Config("an AIRL discriminator needs its AIRL settings".into())
+                })?;
+                let net = AirlNet::new(
+                    "disc",
+                    (spec.obs_dim.saturating_sub(1)) / 2,
+                    (spec.n_actions, spec.discrete),
+                    (&spec.hidden, spec.activation),
+                    airl,
+                    rng,
+                );
+                Net::Airl(net, Box::default())
+            }
         };
         Ok(Self {
             spec,
@@ -235,7 +262,7 @@ impl Discriminator {
     /// Window length the discriminator needs (0 for the MLP).
     pub fn history(&self) -> usize {
         match self.spec.kind {
-            DiscKind::Mlp => 0,
+            DiscKind::Mlp | DiscKind::Airl => 0,
             DiscKind::Attention => self.spec.history,
         }
     }
@@ -244,6 +271,7 @@ impl Discriminator {
     pub fn max_abs_weight(&self) -> Result<f64> {
         match &self.net {
             Net::Mlp(net, _) => Ok(net.max_abs()),
+            Net::Airl(net, _) => Ok(net.max_abs()),
             Net::Attention(_) => self.params.max_abs(),
         }
     }
@@ -281,6 +309,11 @@ impl Discriminator {
                 let logits = self.mlp_logits(batch)?;
                 Ok((Tensor::from_vec(logits, b, &dev)?, None))
             }
+            Net::Airl(net, work) => {
+                let w = &mut work.borrow_mut();
+                let logits = net.logits(&batch.obs, &batch.actions, &batch.log_pi, w)?;
+                Ok((Tensor::from_vec(logits, b, &dev)?, None))
+            }
             Net::Attention(att) => {
                 let s = self.states(&batch.obs, b)?;
                 let a = Tensor::from_vec(self.encode(&batch.actions), (b, a_n), &dev)?;
@@ -308,9 +341,37 @@ impl Discriminator {
         Ok(self.forward(batch)?.0)
     }
 
+    /// Whether it needs the policy's `log pi(a|s)` of each pair in [`Batch::log_pi`] (AIRL).
+    pub fn needs_log_pi(&self) -> bool {
+        matches!(self.net, Net::Airl(..))
+    }
+
+    /// AIRL's learned reward `g` of `batch`'s pairs, or `None` for another discriminator.
+    pub fn airl_reward(&self, batch: &Batch) -> Result<Option<Vec<f32>>> {
+        match &self.net {
+            Net::Airl(net, work) => Ok(Some(net.reward(
+                &batch.obs,
+                &batch.actions,
+                &mut work.borrow_mut(),
+            )?)),
+            _ => Ok(None),
+        }
+    }
+
+    /// AIRL's networks, or `None` for another discriminator.
+    pub fn airl(&self) -> Option<&AirlNet> {
+        match &self.net {
+            Net::Airl(net, _) => Some(net),
+            _ => None,
+        }
+    }
+
     /// Where the attention discriminator looks: weights `(B, history)`, oldest slot first
     /// (`None` for the MLP discriminator).
     pub fn attention_weights(&self, batch: &Batch) -> Result<Option<Vec<Vec<f32>>>> {
+        if self.spec.kind != DiscKind::Attention {
+            return Ok(None);
+        }
         match self.forward(batch)?.1 {
             Some(w) => Ok(Some(w.to_vec2::<f32>()?)),
             None => Ok(None),
@@ -321,6 +382,7 @@ impl Discriminator {
     pub fn layer_names(&self) -> Vec<String> {
         match &self.net {
             Net::Mlp(m, _) => m.layer_names(),
+            Net::Airl(m, _) => m.layer_names(),
             Net::Attention(_) => attention_discriminator::LAYERS
                 .iter()
                 .map(|s| s.to_string())
@@ -369,6 +431,7 @@ impl Discriminator {
     pub fn optimizer(&self, config: AdamConfig) -> DiscOptimizer {
         match &self.net {
             Net::Mlp(net, _) => DiscOptimizer::Engine(engine::Adam::for_nets(&[net], config)),
+            Net::Airl(net, _) => DiscOptimizer::Engine(net.optimizer(config)),
             Net::Attention(_) => DiscOptimizer::Candle(Adam::new(&self.params, config)),
         }
     }
@@ -402,7 +465,10 @@ impl Discriminator {
         }
         match (&mut self.net, opt) {
             (Net::Mlp(..), DiscOptimizer::Engine(adam)) => self.mlp_step(adam, batch, y, gp),
-            (Net::Attention(_), _) if gp.is_some() => Err(Error::Config(
+            (Net::Airl(..), DiscOptimizer::Engine(adam)) if gp.is_none() => {
+                self.airl_step(adam, batch, y)
+            }
+            (Net::Attention(_) | Net::Airl(..), _) if gp.is_some() => Err(Error::Config(
                 "the gradient penalty is implemented for the MLP discriminator only".into(),
             )),
             (Net::Attention(_), DiscOptimizer::Candle(adam)) => {
@@ -438,21 +504,8 @@ impl Discriminator {
         let Net::Mlp(net, work) = &mut self.net else {
             return Err(Error::Config("not an MLP discriminator".into()));
         };
-        let n = logits.len() as f32;
         let w = work.get_mut();
-        w.dout.clear();
-        let mut sum = 0f32;
-        for (&x, &y) in logits.iter().zip(y) {
-            let e = (-x.abs()).exp();
-            sum += x.max(0.0) + (e + 1.0).ln() - x * y;
-            let sig = if x > 0.0 {
-                1.0 / (1.0 + e)
-            } else {
-                e / (1.0 + e)
-            };
-            w.dout.push((sig - y) / n);
-        }
-        let loss = finite_loss(sum / n)?;
+        let loss = bce_and_grad(&logits, y, &mut w.dout)?;
         let grads = w.grads.get_or_insert_with(|| net.grads());
         net.backward(&w.x, &mut w.tape, &w.dout, Some(grads), None);
         let penalty = match gp {
@@ -475,6 +528,48 @@ impl Discriminator {
             penalty,
         })
     }
+}
+
+impl Discriminator {
+    /// [`Self::train_step`] for AIRL: Eq. (2) on `log pi - f`, back through `g` and `h`.
+    fn airl_step(&mut self, adam: &mut engine::Adam, batch: &Batch, y: &[f32]) -> Result<DiscStep> {
+        let Net::Airl(net, work) = &mut self.net else {
+            return Err(Error::Config("not an AIRL discriminator".into()));
+        };
+        let w = work.get_mut();
+        let logits = net.logits(&batch.obs, &batch.actions, &batch.log_pi, w)?;
+        let mut dout = Vec::with_capacity(logits.len());
+        let loss = bce_and_grad(&logits, y, &mut dout)?;
+        net.backward(&dout, w);
+        let grads = net.grads(w);
+        let stats = adam.step(net.params_mut(), grads)?;
+        Ok(DiscStep {
+            loss,
+            logits,
+            stats,
+            penalty: None,
+        })
+    }
+}
+
+/// `mean BCE(sigmoid(x), y)` over `logits`, with its gradient by each logit,
+/// `(sigmoid(x_i) - y_i) / n`, into `dout` (`sigmoid` in the stable form of `softplus`'s
+/// derivative). A non-finite loss is an error.
+fn bce_and_grad(logits: &[f32], y: &[f32], dout: &mut Vec<f32>) -> Result<f64> {
+    let n = logits.len() as f32;
+    dout.clear();
+    let mut sum = 0f32;
+    for (&x, &y) in logits.iter().zip(y) {
+        let e = (-x.abs()).exp();
+        sum += x.max(0.0) + (e + 1.0).ln() - x * y;
+        let sig = if x > 0.0 {
+            1.0 / (1.0 + e)
+        } else {
+            e / (1.0 + e)
+        };
+        dout.push((sig - y) / n);
+    }
+    finite_loss(sum / n)
 }
 
 /// Rows `alpha_i * x_i + (1 - alpha_i) * x_{b+i}` of the `2b` rows `x` into `out`.
@@ -514,12 +609,14 @@ impl Checkpointed for Discriminator {
     fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
         match &self.net {
             Net::Mlp(net, _) => ck.put(name, net),
+            Net::Airl(net, _) => ck.put(name, net),
             Net::Attention(_) => ck.put(name, &self.params),
         }
     }
     fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
         match &mut self.net {
             Net::Mlp(net, _) => ck.take(name, net),
+            Net::Airl(net, _) => ck.take(name, net),
             Net::Attention(_) => ck.take(name, &mut self.params),
         }
     }

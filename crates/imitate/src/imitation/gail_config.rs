@@ -53,10 +53,18 @@ pub struct GailConfig {
     /// prolonging episodes (off, the paper's and older files', by default).
     #[serde(default)]
     pub absorbing: bool,
+    /// AIRL's reward of the state alone, `g(s)` (the default, Fu et al.'s disentangled reward),
+    /// rather than of the pair, `g(s, a)`; read by the AIRL discriminator only.
+    #[serde(default = "yes")]
+    pub airl_state_only: bool,
 }
 
 fn one() -> f64 {
     1.0
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for GailConfig {
@@ -78,6 +86,7 @@ impl Default for GailConfig {
             grad_penalty: 0.0,
             grad_penalty_target: one(),
             absorbing: false,
+            airl_state_only: true,
         }
     }
 }
@@ -143,15 +152,34 @@ impl GailConfig {
                 "absorbing states are implemented for the MLP discriminator only",
             );
         }
+        if self.disc == DiscKind::Airl {
+            self.validate_airl()?;
+        }
         if self.disc == DiscKind::Attention {
             HISTORY.check_usize("gail.history (--history)", self.history)?;
             ATTN_DIM.check_usize("gail.attn_dim", self.attn_dim)?;
         }
-        if self.disc == DiscKind::Mlp && self.history != 0 {
+        if self.disc != DiscKind::Attention && self.history != 0 {
             return bad(
                 "history",
                 "only the attention discriminator uses a history (--disc attention)",
             );
+        }
+        Ok(())
+    }
+
+    /// The options AIRL's discriminator does not implement (yet), refused by name.
+    fn validate_airl(&self) -> Result<()> {
+        let refuse = |f: &str, what: &str| {
+            Err(Error::Config(format!(
+                "gail.{f}: {what} is not implemented for the AIRL discriminator (--disc airl)"
+            )))
+        };
+        if self.state_norm.enabled() {
+            return refuse("state_norm (--state-norm)", "the state normalization");
+        }
+        if self.grad_penalty > 0.0 {
+            return refuse("grad_penalty (--grad-penalty)", "the gradient penalty");
         }
         Ok(())
     }

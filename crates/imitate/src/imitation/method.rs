@@ -12,8 +12,10 @@
 //! | `gail-norm`        | the paper's method: both                                          |
 //! | `gail-norm-robust` | `gail-norm` without the mid-range step (robust z-score); not in the paper |
 //! | `gail-obsnorm`     | plain GAIL whose learner normalizes its observations with running statistics (SB3's `VecNormalize`); not in the paper |
+//! | `airl`             | AIRL (Fu et al. 2018): a state-only reward and a potential, the `logit` reward; not in the paper |
 //! | `dagger`           | DAgger: BC on the states the learner visits, labelled by a saved expert; not in the paper |
 
+use super::adversarial::RewardForm;
 use super::bc::BcConfig;
 use super::dagger::DaggerConfig;
 use super::discriminator::DiscKind;
@@ -44,6 +46,10 @@ pub enum Method {
     /// with running statistics (SB3's `VecNormalize`), the field's usual practice; the
     /// discriminator sees raw states. Not in the paper.
     GailObsNorm,
+    /// AIRL (Fu et al. 2018): the discriminator `log pi - f` with `f = g(s) + gamma h(s') -
+    /// h(s)` ([`super::airl`]), the learner rewarded with its `logit`, `f - log pi`; `g` is the
+    /// recovered reward, saved with the run. Not in the paper.
+    Airl,
     /// DAgger (Ross et al. 2011): behaviour cloning on the aggregate of the demonstrations and
     /// the states its own rollouts visit, labelled by a saved expert. Not in the paper.
     Dagger,
@@ -51,7 +57,7 @@ pub enum Method {
 
 impl Method {
     /// Every method, BC first.
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::Bc,
         Method::Gail,
         Method::Gail1,
@@ -59,6 +65,7 @@ impl Method {
         Method::GailNorm,
         Method::GailNormRobust,
         Method::GailObsNorm,
+        Method::Airl,
         Method::Dagger,
     ];
 
@@ -72,6 +79,7 @@ impl Method {
             Method::GailNorm => "gail-norm",
             Method::GailNormRobust => "gail-norm-robust",
             Method::GailObsNorm => "gail-obsnorm",
+            Method::Airl => "airl",
             Method::Dagger => "dagger",
         }
     }
@@ -86,6 +94,7 @@ impl Method {
             Method::GailNorm => "the paper's method: residual `paper` normalization and attention",
             Method::GailNormRobust => "gail-norm without the mid-range step (robust z-score)",
             Method::GailObsNorm => "plain GAIL, the learner normalizing its observations",
+            Method::Airl => "AIRL: a learned state-only reward and potential (Fu et al. 2018)",
             Method::Dagger => {
                 "DAgger: BC on states it visits, labelled by a saved expert (--expert)"
             }
@@ -128,6 +137,11 @@ impl Method {
         let g = match self {
             Method::Bc | Method::Dagger => return None,
             Method::Gail | Method::GailObsNorm => GailConfig::default(),
+            Method::Airl => GailConfig {
+                disc: DiscKind::Airl,
+                reward: RewardForm::Logit,
+                ..GailConfig::default()
+            },
             Method::Gail1 => attention,
             Method::Gail2 => GailConfig {
                 state_norm: paper_norm,

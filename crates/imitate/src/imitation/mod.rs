@@ -1,7 +1,8 @@
-//! Imitation learning: expert demonstrations, behaviour cloning, DAgger, GAIL, and the registry
+//! Imitation learning: expert demonstrations, behaviour cloning, DAgger, GAIL, AIRL, and the registry
 //! of named methods ([`Method`]).
 
 pub mod adversarial;
+pub mod airl;
 pub mod attention_discriminator;
 pub mod bc;
 pub mod dagger;
@@ -9,6 +10,7 @@ pub mod demos;
 pub mod discriminator;
 pub mod gail;
 pub mod gail_config;
+pub mod learned_reward;
 pub mod method;
 pub mod replay;
 pub mod residual_state_norm;

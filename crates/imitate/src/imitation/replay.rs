@@ -197,6 +197,7 @@ impl Checkpointed for PairReplay {
                 .into_iter()
                 .map(|l| l as usize)
                 .collect(),
+            log_pi: Vec::new(),
         };
         let head = ck.u64(&format!("{name}_head"))? as usize;
         let (c, d, k, w) = (

@@ -172,6 +172,8 @@ pub struct Transitions<'a> {
     pub act_width: usize,
     /// Observations, `len * obs_dim`.
     pub obs: &'a [f32],
+    /// The observation after each step (the final one where an episode ended), `len * obs_dim`.
+    pub next_obs: &'a [f32],
     /// Flat action rows, `len * act_width`.
     pub actions: &'a [f32],
     /// The episode ended in a terminal state after this step.

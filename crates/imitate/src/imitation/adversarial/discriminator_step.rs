@@ -65,6 +65,7 @@ impl<G: Generator> Adversarial<G> {
             if penalty.is_some() {
                 alphas.extend((0..b).map(|_| rng.random::<f32>()));
             }
+            self.with_log_pi(&mut batch)?;
             let gp = penalty.map(|penalty| Interpolated {
                 penalty,
                 alphas: &alphas,

@@ -21,6 +21,8 @@ pub trait Generator {
     fn transitions(&self) -> Transitions<'_>;
     /// Learns from the last transitions with `rewards` (one each); returns its metrics.
     fn learn(&mut self, rewards: &[f32]) -> Result<Row>;
+    /// The current policy's `log pi(a|s)` of each of the pairs `obs`, `actions` (flat rows).
+    fn log_probs(&mut self, obs: &[f32], actions: &[f32]) -> Result<Vec<f32>>;
     /// Gives the policy and/or the value networks the state normalization's map.
     fn set_input_transform(&mut self, t: InputTransform, policy: bool, value: bool) -> Result<()>;
     /// The generator of every random draw (the discriminator's minibatches too).
@@ -60,6 +62,7 @@ impl Generator for Ppo {
             obs_dim: ro.obs_dim,
             act_width: ro.act_width,
             obs: &ro.obs,
+            next_obs: &ro.next_obs,
             actions: &ro.actions,
             terminated: &ro.terminated,
             truncated: &ro.truncated,
@@ -68,6 +71,9 @@ impl Generator for Ppo {
     fn learn(&mut self, rewards: &[f32]) -> Result<Row> {
         let stats = self.update(rewards)?;
         Ok(self.metrics_row(&stats))
+    }
+    fn log_probs(&mut self, obs: &[f32], actions: &[f32]) -> Result<Vec<f32>> {
+        Ppo::log_probs(self, obs, actions)
     }
     fn set_input_transform(&mut self, t: InputTransform, policy: bool, value: bool) -> Result<()> {
         Ppo::set_input_transform(self, t, policy, value)

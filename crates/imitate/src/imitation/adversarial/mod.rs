@@ -1,6 +1,7 @@
 //! The adversarial-imitation base, shared by every method that trains a discriminator against
-//! a reinforcement learner (GAIL, [`super::gail`]; an off-policy or AIRL variant adds a
-//! [`Generator`] or a [`RewardForm`], not a copy). One iteration (the paper's Algorithm 1):
+//! a reinforcement learner (GAIL, [`super::gail`]; AIRL is its discriminator kind
+//! [`DiscKind::Airl`] with the `logit` reward form, [`super::airl`]; an off-policy variant adds
+//! a [`Generator`], not a copy). One iteration (the paper's Algorithm 1):
 //!
 //! 1. the generator collects transitions; their `(s, a)` pairs (with windows for the attention
 //!    discriminator, [`super::windows`]) go into the FIFO replay buffer R (lines 4-7);
@@ -12,7 +13,7 @@
 //!    the policy states held) and the new input map goes to the networks (lines 12-13). The
 //!    statistics stay fixed within an iteration; the first come from the expert alone (line 1).
 
-mod absorbing;
+pub(crate) mod absorbing;
 mod checkpoint;
 mod discriminator_step;
 mod generator;
@@ -21,7 +22,8 @@ mod reward;
 pub use generator::{Generator, Transitions};
 pub use reward::RewardForm;
 
-use super::discriminator::{Batch, DiscOptimizer, Discriminator, DiscriminatorSpec};
+use super::airl::{self, AirlSpec};
+use super::discriminator::{Batch, DiscKind, DiscOptimizer, Discriminator, DiscriminatorSpec};
 use super::gail_config::GailConfig;
 use super::replay::PairReplay;
 use super::residual_state_norm::{compute_stats_of, NormStats};
@@ -63,9 +65,15 @@ impl<G: Generator> Adversarial<G> {
     ) -> Result<Self> {
         config.validate()?;
         let space = generator.action_space().clone();
+        let is_airl = config.disc == DiscKind::Airl;
+        let d = generator.obs_dim();
         let spec = DiscriminatorSpec {
-            // With absorbing states, the discriminator's states carry a flag.
-            obs_dim: generator.obs_dim() + config.absorbing as usize,
+            // With absorbing states, the discriminator's states carry a flag; AIRL's carry the
+            // transition.
+            obs_dim: match is_airl {
+                true => airl::row_width(d + config.absorbing as usize),
+                false => d + config.absorbing as usize,
+            },
             n_actions: match &space {
                 imitate_envs::Space::Discrete { n } => *n,
                 imitate_envs::Space::Box { low, .. } => low.len(),
@@ -76,13 +84,30 @@ impl<G: Generator> Adversarial<G> {
             kind: config.disc,
             history: config.history,
             attn_dim: config.attn_dim,
+            airl: is_airl.then(|| AirlSpec {
+                state_only: config.airl_state_only,
+                gamma: generator.gamma(),
+            }),
         };
         let disc = Discriminator::new(spec, generator.rng_mut())?;
         let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));
         let (d, k, w) = (generator.obs_dim(), disc.history(), disc.spec.act_width());
-        let expert = match config.absorbing {
-            true => absorbing::expert_pairs(demos, d, w),
-            false => ExpertPairs::new(demos, d, w, k),
+        let expert = match (is_airl, config.absorbing) {
+            (true, absorbing) => {
+                let (obs, next, t) = (&demos.obs, &demos.next_obs, &demos.terminated);
+                let mut pairs = Batch {
+                    obs: airl::rows(obs, next, t, d, absorbing),
+                    actions: demos.actions.clone(),
+                    hist_len: vec![0; demos.len()],
+                    ..Batch::default()
+                };
+                if absorbing {
+                    pairs = airl::absorbing_rows(&pairs, t, d, w);
+                }
+                ExpertPairs::from_flat(pairs.obs, pairs.actions, disc.spec.obs_dim, w)
+            }
+            (false, true) => absorbing::expert_pairs(demos, d, w),
+            (false, false) => ExpertPairs::new(demos, d, w, k),
         };
         let mut base = Self {
             replay: PairReplay::new(config.replay_capacity, disc.spec.obs_dim, k, w),
@@ -104,6 +129,9 @@ impl<G: Generator> Adversarial<G> {
     /// step's (`absorbing.rs`).
     fn rewards(&self, batch: &Batch, terminated: &[bool]) -> Result<(Vec<f32>, Option<f32>)> {
         let form = self.config.reward;
+        if self.disc.needs_log_pi() {
+            return self.airl_rewards(batch, terminated);
+        }
         if !self.config.absorbing {
             return Ok((form.rewards(&self.disc.logits(batch)?)?, None));
         }
@@ -113,6 +141,86 @@ impl<G: Generator> Adversarial<G> {
         let r_a = form.rewards(&self.disc.logits(&pair)?)?[0];
         absorbing::add_terminal_value(&mut rewards, terminated, r_a, self.generator.gamma());
         Ok((rewards, Some(r_a)))
+    }
+
+    /// AIRL's rewards of the collected `batch` (its rows and `log pi` made): the reward form
+    /// of its logits, and with absorbing states the absorbing transition's reward (its
+    /// `log pi` taken as 0, the dummy action's), whose value is added to each terminal step's.
+    fn airl_rewards(&self, batch: &Batch, terminated: &[bool]) -> Result<(Vec<f32>, Option<f32>)> {
+        let form = self.config.reward;
+        let mut rewards = form.rewards(&self.disc.logits(batch)?)?;
+        if !self.config.absorbing {
+            return Ok((rewards, None));
+        }
+        let (d, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
+        let pair = Batch {
+            obs: airl::absorbing_row(d),
+            actions: vec![0.0; w],
+            hist_len: vec![0],
+            log_pi: vec![0.0],
+            ..Batch::default()
+        };
+        let r_a = form.rewards(&self.disc.logits(&pair)?)?[0];
+        absorbing::add_terminal_value(&mut rewards, terminated, r_a, self.generator.gamma());
+        Ok((rewards, Some(r_a)))
+    }
+
+    /// The last transitions as discriminator pairs: with windows (advancing the histories), or
+    /// as AIRL's `[s | s' | terminated]` rows ([`airl::rows`]).
+    fn collected_pairs(&mut self) -> Batch {
+        let t = self.generator.transitions();
+        if !self.disc.needs_log_pi() {
+            return policy_pairs(&t, &mut self.history);
+        }
+        let absorbing = self.config.absorbing;
+        Batch {
+            obs: airl::rows(t.obs, t.next_obs, t.terminated, t.obs_dim, absorbing),
+            actions: t.actions.to_vec(),
+            hist_len: vec![0; t.len()],
+            ..Batch::default()
+        }
+    }
+
+    /// The collected `batch` as the replay buffer holds it: with absorbing states, flagged
+    /// (GAIL's pairs; AIRL's rows are already) and with the absorbing pair after each step
+    /// that `terminated` its episode.
+    fn stored_pairs(&self, batch: &Batch, terminated: &[bool]) -> Batch {
+        let (d, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
+        match self.disc.needs_log_pi() {
+            true => airl::absorbing_rows(batch, terminated, d, w),
+            false => absorbing::with_absorbing(batch, terminated, d, w),
+        }
+    }
+
+    /// Gives `batch` the current policy's `log pi(a|s)` of its pairs if the discriminator
+    /// needs them (AIRL; 0 for the absorbing state's, whose action is a dummy).
+    fn with_log_pi(&mut self, batch: &mut Batch) -> Result<()> {
+        if !self.disc.needs_log_pi() {
+            return Ok(());
+        }
+        let d = self.generator.obs_dim();
+        if !self.config.absorbing {
+            let s = airl::states(&batch.obs, d);
+            batch.log_pi = self.generator.log_probs(&s, &batch.actions)?;
+            return Ok(());
+        }
+        let w = self.disc.spec.act_width();
+        let flagged = airl::states(&batch.obs, d + 1);
+        let real: Vec<usize> = (0..batch.len())
+            .filter(|&i| flagged[i * (d + 1) + d] == 0.0)
+            .collect();
+        let s: Vec<f32> = real
+            .iter()
+            .flat_map(|&i| flagged[i * (d + 1)..i * (d + 1) + d].iter().copied())
+            .collect();
+        let a: Vec<f32> = real
+            .iter()
+            .flat_map(|&i| batch.actions[i * w..(i + 1) * w].iter().copied())
+            .collect();
+        let lp = self.generator.log_probs(&s, &a)?;
+        batch.log_pi = vec![0.0; batch.len()];
+        real.iter().zip(lp).for_each(|(&i, v)| batch.log_pi[i] = v);
+        Ok(())
     }
 
     /// The first `n` expert pairs (for exporting attention weights).
@@ -185,24 +293,28 @@ impl<G: Generator> Adversarial<G> {
 impl<G: Generator> Trainer for Adversarial<G> {
     fn iterate(&mut self) -> Result<Row> {
         self.generator.collect()?;
-        let batch = policy_pairs(&self.generator.transitions(), &mut self.history);
+        let mut batch = self.collected_pairs();
         // Only absorbing states read the terminal flags.
         let terminated = if self.config.absorbing {
             let t = self.generator.transitions().terminated.to_vec();
-            let (d, w) = (self.generator.obs_dim(), self.disc.spec.act_width());
-            self.replay
-                .push(&absorbing::with_absorbing(&batch, &t, d, w));
+            self.replay.push(&self.stored_pairs(&batch, &t));
             t
         } else {
             self.replay.push(&batch);
             Vec::new()
         };
         let d = self.train_discriminator()?;
+        self.with_log_pi(&mut batch)?;
         let (rewards, absorbing_reward) = self.rewards(&batch, &terminated)?;
+        let airl_reward = self.disc.airl_reward(&batch)?;
         self.reward_absmax = crate::divergence::max_abs([&rewards[..]]);
         let mut row = self.generator.learn(&rewards)?;
         if let Some(r) = absorbing_reward {
             row.push("absorbing_reward", r as f64);
+        }
+        if let Some(g) = airl_reward {
+            let mean = g.iter().map(|&v| v as f64).sum::<f64>() / g.len().max(1) as f64;
+            row.push("airl_reward_mean", mean);
         }
         self.refresh_normalization()?;
         let n = rewards.len().max(1) as f64;

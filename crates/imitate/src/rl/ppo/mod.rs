@@ -371,6 +371,14 @@ impl Ppo {
         Ok(())
     }
 
+    /// The current policy's `log pi(a|s)` of the pairs `obs`, `actions` (flat rows).
+    pub fn log_probs(&mut self, obs: &[f32], actions: &[f32]) -> Result<Vec<f32>> {
+        let w = &mut self.work;
+        self.policy
+            .evaluate(obs, actions, &mut w.pi_tape, &mut w.ev)?;
+        Ok(w.ev.log_prob.clone())
+    }
+
     /// One PPO update on the last rollout, learning from `rewards` (one per transition).
     pub fn update(&mut self, rewards: &[f32]) -> Result<UpdateStats> {
         self.check_rewards(rewards)?;

@@ -503,6 +503,8 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["grad_penalty"], 10.0);
     assert_eq!(g["gail"]["grad_penalty_target"], 0.0);
     assert_eq!(g["gail"]["absorbing"], true);
+    let g = config(&["--algo", "gail", "--ent-coef", "0.01"]);
+    assert_eq!(g["gail"]["ppo"]["ent_coef"], 0.01);
     // The tuned preset of a swept task, with a flag overriding one of its fields.
     let lunar = [
         "--algo",
@@ -552,6 +554,8 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["airl_state_only"], false);
     let err = refused(&["--algo", "airl", "--state-norm", "zscore"]);
     assert!(err.contains("not implemented for the AIRL"), "{err}");
+    let err = refused(&["--algo", "gail", "--ent-coef", "-1"]);
+    assert!(err.contains("ppo.ent_coef (--ent-coef)"), "{err}");
     let g = config(&["--algo", "gail", "--disc", "attention"]);
     assert_eq!(
         g["gail"]["history"], 4,

@@ -1,5 +1,5 @@
-//! `imitate reproduce all --budget quick --seeds 2` end to end, and resuming a results
-//! directory recomputes nothing that was finished.
+//! `imitate reproduce all --budget quick --seeds 2` end to end (both baselines), and resuming a
+//! results directory recomputes nothing that was finished.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -47,10 +47,11 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("results");
     let (_, err) = reproduce(&out);
-    // CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust, gail-obsnorm;
-    // LunarLander: gail, gail-norm, gail-norm-robust, gail-obsnorm; each MuJoCo task with an
-    // expert: the seven of CartPole; 2 seeds.
-    let total = 22 + 14 * mujoco_tasks().len();
+    // The paper's baseline: CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust,
+    // gail-obsnorm, airl; LunarLander: gail, gail-norm, gail-norm-robust, gail-obsnorm; each
+    // MuJoCo task with an expert: the eight of CartPole. The tuned baseline: CartPole's and
+    // LunarLander's adversarial methods but AIRL (the MuJoCo tasks have no sweep). 2 seeds.
+    let total = 24 + 20 + 16 * mujoco_tasks().len();
     assert!(
         err.contains(&format!("0 runs already finished, {total} to run")),
         "{err}"
@@ -59,7 +60,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(
         rows[0],
-        "task,method,seed,budget,env_steps,eval_return,normalized_score,wall_seconds,commit"
+        "task,method,seed,budget,baseline,env_steps,eval_return,normalized_score,wall_seconds,commit"
     );
     assert_eq!(rows.len(), total + 1, "{csv}");
     for (task, method) in [
@@ -69,15 +70,44 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         ("LunarLander-v3", "gail"),
         ("LunarLander-v3", "gail-norm-robust"),
         ("LunarLander-v3", "gail-obsnorm"),
+        ("CartPole-v1", "airl"),
     ] {
         for seed in 0..2 {
             assert!(
                 rows.iter()
-                    .any(|r| r.starts_with(&format!("{task},{method},{seed},quick,"))),
+                    .any(|r| r.starts_with(&format!("{task},{method},{seed},quick,paper,"))),
                 "{task} {method} {seed}"
             );
         }
     }
+    for (task, method) in [
+        ("CartPole-v1", "gail"),
+        ("CartPole-v1", "gail-2"),
+        ("LunarLander-v3", "gail-norm"),
+    ] {
+        assert!(
+            rows.iter()
+                .any(|r| r.starts_with(&format!("{task},{method},1,quick,tuned,"))),
+            "{task} {method} tuned"
+        );
+    }
+    let tuned: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            out.join("runs/LunarLander-v3/gail/tuned-quick-seed0/config.json"),
+        )
+        .expect("config"),
+    )
+    .expect("json");
+    assert_eq!(
+        tuned["gail"]["disc_updates"], 32,
+        "LunarLander's tuned settings"
+    );
+    assert!(
+        !rows
+            .iter()
+            .any(|r| r.contains(",tuned,") && r.contains(",airl,")),
+        "AIRL has no tuned run"
+    );
     for task in mujoco_tasks() {
         for method in [
             "bc",
@@ -117,9 +147,15 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "gail-norm-robust beats GAIL on LunarLander-v3",
         "gail-obsnorm beats GAIL on CartPole-v1",
         "IQM",
+        "; return ",
         "The paper's claims",
         "HalfCheetah-v5",
         "Quick budget",
+        "| airl |",
+        "# The tuned baseline",
+        "## fig6 (tuned baseline)",
+        "## The paper's claims (tuned baseline)",
+        "no tuned baseline run (no committed sweep)",
     ] {
         assert!(report.contains(needle), "REPORT.md lacks {needle}");
     }
@@ -176,7 +212,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     // The same command three times is recorded once.
     let commands = std::fs::read_to_string(out.join("COMMAND")).expect("COMMAND");
     assert_eq!(commands.lines().count(), 1, "{commands}");
-    assert!(commands.starts_with("imitate reproduce all --seeds 2 --budget quick "));
+    assert!(commands.starts_with("imitate reproduce all --seeds 2 --budget quick --baseline both "));
 
     // A run without a COMMIT file (made before runs recorded it) is `unrecorded`, not today's.
     std::fs::remove_file(out.join("runs/CartPole-v1/bc/quick-seed0/COMMIT")).expect("rm");

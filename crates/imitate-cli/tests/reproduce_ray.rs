@@ -88,12 +88,22 @@ impl Drop for RayHead {
     }
 }
 
-/// `imitate reproduce fig7 --budget quick --seeds 2` with `extra` flags, on the CartPole-only
-/// budgets file `budgets` (fig7's MuJoCo tasks are left out: no budget).
+/// `imitate reproduce fig7 --budget quick --seeds 2 --baseline paper` with `extra` flags, on the
+/// CartPole-only budgets file `budgets` (fig7's MuJoCo tasks are left out: no budget): BC, GAIL,
+/// GAIL-norm and AIRL, 2 seeds.
 fn reproduce(budgets: &Path, out: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_imitate"))
         .current_dir(root())
-        .args(["reproduce", "fig7", "--budget", "quick", "--seeds", "2"])
+        .args([
+            "reproduce",
+            "fig7",
+            "--budget",
+            "quick",
+            "--seeds",
+            "2",
+            "--baseline",
+            "paper",
+        ])
         .arg("--config")
         .arg(budgets)
         .arg("--out")
@@ -283,24 +293,27 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
     let t_ray = Instant::now();
     let err = fails(&ray());
     eprintln!(
-        "Ray executor, 6 runs: {:.1} s",
+        "Ray executor, 8 runs: {:.1} s",
         t_ray.elapsed().as_secs_f64()
     );
     assert!(
-        err.contains("0 runs already finished, 6 to run as Ray tasks"),
+        err.contains("0 runs already finished, 8 to run as Ray tasks"),
         "{err}"
     );
     assert!(
         err.contains("connected to the Ray cluster at 127.0.0.1:"),
         "{err}"
     );
-    assert!(err.contains("FAILED CartPole-v1 gail seed 1 on "), "{err}");
+    assert!(
+        err.contains("FAILED CartPole-v1 gail seed 1 (paper) on "),
+        "{err}"
+    );
     assert!(
         err.contains("is in use by another imitate process"),
         "{err}"
     );
     assert!(
-        err.contains("1 of 6 runs failed on the Ray cluster (the first: CartPole-v1 gail seed 1"),
+        err.contains("1 of 8 runs failed on the Ray cluster (the first: CartPole-v1 gail seed 1"),
         "{err}"
     );
     assert!(
@@ -312,10 +325,10 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
     // The rerun does only that run; then everything is what the local executor made.
     let err = ok(&ray());
     assert!(
-        err.contains("5 runs already finished, 1 to run as Ray tasks"),
+        err.contains("7 runs already finished, 1 to run as Ray tasks"),
         "{err}"
     );
-    assert!(err.contains("[6/6 done, 0 running"), "{err}");
+    assert!(err.contains("[8/8 done, 0 running"), "{err}");
     for (method, seed) in RUNS {
         assert!(
             deterministic(&local, method, seed) == deterministic(&ray_out, method, seed),
@@ -330,7 +343,7 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
     assert!(report.contains("## fig7"), "{report}");
     let commands = std::fs::read_to_string(ray_out.join("COMMAND")).expect("COMMAND");
     assert!(
-        commands.contains("imitate reproduce fig7 --seeds 2 --budget quick --executor ray --out "),
+        commands.contains("imitate reproduce fig7 --seeds 2 --budget quick --baseline paper --executor ray --out "),
         "{commands}"
     );
 
@@ -338,7 +351,7 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
     let metrics = run_dir(&ray_out, "gail", 0).join("metrics.csv");
     let before = mtime(&metrics);
     let err = ok(&ray());
-    assert!(err.contains("6 runs already finished, 0 to run"), "{err}");
+    assert!(err.contains("8 runs already finished, 0 to run"), "{err}");
     assert!(
         !err.contains("connected to the Ray cluster"),
         "no cluster needed: {err}"
@@ -349,7 +362,7 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
     let unfinished = run_dir(&ray_out, "gail-norm", 0);
     std::fs::remove_file(unfinished.join("policy.json")).expect("rm");
     let err = ok(&ray());
-    assert!(err.contains("5 runs already finished, 1 to run"), "{err}");
+    assert!(err.contains("7 runs already finished, 1 to run"), "{err}");
     assert!(
         deterministic(&local, "gail-norm", 0) == deterministic(&ray_out, "gail-norm", 0),
         "the resumed run differs"

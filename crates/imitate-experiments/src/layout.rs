@@ -4,6 +4,7 @@
 //! ```text
 //! OUT/demos/<task>.npz                       50 episodes of the committed expert, seed 0
 //! OUT/runs/<task>/<method>/<budget>-seed<k>/ one run directory per run (imitate train's layout)
+//! OUT/runs/<task>/<method>/tuned-<budget>-seed<k>/  the same run on the tuned baseline
 //! OUT/runs/.../COMMIT                        the commit that made the run (RUN_COMMIT)
 //! OUT/runs.csv, OUT/REPORT.md, OUT/*.png|svg the report (`imitate report OUT` rebuilds it)
 //! OUT/.lock                                  held by the `reproduce` or `report` using it
@@ -139,7 +140,8 @@ pub fn commit() -> String {
 pub enum Figure {
     /// GAIL against GAIL-norm learning curves on LunarLander.
     Fig6,
-    /// BC, GAIL and GAIL-norm on CartPole, HalfCheetah and Humanoid.
+    /// BC, GAIL and GAIL-norm on CartPole, HalfCheetah and Humanoid (and AIRL, not the
+    /// paper's).
     Fig7,
     /// The ablation GAIL-1, GAIL-2 and the full model on the same tasks.
     Fig8,
@@ -186,7 +188,7 @@ impl Figure {
     pub fn methods(self) -> &'static [Method] {
         match self {
             Figure::Fig6 => &[Method::Gail, Method::GailNorm],
-            Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm],
+            Figure::Fig7 => &[Method::Bc, Method::Gail, Method::GailNorm, Method::Airl],
             Figure::Fig8 => &[Method::Gail, Method::Gail1, Method::Gail2, Method::GailNorm],
             Figure::Normalization => &[
                 Method::Gail,
@@ -194,6 +196,66 @@ impl Figure {
                 Method::GailNormRobust,
                 Method::GailObsNorm,
             ],
+        }
+    }
+}
+
+/// The discriminator settings the adversarial methods of a reproduction start from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Baseline {
+    /// The paper's Table 1 settings (each method's registry configuration).
+    Paper,
+    /// The settings a committed sweep chose for the task
+    /// ([`imitate::imitation::tuned`]), with each method's own normalization and
+    /// discriminator architecture on top: GAIL-norm, GAIL-1 and GAIL-2 are the tuned GAIL plus
+    /// the paper's ideas. Tasks without a sweep are skipped; BC, which has no discriminator, is
+    /// the same run under both.
+    Tuned,
+}
+
+impl Baseline {
+    /// Both, the paper's first.
+    pub const ALL: [Baseline; 2] = [Baseline::Paper, Baseline::Tuned];
+
+    /// `paper` or `tuned`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Baseline::Paper => "paper",
+            Baseline::Tuned => "tuned",
+        }
+    }
+
+    /// Why `method` on `task` has no run of its own under this baseline, if it has none.
+    pub fn skips(self, task: &str, method: Method) -> Option<String> {
+        match self {
+            Baseline::Paper => None,
+            Baseline::Tuned if !method.is_adversarial() => {
+                Some("no discriminator: the paper's run stands for both".into())
+            }
+            Baseline::Tuned if method == Method::Airl => {
+                Some("AIRL has its own discriminator; the tuned settings are GAIL's".into())
+            }
+            Baseline::Tuned => imitate::imitation::tuned::for_task(task)
+                .err()
+                .map(|e| e.to_string()),
+        }
+    }
+
+    /// `method`'s configuration of the adversarial learner under this baseline on `task`,
+    /// `ppo` its learner's.
+    pub fn gail_config(
+        self,
+        task: &str,
+        method: Method,
+        ppo: imitate::rl::PpoConfig,
+    ) -> Result<Option<imitate::imitation::gail::GailConfig>> {
+        let g = method.gail_config(ppo);
+        match (self, g) {
+            (Baseline::Tuned, Some(g)) => {
+                Ok(Some(imitate::imitation::tuned::for_task(task)?.apply(g)))
+            }
+            (_, g) => Ok(g),
         }
     }
 }
@@ -207,12 +269,18 @@ pub struct RunKey {
     pub method: Method,
     /// Seed.
     pub seed: u64,
+    /// The discriminator settings it starts from.
+    pub baseline: Baseline,
 }
 
-/// Where a run lives.
+/// Where a run lives (the paper's baseline where runs always lived; the tuned one beside it).
 pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
+    let prefix = match key.baseline {
+        Baseline::Paper => "",
+        Baseline::Tuned => "tuned-",
+    };
     out.join("runs")
         .join(&key.task)
         .join(key.method.name())
-        .join(format!("{}-seed{}", budget.name(), key.seed))
+        .join(format!("{prefix}{}-seed{}", budget.name(), key.seed))
 }

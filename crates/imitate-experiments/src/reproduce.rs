@@ -1,12 +1,13 @@
-//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, in parallel, resumable,
-//! into a results directory ([`crate::layout`]).
+//! `imitate reproduce`: the paper's Figures 6, 7 and 8 over several seeds, under the paper's
+//! settings and/or the tuned baseline ([`Baseline`]), in parallel, resumable, into a results
+//! directory ([`crate::layout`]).
 //!
 //! A run whose `policy.json` holds its final evaluation is finished and never recomputed; one
 //! with a checkpoint is resumed (one whose training had finished only evaluates); so `reproduce` can be re-run until everything is done.
 
 use crate::layout::{
-    commit, demos_path, run_dir, unavailable, Budget, Budgets, Figure, RunKey, TaskBudget,
-    RUN_COMMIT,
+    commit, demos_path, run_dir, unavailable, Baseline, Budget, Budgets, Figure, RunKey,
+    TaskBudget, RUN_COMMIT,
 };
 use crate::pipeline::{self, OutputMode, TrainConfig};
 use crate::{Error, Result};
@@ -56,19 +57,31 @@ pub fn check_counts(seeds: u64, jobs: usize) -> Result<()> {
     JOBS.check_usize("--jobs", jobs)
 }
 
-/// Runs (or resumes) every run of `figures` with `seeds` seeds (in [`SEEDS`]), `jobs` (in
-/// [`JOBS`]) at a time, into `out`.
+/// What a reproduction runs: its figures, under which baselines, with how many seeds (in
+/// [`SEEDS`]), at which budget.
+#[derive(Debug, Clone)]
+pub struct Scope<'a> {
+    /// The figures.
+    pub figures: &'a [Figure],
+    /// The discriminator settings, each a run of every figure.
+    pub baselines: &'a [Baseline],
+    /// Seeds per method and task.
+    pub seeds: u64,
+    /// The budget.
+    pub budget: Budget,
+}
+
+/// Runs (or resumes) every run of `scope`, `jobs` (in [`JOBS`]) at a time, into `out`.
 pub fn reproduce(
-    figures: &[Figure],
-    seeds: u64,
-    budget: Budget,
+    scope: &Scope<'_>,
     jobs: usize,
     out: &Path,
     budgets: &Budgets,
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<()> {
-    check_counts(seeds, jobs)?;
-    let plan = prepare(figures, seeds, budget, out, budgets, on_event)?;
+    check_counts(scope.seeds, jobs)?;
+    let budget = scope.budget;
+    let plan = prepare(scope, out, budgets, on_event)?;
     let commit = commit();
     let done = plan.total - plan.todo.len();
     let pool = Pool {
@@ -107,20 +120,19 @@ pub struct Plan {
     pub todo: Vec<RunKey>,
 }
 
-/// Plans the runs of `figures` over `seeds` seeds, creates `out` and records the demonstrations
-/// they need, and reports ([`Event::Planned`]) which runs are finished and which are to do; an
-/// executor then runs the latter with [`run_one`] (here: [`reproduce`]'s threads; elsewhere: one
-/// process per run, `imitate reproduce-run`).
+/// Plans the runs of `scope`, creates `out` and records the demonstrations they need, and
+/// reports ([`Event::Planned`]) which runs are finished and which are to do; an executor then
+/// runs the latter with [`run_one`] (here: [`reproduce`]'s threads; elsewhere: one process per
+/// run, `imitate reproduce-run`).
 pub fn prepare(
-    figures: &[Figure],
-    seeds: u64,
-    budget: Budget,
+    scope: &Scope<'_>,
     out: &Path,
     budgets: &Budgets,
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<Plan> {
-    SEEDS.check("--seeds", seeds)?;
-    let keys = plan(figures, seeds, budgets, on_event);
+    SEEDS.check("--seeds", scope.seeds)?;
+    let budget = scope.budget;
+    let keys = plan(scope, budgets, on_event);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     record_missing_demos(&keys, out, budgets)?;
     let todo: Vec<RunKey> = keys
@@ -155,27 +167,40 @@ pub fn eta_seconds(durations: &[f64], left: usize, parallel: usize) -> f64 {
     per_run * left as f64 / parallel.max(1) as f64
 }
 
-/// Every run of `figures` over `seeds` seeds, sorted and without repeats; tasks that cannot
-/// run here are reported and left out.
-fn plan(
-    figures: &[Figure],
-    seeds: u64,
-    budgets: &Budgets,
-    on_event: &(dyn Fn(Event) + Sync),
-) -> Vec<RunKey> {
+/// Every run of `scope`, sorted and without repeats; tasks that cannot run here, and those
+/// with no tuned settings under the tuned baseline, are reported (once) and left out.
+fn plan(scope: &Scope<'_>, budgets: &Budgets, on_event: &(dyn Fn(Event) + Sync)) -> Vec<RunKey> {
     let mut keys = Vec::new();
-    for fig in figures {
-        for task in fig.tasks() {
-            if let Some(why) = unavailable(task, budgets) {
-                on_event(Event::Skipped(task.to_string(), why));
-                continue;
-            }
-            for &method in fig.methods() {
-                keys.extend((0..seeds).map(|seed| RunKey {
-                    task: task.to_string(),
-                    method,
-                    seed,
-                }));
+    let mut skipped = std::collections::BTreeSet::new();
+    let mut skip = |task: &str, why: String| {
+        if skipped.insert((task.to_string(), why.clone())) {
+            on_event(Event::Skipped(task.to_string(), why));
+        }
+    };
+    for &baseline in scope.baselines {
+        for fig in scope.figures {
+            for task in fig.tasks() {
+                if let Some(why) = unavailable(task, budgets) {
+                    skip(task, why);
+                    continue;
+                }
+                for &method in fig.methods() {
+                    match baseline.skips(task, method) {
+                        // BC is the same run under both: not a skip worth reporting.
+                        Some(_) if !method.is_adversarial() => continue,
+                        Some(why) => {
+                            skip(task, format!("the {} baseline: {why}", baseline.name()));
+                            continue;
+                        }
+                        None => {}
+                    }
+                    keys.extend((0..scope.seeds).map(|seed| RunKey {
+                        task: task.to_string(),
+                        method,
+                        seed,
+                        baseline,
+                    }));
+                }
             }
         }
     }
@@ -278,7 +303,9 @@ pub fn run_one(
         eval_episodes: b.eval_episodes,
         checkpoint_every: 10,
         bc: key.method.bc_config(),
-        gail: key.method.gail_config(b.preset.config()),
+        gail: key
+            .baseline
+            .gail_config(&key.task, key.method, b.preset.config())?,
         divergence: Default::default(),
         dagger: None,
         expert: None,

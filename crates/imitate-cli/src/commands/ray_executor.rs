@@ -194,6 +194,8 @@ fn spec(
             key.method.name().into(),
             "--seed".into(),
             key.seed.to_string(),
+            "--baseline".into(),
+            key.baseline.name().into(),
             "--task-budget".into(),
             task_budget,
             "--commit".into(),
@@ -215,9 +217,15 @@ fn spec(
     }))
 }
 
-/// `CartPole-v1 gail seed 0`.
+/// `CartPole-v1 gail seed 0 (paper)`.
 fn name(key: &RunKey) -> String {
-    format!("{} {} seed {}", key.task, key.method.name(), key.seed)
+    format!(
+        "{} {} seed {} ({})",
+        key.task,
+        key.method.name(),
+        key.seed,
+        key.baseline.name()
+    )
 }
 
 /// What the driver has reported so far.

@@ -38,6 +38,37 @@ impl From<BudgetArg> for imitate_experiments::layout::Budget {
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum BaselineArg {
+    /// The paper's Table 1 settings for every method.
+    Paper,
+    /// The tuned discriminator settings of each task with a committed sweep (CartPole-v1,
+    /// LunarLander-v3), the methods' own ideas on top; other tasks are skipped.
+    Tuned,
+    /// Both: the figures twice.
+    Both,
+}
+
+impl BaselineArg {
+    /// The baselines it names, the paper's first.
+    pub fn baselines(self) -> &'static [imitate_experiments::layout::Baseline] {
+        use imitate_experiments::layout::Baseline;
+        match self {
+            BaselineArg::Paper => &Baseline::ALL[..1],
+            BaselineArg::Tuned => &Baseline::ALL[1..],
+            BaselineArg::Both => &Baseline::ALL,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            BaselineArg::Paper => "paper",
+            BaselineArg::Tuned => "tuned",
+            BaselineArg::Both => "both",
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
 pub enum ExecutorArg {
     /// This machine, --jobs runs at a time.
     Local,
@@ -56,6 +87,9 @@ pub struct Args {
     /// Budget.
     #[arg(long, value_enum, default_value = "full")]
     budget: BudgetArg,
+    /// The discriminator settings the adversarial methods start from.
+    #[arg(long, value_enum, default_value = "both")]
+    baseline: BaselineArg,
     #[arg(long, help = format!(
         "Runs in parallel, {} to {} (default: the number of cores), each single-threaded",
         JOBS.min, JOBS.max))]
@@ -101,7 +135,7 @@ fn check_executor(a: &Args) -> Result<()> {
 /// Runs `imitate reproduce`.
 pub fn run(a: Args) -> Result<()> {
     use imitate_experiments::layout::{Budget, Budgets, Figure};
-    use imitate_experiments::reproduce::{self, Event};
+    use imitate_experiments::reproduce::{self, Event, Scope};
     check_executor(&a)?;
     let ray = a.executor == ExecutorArg::Ray;
     if let (true, Some(address)) = (ray, &a.address) {
@@ -130,17 +164,18 @@ pub fn run(a: Args) -> Result<()> {
     Event::Planned { done, todo } if ray => eprintln!("{done} runs already finished, {todo} to run as Ray tasks"),
     Event::Planned { done, todo } => eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time"),
     Event::Finished { key, done, total, running, eta_seconds } => eprintln!(
-        "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {} {} seed {}",
+        "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {} {} seed {} ({})",
         total - done - running,
         eta_seconds,
         key.task,
         key.method.name(),
-        key.seed
+        key.seed,
+        key.baseline.name()
     ),
 }
     };
     let command = format!(
-        "imitate reproduce {} --seeds {} --budget {} {} --out {}",
+        "imitate reproduce {} --seeds {} --budget {} --baseline {} {} --out {}",
         match a.figure {
             FigArg::Fig6 => "fig6",
             FigArg::Fig7 => "fig7",
@@ -150,6 +185,7 @@ pub fn run(a: Args) -> Result<()> {
         },
         a.seeds,
         budget.name(),
+        a.baseline.name(),
         if ray {
             "--executor ray".to_string()
         } else {
@@ -158,11 +194,16 @@ pub fn run(a: Args) -> Result<()> {
         a.out.display()
     );
     let into = || format!("reproducing into {}", a.out.display());
+    let scope = Scope {
+        figures: &figures,
+        baselines: a.baseline.baselines(),
+        seeds: a.seeds,
+        budget,
+    };
     if let (true, Some(address)) = (ray, a.address.clone()) {
         // The tasks may run on any node, in any directory.
         let out = std::path::absolute(&a.out).with_context(into)?;
-        let plan = reproduce::prepare(&figures, a.seeds, budget, &out, &budgets, &on_event)
-            .with_context(into)?;
+        let plan = reproduce::prepare(&scope, &out, &budgets, &on_event).with_context(into)?;
         let cluster = super::ray_executor::RayCluster {
             address,
             python: super::ray_executor::python(a.python.clone()),
@@ -170,8 +211,7 @@ pub fn run(a: Args) -> Result<()> {
         super::ray_executor::run(&plan, budget, &out, &budgets, &cluster, &on_event)
             .with_context(into)?;
     } else {
-        reproduce::reproduce(&figures, a.seeds, budget, jobs, &a.out, &budgets, &on_event)
-            .with_context(into)?;
+        reproduce::reproduce(&scope, jobs, &a.out, &budgets, &on_event).with_context(into)?;
     }
     // COMMAND keeps every distinct command that added runs, oldest first.
     let mut commands = std::fs::read_to_string(a.out.join("COMMAND")).unwrap_or_default();

@@ -1,7 +1,7 @@
 //! `imitate reproduce-run` (hidden): one run of a reproduction, exactly as `reproduce`'s local
 //! executor runs it; what each task of the Ray executor runs, on whichever node it lands.
 
-use super::reproduce::BudgetArg;
+use super::reproduce::{BaselineArg, BudgetArg};
 use anyhow::{Context, Result};
 use imitate::imitation::Method;
 use imitate_experiments::layout::{RunKey, TaskBudget};
@@ -24,6 +24,9 @@ pub struct Args {
     /// The run's seed.
     #[arg(long)]
     seed: u64,
+    /// The discriminator settings it starts from.
+    #[arg(long, value_enum, default_value = "paper")]
+    baseline: BaselineArg,
     /// The task's budget, as JSON (an entry of the budgets file).
     #[arg(long)]
     task_budget: String,
@@ -40,6 +43,7 @@ pub fn run(a: Args) -> Result<()> {
         task: a.task,
         method: a.method,
         seed: a.seed,
+        baseline: a.baseline.baselines()[0],
     };
     imitate_experiments::reproduce::run_one(&key, a.budget.into(), &a.out, &budget, &a.commit)
         .with_context(|| format!("{} {} seed {}", key.task, key.method.name(), key.seed))

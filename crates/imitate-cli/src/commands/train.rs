@@ -147,6 +147,9 @@ pub struct MethodArgs {
     /// [default: the method's: on for gail-obsnorm only].
     #[arg(long)]
     obs_norm: Option<bool>,
+    /// The learner's entropy bonus coefficient [default: the --preset's].
+    #[arg(long)]
+    ent_coef: Option<f64>,
 }
 
 impl MethodArgs {
@@ -165,6 +168,7 @@ impl MethodArgs {
             || self.disc_lr.is_some()
             || self.replay_capacity.is_some()
             || self.obs_norm.is_some()
+            || self.ent_coef.is_some()
             || self.reward_form.is_some()
             || self.grad_penalty.is_some()
             || self.grad_penalty_target.is_some()
@@ -194,6 +198,7 @@ impl MethodArgs {
         g.disc_lr = self.disc_lr.unwrap_or(g.disc_lr);
         g.replay_capacity = self.replay_capacity.unwrap_or(g.replay_capacity);
         g.ppo.normalize_obs = self.obs_norm.unwrap_or(g.ppo.normalize_obs);
+        g.ppo.ent_coef = self.ent_coef.unwrap_or(g.ppo.ent_coef);
         g.reward = self.reward_form.unwrap_or(g.reward);
         g.grad_penalty = self.grad_penalty.unwrap_or(g.grad_penalty);
         g.grad_penalty_target = self.grad_penalty_target.unwrap_or(g.grad_penalty_target);

@@ -197,7 +197,12 @@ fn label(m: Method) -> &'static str {
 pub fn evaluate(claim: &Claim, results: &Results) -> Option<(&'static str, String)> {
     let task = claim.task;
     if !results.has(task) {
-        let not_run = format!("inconclusive: {task} was not run here");
+        let not_run = match results.baseline {
+            crate::layout::Baseline::Paper => format!("inconclusive: {task} was not run here"),
+            crate::layout::Baseline::Tuned => {
+                format!("inconclusive: {task} has no tuned baseline run (no committed sweep)")
+            }
+        };
         return match claim.not_run {
             NotRun::Say => Some((claim.text, not_run)),
             SayAs(text) => Some((text, not_run)),
@@ -251,11 +256,12 @@ pub fn sections(md: &mut String, results: &Results) {
             let _ = writeln!(md, "- *{text}*: {verdict}");
         }
     };
-    let _ = writeln!(md, "\n## The paper's claims\n");
+    let under = super::tables::under(results);
+    let _ = writeln!(md, "\n## The paper's claims{under}\n");
     lines(md, PAPER);
     let _ = writeln!(
         md,
-        "\n## Beyond the paper: normalization\n\n\
+        "\n## Beyond the paper: normalization{under}\n\n\
          `gail-norm-robust` is GAIL-norm without Eqs. 4-5 (the division by the mid-range \
          (min + max) / 2): attention and the residual robust z-score only. `gail-obsnorm` is \
          plain GAIL whose PPO learner normalizes the policy's and value function's inputs with \

@@ -214,6 +214,7 @@ mod tests {
             task: "CartPole-v1".into(),
             method: Method::GailNorm,
             seed: 0,
+            baseline: crate::layout::Baseline::Paper,
         };
         assert!(
             identity(&config(0), &key, &meta(256)).is_empty(),

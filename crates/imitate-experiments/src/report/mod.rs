@@ -21,7 +21,7 @@ mod tables;
 
 pub use scan::{Inconsistent, RunResult, Scale};
 
-use crate::layout::Figure;
+use crate::layout::{Baseline, Figure};
 use crate::Result;
 use std::path::{Path, PathBuf};
 
@@ -44,6 +44,29 @@ pub struct ReportSummary {
     pub runs: usize,
     /// Finished runs whose files disagree, left out of the report.
     pub inconsistent: Vec<Inconsistent>,
+}
+
+/// The figures' tables and the claims again, on the runs of the tuned baseline (`results` its
+/// view): each claim gets a verdict under both.
+fn tuned_sections(md: &mut String, results: &scan::Results) {
+    md.push_str(
+        "\n# The tuned baseline\n\n\
+         The same figures and claims with every adversarial method started from the \
+         discriminator settings a committed sweep chose for the task (`--disc-preset tuned`; \
+         `crates/imitate/src/imitation/tuned.rs`): GAIL is the tuned GAIL, and GAIL-norm, GAIL-1 \
+         and GAIL-2 add the paper's normalization and/or attention to it. Tasks without a sweep \
+         are not run; BC has no discriminator, so its runs are the paper's.\n",
+    );
+    for fig in Figure::ALL {
+        let tasks: Vec<&str> = fig
+            .tasks()
+            .iter()
+            .copied()
+            .filter(|t| results.has(t))
+            .collect();
+        tables::figure(md, fig, &tasks, results);
+    }
+    claims::sections(md, results);
 }
 
 /// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs whose files
@@ -81,6 +104,9 @@ pub fn report(
     tables::file_list(&mut md, &diagnostics, &|name| format!("- `{name}`"));
     plots.extend(diagnostics);
     claims::sections(&mut md, &results);
+    if results.any_under(Baseline::Tuned) {
+        tuned_sections(&mut md, &results.under(Baseline::Tuned));
+    }
     md.push_str("\n## Plots\n\n");
     tables::file_list(&mut md, &plots, &|name| {
         format!("- [{name}]({name}) (and `.svg`)")

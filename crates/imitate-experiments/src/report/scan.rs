@@ -3,7 +3,7 @@
 
 use super::Method;
 use crate::layout::RunKey;
-use crate::layout::{demos_path, Budget, RUN_COMMIT};
+use crate::layout::{demos_path, Baseline, Budget, RUN_COMMIT};
 use crate::pipeline::FINAL_EVAL_SEED;
 use crate::{Error, Result};
 use imitate::eval;
@@ -69,6 +69,8 @@ pub struct Results {
     pub scales: BTreeMap<String, Scale>,
     /// The budget reported: the full one where any full run exists, else the quick one.
     pub budget: Budget,
+    /// The baseline reported ([`Results::under`]; the paper's from [`Results::scan`]).
+    pub baseline: Baseline,
 }
 
 impl Results {
@@ -118,14 +120,40 @@ impl Results {
             inconsistent,
             scales,
             budget,
+            baseline: Baseline::Paper,
         })
     }
 
-    /// The runs of `task` and `m` at the reported budget.
-    pub fn runs(&self, task: &str, m: Method) -> Vec<&RunResult> {
+    /// The same runs, reported under `baseline`.
+    pub fn under(&self, baseline: Baseline) -> Results {
+        Results {
+            baseline,
+            ..self.clone()
+        }
+    }
+
+    /// Whether any adversarial run was made under `baseline`.
+    pub fn any_under(&self, baseline: Baseline) -> bool {
         self.all
             .iter()
-            .filter(|r| r.budget == self.budget.name() && r.key.task == task && r.key.method == m)
+            .any(|r| r.key.baseline == baseline && r.key.method.is_adversarial())
+    }
+
+    /// The runs of `task` and `m` at the reported budget and baseline (BC, the same under
+    /// both, from the paper's).
+    pub fn runs(&self, task: &str, m: Method) -> Vec<&RunResult> {
+        let baseline = match m.is_adversarial() {
+            true => self.baseline,
+            false => Baseline::Paper,
+        };
+        self.all
+            .iter()
+            .filter(|r| {
+                r.budget == self.budget.name()
+                    && r.key.task == task
+                    && r.key.method == m
+                    && r.key.baseline == baseline
+            })
             .collect()
     }
 
@@ -134,9 +162,16 @@ impl Results {
         self.runs(task, m).iter().map(|r| r.score).collect()
     }
 
-    /// Whether `task` has a run directory.
+    /// Whether `task` has a run directory (under the tuned baseline: an adversarial run made
+    /// under it).
     pub fn has(&self, task: &str) -> bool {
         self.scales.contains_key(task)
+            && (self.baseline == Baseline::Paper
+                || self.all.iter().any(|r| {
+                    r.key.task == task
+                        && r.key.baseline == self.baseline
+                        && r.key.method.is_adversarial()
+                }))
     }
 }
 
@@ -201,8 +236,8 @@ fn expert_return_of(task_dir: &Path) -> Result<Option<f64>> {
     Ok(None)
 }
 
-/// The run in `run_dir` (`<budget>-seed<k>`), if it is finished: its result, or what disagrees
-/// in its files.
+/// The run in `run_dir` (`<budget>-seed<k>`, `tuned-<budget>-seed<k>` under the tuned
+/// baseline), if it is finished: its result, or what disagrees in its files.
 fn finished_run(
     run_dir: &Path,
     task: &str,
@@ -217,6 +252,10 @@ fn finished_run(
     let Some((budget, seed)) = name.split_once("-seed") else {
         return Ok(None);
     };
+    let (baseline, budget) = match budget.strip_prefix("tuned-") {
+        Some(b) => (Baseline::Tuned, b),
+        None => (Baseline::Paper, budget),
+    };
     let seed: u64 = seed
         .parse()
         .map_err(|_| Error::bad_file(run_dir, "run directory name must end in -seed<k>"))?;
@@ -225,6 +264,7 @@ fn finished_run(
         task: task.to_string(),
         method,
         seed,
+        baseline,
     };
     let problems = super::consistency::problems(run_dir, &key, &meta);
     if !problems.is_empty() {

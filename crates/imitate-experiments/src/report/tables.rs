@@ -11,11 +11,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// The columns of `runs.csv`.
-const CSV_HEADER: [&str; 9] = [
+const CSV_HEADER: [&str; 10] = [
     "task",
     "method",
     "seed",
     "budget",
+    "baseline",
     "env_steps",
     "eval_return",
     "normalized_score",
@@ -34,6 +35,7 @@ pub fn write_runs_csv(path: &Path, runs: &[RunResult]) -> Result<()> {
             r.key.method.name().to_string(),
             r.key.seed.to_string(),
             r.budget.clone(),
+            r.key.baseline.name().to_string(),
             r.env_steps.to_string(),
             r.eval_return.to_string(),
             r.score.to_string(),
@@ -87,7 +89,8 @@ pub fn header(md: &mut String, out: &Path, results: &Results, commands: &str, co
          each run's commit in `runs.csv`; `{budget}` budget. \
          Scores are normalized: expert = 1, uniform random policy = 0, from the final evaluation \
          (greedy actions, seeds 10000+k). Each cell: mean [95% percentile-bootstrap CI over seeds, \
-         {RESAMPLES} resamples] and the interquartile mean. Raw numbers: `runs.csv`.\n",
+         {RESAMPLES} resamples], the interquartile mean, and the mean raw evaluation return. Raw \
+         numbers: `runs.csv`.\n",
         out.display()
     );
     if results.budget == Budget::Quick {
@@ -128,7 +131,7 @@ pub fn cell_seed(mi: usize, ti: usize) -> u64 {
 /// A figure's section: final scores by method and task (those of `tasks` that ran), then the
 /// raw evaluation returns.
 pub fn figure(md: &mut String, fig: Figure, tasks: &[&str], results: &Results) {
-    let _ = writeln!(md, "\n## {}\n", fig.name());
+    let _ = writeln!(md, "\n## {}{}\n", fig.name(), under(results));
     if tasks.is_empty() {
         let _ = writeln!(md, "No task of this figure could run here (see Tasks).");
         return;
@@ -141,10 +144,11 @@ pub fn figure(md: &mut String, fig: Figure, tasks: &[&str], results: &Results) {
     for (mi, &m) in fig.methods().iter().enumerate() {
         let _ = write!(md, "| {} |", m.name());
         for (ti, t) in tasks.iter().enumerate() {
+            let returns: Vec<f64> = results.runs(t, m).iter().map(|r| r.eval_return).collect();
             let _ = write!(
                 md,
                 " {} |",
-                fmt_ci(&results.scores(t, m), cell_seed(mi, ti))
+                fmt_cell(&results.scores(t, m), &returns, cell_seed(mi, ti))
             );
         }
         let _ = writeln!(md);
@@ -173,19 +177,29 @@ pub fn figure(md: &mut String, fig: Figure, tasks: &[&str], results: &Results) {
     }
 }
 
-/// `mean [lo, hi] IQM iqm (n=k)`, `-` without values.
-fn fmt_ci(xs: &[f64], seed: u64) -> String {
+/// What a section's title adds under the tuned baseline (nothing under the paper's).
+pub fn under(results: &Results) -> &'static str {
+    match results.baseline {
+        crate::layout::Baseline::Paper => "",
+        crate::layout::Baseline::Tuned => " (tuned baseline)",
+    }
+}
+
+/// `mean [lo, hi] IQM iqm (n=k); return r` of normalized scores `xs` and their raw mean
+/// return, `-` without values.
+fn fmt_cell(xs: &[f64], returns: &[f64], seed: u64) -> String {
     if xs.is_empty() {
         return "-".into();
     }
     let (lo, hi) = bootstrap_ci(xs, mean, RESAMPLES, 0.05, seed);
     format!(
-        "{:.3} [{:.3}, {:.3}] IQM {:.3} (n={})",
+        "{:.3} [{:.3}, {:.3}] IQM {:.3} (n={}); return {:.1}",
         mean(xs),
         lo,
         hi,
         iqm(xs),
-        xs.len()
+        xs.len(),
+        mean(returns)
     )
 }
 

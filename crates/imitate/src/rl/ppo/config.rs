@@ -203,6 +203,7 @@ impl PpoConfig {
         if self.clip_range.is_nan() || self.clip_range <= 0.0 {
             return bad("clip_range", "must be positive");
         }
+        limits::non_negative("ppo.ent_coef (--ent-coef)", self.ent_coef)?;
         limits::positive("ppo.actor_lr", self.actor_lr)?;
         limits::positive("ppo.critic_lr", self.critic_lr)?;
         check_hidden("ppo.hidden", &self.hidden)

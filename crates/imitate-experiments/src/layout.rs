@@ -226,19 +226,30 @@ impl Baseline {
         }
     }
 
-    /// Why `method` on `task` has no run of its own under this baseline, if it has none.
-    pub fn skips(self, task: &str, method: Method) -> Option<String> {
+    /// Why `task` has no runs under this baseline, if it has none.
+    pub fn skips_task(self, task: &str) -> Option<String> {
+        match (self, imitate::imitation::tuned::for_task(task)) {
+            (Baseline::Tuned, Err(_)) => Some(format!(
+                "no tuned discriminator preset for {task} (no committed sweep; \
+                 scripts/sweep_tuned_gail.sh makes one)"
+            )),
+            _ => None,
+        }
+    }
+
+    /// Why `method` has no run of its own under this baseline, if it has none: BC (no
+    /// discriminator: the paper's run stands for both) and AIRL (its own discriminator; the
+    /// tuned settings are GAIL's) under the tuned one.
+    pub fn skips_method(self, method: Method) -> Option<&'static str> {
         match self {
             Baseline::Paper => None,
             Baseline::Tuned if !method.is_adversarial() => {
-                Some("no discriminator: the paper's run stands for both".into())
+                Some("no discriminator: the paper's run stands for both")
             }
             Baseline::Tuned if method == Method::Airl => {
-                Some("AIRL has its own discriminator; the tuned settings are GAIL's".into())
+                Some("AIRL has its own discriminator; the tuned settings are GAIL's")
             }
-            Baseline::Tuned => imitate::imitation::tuned::for_task(task)
-                .err()
-                .map(|e| e.to_string()),
+            Baseline::Tuned => None,
         }
     }
 

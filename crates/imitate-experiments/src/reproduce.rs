@@ -178,18 +178,23 @@ fn plan(scope: &Scope<'_>, budgets: &Budgets, on_event: &(dyn Fn(Event) + Sync))
         }
     };
     for &baseline in scope.baselines {
+        let under = |why: &str| format!("under the {} baseline: {why}", baseline.name());
         for fig in scope.figures {
             for task in fig.tasks() {
                 if let Some(why) = unavailable(task, budgets) {
                     skip(task, why);
                     continue;
                 }
+                if let Some(why) = baseline.skips_task(task) {
+                    skip(task, under(&why));
+                    continue;
+                }
                 for &method in fig.methods() {
-                    match baseline.skips(task, method) {
+                    match baseline.skips_method(method) {
                         // BC is the same run under both: not a skip worth reporting.
                         Some(_) if !method.is_adversarial() => continue,
                         Some(why) => {
-                            skip(task, format!("the {} baseline: {why}", baseline.name()));
+                            skip(&format!("{method} on {task}"), under(why));
                             continue;
                         }
                         None => {}

@@ -58,13 +58,7 @@ fn tuned_sections(md: &mut String, results: &scan::Results) {
          are not run; BC has no discriminator, so its runs are the paper's.\n",
     );
     for fig in Figure::ALL {
-        let tasks: Vec<&str> = fig
-            .tasks()
-            .iter()
-            .copied()
-            .filter(|t| results.has(t))
-            .collect();
-        tables::figure(md, fig, &tasks, results);
+        tables::figure(md, fig, &results.tasks_of(fig), results);
     }
     claims::sections(md, results);
 }
@@ -87,12 +81,7 @@ pub fn report(
     tables::tasks(&mut md, &results, budgets);
     let mut plots = Vec::new();
     for fig in Figure::ALL {
-        let tasks: Vec<&str> = fig
-            .tasks()
-            .iter()
-            .copied()
-            .filter(|t| results.has(t))
-            .collect();
+        let tasks = results.tasks_of(fig);
         tables::figure(&mut md, fig, &tasks, &results);
         if !tasks.is_empty() {
             plots.extend(plots::figure(out, fig, &tasks, &results)?);

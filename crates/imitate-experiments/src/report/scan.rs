@@ -162,6 +162,15 @@ impl Results {
         self.runs(task, m).iter().map(|r| r.score).collect()
     }
 
+    /// The tasks of `fig` that [`Results::has`].
+    pub fn tasks_of(&self, fig: crate::layout::Figure) -> Vec<&'static str> {
+        fig.tasks()
+            .iter()
+            .copied()
+            .filter(|t| self.has(t))
+            .collect()
+    }
+
     /// Whether `task` has a run directory (under the tuned baseline: an adversarial run made
     /// under it).
     pub fn has(&self, task: &str) -> bool {

@@ -192,8 +192,9 @@ impl AirlNet {
         self.obs_dim
     }
 
-    /// Runs `g` and `h` on the state `rows` and flat `actions`; returns the batch size.
-    fn run(&self, rows: &[f32], actions: &[f32], w: &mut AirlWork) -> Result<usize> {
+    /// Runs `g`, and `h` too `with_h`, on the state `rows` and flat `actions`; returns the
+    /// batch size.
+    fn run(&self, rows: &[f32], actions: &[f32], with_h: bool, w: &mut AirlWork) -> Result<usize> {
         let (d, width) = (self.obs_dim, row_width(self.obs_dim));
         let b = rows.len() / width;
         let act_w = if self.discrete { 1 } else { self.n_actions };
@@ -227,21 +228,23 @@ impl AirlNet {
         w.g_out.clear();
         w.g_out
             .extend_from_slice(self.g.forward(&w.g_in, b, &mut w.g_tape));
-        w.h_out.clear();
-        w.h_out
-            .extend_from_slice(self.h.forward(&w.h_in, 2 * b, &mut w.h_tape));
+        if with_h {
+            w.h_out.clear();
+            w.h_out
+                .extend_from_slice(self.h.forward(&w.h_in, 2 * b, &mut w.h_tape));
+        }
         Ok(b)
     }
 
     /// The learned reward `g` of each pair.
     pub fn reward(&self, rows: &[f32], actions: &[f32], w: &mut AirlWork) -> Result<Vec<f32>> {
-        self.run(rows, actions, w)?;
+        self.run(rows, actions, false, w)?;
         Ok(w.g_out.clone())
     }
 
     /// The shaped reward `f = g + gamma (1 - terminated) h(s') - h(s)` of each transition.
     pub fn shaped(&self, rows: &[f32], actions: &[f32], w: &mut AirlWork) -> Result<Vec<f32>> {
-        let b = self.run(rows, actions, w)?;
+        let b = self.run(rows, actions, true, w)?;
         Ok(self.f(b, w))
     }
 
@@ -263,7 +266,7 @@ impl AirlNet {
         log_pi: &[f32],
         w: &mut AirlWork,
     ) -> Result<Vec<f32>> {
-        let b = self.run(rows, actions, w)?;
+        let b = self.run(rows, actions, true, w)?;
         if log_pi.len() != b {
             return Err(Error::Config(format!(
                 "AIRL needs the policy's log-probability of each of the {b} pairs, got {}",

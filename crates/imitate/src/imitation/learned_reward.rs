@@ -152,10 +152,10 @@ impl LearnedReward {
     ) -> Result<Vec<f32>> {
         let (d, absorbing) = (self.meta.obs_dim, self.meta.absorbing);
         let rows = airl::rows(obs, next_obs, terminated, d, absorbing);
-        let mut r = self.terms(&rows, actions, terms)?;
+        let mut r = self.evaluate(&rows, actions, terms)?;
         if absorbing {
             let w = self.meta.action_space.flat_dim();
-            let r_a = self.terms(&airl::absorbing_row(d), &vec![0.0; w], terms)?[0];
+            let r_a = self.evaluate(&airl::absorbing_row(d), &vec![0.0; w], terms)?[0];
             crate::imitation::adversarial::absorbing::add_terminal_value(
                 &mut r, terminated, r_a, gamma,
             );
@@ -166,7 +166,8 @@ impl LearnedReward {
         }
     }
 
-    fn terms(&mut self, rows: &[f32], actions: &[f32], terms: RewardTerms) -> Result<Vec<f32>> {
+    /// `terms` of AIRL state `rows` with their `actions`.
+    fn evaluate(&mut self, rows: &[f32], actions: &[f32], terms: RewardTerms) -> Result<Vec<f32>> {
         match terms {
             RewardTerms::Base => self.net.reward(rows, actions, &mut self.work),
             RewardTerms::Shaped => self.net.shaped(rows, actions, &mut self.work),

@@ -1670,3 +1670,98 @@ fn report_flags_a_run_with_interleaved_metrics() {
     let csv = std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv");
     assert_eq!(csv.lines().count(), 2, "seed 0 left out: {csv}");
 }
+
+/// `train --algo dac|sqil`: the SAC and discriminator flags land in their configuration, the
+/// flags of other methods are refused naming them, and a discrete environment is refused
+/// before anything is written.
+#[test]
+fn dac_and_sqil_take_their_flags_and_refuse_others() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let print = |args: &[&str]| -> serde_json::Value {
+        let mut a = vec![
+            "train",
+            "--env",
+            "LunarLanderContinuous-v3",
+            "--print-config",
+        ];
+        a.extend(args);
+        serde_json::from_str(&ok(&imitate(&a, tmp.path()))).expect("json")
+    };
+    let dac = print(&[
+        "--algo",
+        "dac",
+        "--sac-hidden",
+        "64,32",
+        "--learning-starts",
+        "700",
+        "--disc-every",
+        "4",
+        "--grad-penalty",
+        "5",
+        "--absorbing",
+        "false",
+        "--reward-form",
+        "minus-log-d",
+    ]);
+    let d = &dac["dac"];
+    assert_eq!(d["sac"]["hidden"], serde_json::json!([64, 32]));
+    assert_eq!(d["sac"]["learning_starts"], 700);
+    assert_eq!(d["disc_every"], 4);
+    assert_eq!(d["grad_penalty"], 5.0);
+    assert_eq!(d["absorbing"], false);
+    assert_eq!(d["reward"], "minus-log-d");
+    assert!(dac.get("gail").is_none_or(|g| g.is_null()), "{dac}");
+    let sqil = print(&[
+        "--algo",
+        "sqil",
+        "--expert-fraction",
+        "0.25",
+        "--sac-batch",
+        "64",
+    ]);
+    assert_eq!(sqil["sqil"]["expert_fraction"], 0.25);
+    assert_eq!(sqil["sqil"]["sac"]["batch_size"], 64);
+
+    let refused = |args: &[&str]| {
+        let mut a = vec![
+            "train",
+            "--env",
+            "LunarLanderContinuous-v3",
+            "--print-config",
+        ];
+        a.extend(args);
+        fails(&imitate(&a, tmp.path()))
+    };
+    let err = refused(&["--algo", "dac", "--state-norm", "paper"]);
+    assert!(
+        err.contains("--state-norm") && err.contains("--algo dac"),
+        "{err}"
+    );
+    let err = refused(&["--algo", "sqil", "--disc-every", "2"]);
+    assert!(err.contains("--disc-every is for --algo dac"), "{err}");
+    let err = refused(&["--algo", "sqil", "--grad-penalty", "2"]);
+    assert!(err.contains("adversarial methods"), "{err}");
+    let err = refused(&["--algo", "gail", "--sac-hidden", "8"]);
+    assert!(err.contains("--algo dac and --algo sqil"), "{err}");
+    let err = refused(&["--algo", "sqil", "--expert-fraction", "1"]);
+    assert!(err.contains("sqil.expert_fraction"), "{err}");
+
+    let demos = committed_demos(tmp.path(), 2, tmp.path());
+    let out = tmp.path().join("x");
+    let err = fails(&imitate(
+        &[
+            "train",
+            "--algo",
+            "dac",
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            &demos,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        tmp.path(),
+    ));
+    assert!(err.contains("continuous actions"), "{err}");
+    assert!(!out.exists(), "nothing written");
+}

@@ -117,6 +117,8 @@ fn main() -> Res<()> {
             gail,
             divergence: Default::default(),
             dagger: None,
+            dac: None,
+            sqil: None,
             expert: None,
             imitate_version: imitate::VERSION.into(),
         };

@@ -313,6 +313,8 @@ pub fn run_one(
             .gail_config(&key.task, key.method, b.preset.config())?,
         divergence: Default::default(),
         dagger: None,
+        dac: None,
+        sqil: None,
         expert: None,
         imitate_version: imitate::VERSION.into(),
     };

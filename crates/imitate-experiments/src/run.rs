@@ -99,6 +99,29 @@ fn nothing_to_resume(path: &Path, holds: Holds) -> Error {
     })
 }
 
+/// Refuses a row whose columns are not those of `metrics.csv`'s header, which would shift
+/// every value after the first difference under the wrong name.
+fn check_header(p: &Path, row: &Row) -> Result<()> {
+    use std::io::BufRead;
+    let f = std::fs::File::open(p).map_err(|e| Error::io(p, e))?;
+    let mut header = String::new();
+    std::io::BufReader::new(f)
+        .read_line(&mut header)
+        .map_err(|e| Error::io(p, e))?;
+    let names: Vec<&str> = row.0.iter().map(|(n, _)| n.as_str()).collect();
+    if header.trim_end().split(',').eq(names.iter().copied()) {
+        return Ok(());
+    }
+    Err(Error::bad_file(
+        p,
+        format!(
+            "its header's columns differ from this run's row's ({}); was it written by another \
+             configuration?",
+            names.join(",")
+        ),
+    ))
+}
+
 impl RunDir {
     /// Opens `path` for a new run, or for resuming one, and locks it for the life of the
     /// value: a directory another process has open is refused ([`Error::InUse`]). Under the
@@ -224,6 +247,9 @@ impl RunDir {
     pub fn append_metrics(&self, row: &Row) -> Result<()> {
         let p = self.path.join(METRICS);
         let new = !p.exists();
+        if !new {
+            check_header(&p, row)?;
+        }
         let f = std::fs::OpenOptions::new()
             .create(true)
             .append(true)

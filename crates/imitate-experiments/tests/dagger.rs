@@ -36,6 +36,8 @@ fn config(demos: &Path, dagger: DaggerConfig) -> TrainConfig {
         bc: None,
         gail: None,
         dagger: Some(dagger),
+        dac: None,
+        sqil: None,
         expert: Some(experts(ENV)),
         divergence: Default::default(),
         imitate_version: imitate::VERSION.into(),

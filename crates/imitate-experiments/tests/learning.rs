@@ -92,6 +92,8 @@ fn ppo_experts_then_bc_and_gail_from_50_demonstrations() {
             gail: (algo == Method::Gail).then(Default::default),
             divergence: Default::default(),
             dagger: None,
+            dac: None,
+            sqil: None,
             expert: None,
             imitate_version: imitate::VERSION.into(),
         };

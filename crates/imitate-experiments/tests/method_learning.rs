@@ -67,6 +67,8 @@ fn train(gail: GailConfig, seed: u64) -> (f64, TrainOutcome, tempfile::TempDir) 
         gail: Some(gail),
         divergence: Default::default(),
         dagger: None,
+        dac: None,
+        sqil: None,
         expert: None,
         imitate_version: imitate::VERSION.into(),
     };

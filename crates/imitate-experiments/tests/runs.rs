@@ -376,6 +376,8 @@ fn training_refuses_bad_demonstrations_before_touching_the_output() {
         gail: Some(GailConfig::default()),
         divergence: Default::default(),
         dagger: None,
+        dac: None,
+        sqil: None,
         expert: None,
         imitate_version: imitate::VERSION.into(),
     };

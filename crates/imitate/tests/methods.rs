@@ -25,7 +25,9 @@ fn names_are_unique_and_parse_back() {
             "gail-norm-robust",
             "gail-obsnorm",
             "airl",
-            "dagger"
+            "dagger",
+            "dac",
+            "sqil"
         ]
     );
     for m in Method::ALL {
@@ -58,7 +60,24 @@ fn only_bc_has_a_bc_configuration() {
     assert!(Method::Dagger.gail_config(PpoConfig::default()).is_none());
     assert!(Method::Dagger.dagger_config().is_some());
     let adversarial = Method::ALL.iter().filter(|m| m.is_adversarial()).count();
-    assert_eq!(adversarial, Method::ALL.len() - 2, "all but bc and dagger");
+    assert_eq!(
+        adversarial,
+        Method::ALL.len() - 4,
+        "all but bc, dagger, dac and sqil"
+    );
+    for m in [Method::Dac, Method::Sqil] {
+        assert!(m.is_off_policy() && !m.is_adversarial(), "{m}");
+        assert!(m.gail_config(PpoConfig::default()).is_none(), "{m}");
+        assert!(
+            m.bc_config().is_none() && m.dagger_config().is_none(),
+            "{m}"
+        );
+    }
+    assert!(Method::Dac.dac_config().is_some() && Method::Dac.sqil_config().is_none());
+    assert!(Method::Sqil.sqil_config().is_some() && Method::Sqil.dac_config().is_none());
+    assert!(Method::Dac.learns_reward() && !Method::Sqil.learns_reward());
+    let off = Method::ALL.iter().filter(|m| m.is_off_policy()).count();
+    assert_eq!(off, 2);
     for m in Method::ALL.iter().filter(|m| m.is_adversarial()) {
         assert!(m.bc_config().is_none(), "{m}");
         assert!(m.is_adversarial(), "{m}");

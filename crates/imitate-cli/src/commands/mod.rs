@@ -7,6 +7,7 @@ pub mod demos_formats;
 pub mod divergence;
 pub mod eval;
 pub mod expert;
+pub mod off_policy_args;
 pub mod output;
 pub mod pipeline;
 pub mod ray_executor;

@@ -3,6 +3,7 @@
 
 use super::dagger_args::DaggerArgs;
 use super::divergence::DivergenceArgs;
+use super::off_policy_args::OffPolicyArgs;
 use super::output::{
     bar, given_flags, out_dir, output_mode, print_outcome, resume_overrides, ticker, OutputArgs,
 };
@@ -10,6 +11,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::ArgMatches;
 use imitate::eval::EPISODES;
 use imitate::imitation::adversarial::RewardForm;
+use imitate::imitation::dac::DacConfig;
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::gail_config::HISTORY;
@@ -176,6 +178,50 @@ impl MethodArgs {
             || self.airl_state_only.is_some()
     }
 
+    /// The first flag given that DAC does not take (it has no state normalization, other
+    /// discriminator, window, replay of its own, PPO learner or AIRL reward).
+    fn not_for_dac(&self) -> Option<&'static str> {
+        [
+            (self.state_norm.is_some(), "--state-norm"),
+            (
+                self.residual || self.no_residual,
+                "--residual/--no-residual",
+            ),
+            (self.midrange.is_some(), "--midrange"),
+            (self.norm_eps.is_some(), "--norm-eps"),
+            (self.norm_inputs.is_some(), "--norm-inputs"),
+            (self.disc.is_some(), "--disc"),
+            (self.history.is_some(), "--history"),
+            (
+                self.replay_capacity.is_some(),
+                "--replay-capacity (DAC draws from SAC's: --sac-buffer)",
+            ),
+            (self.obs_norm.is_some(), "--obs-norm"),
+            (
+                self.ent_coef.is_some(),
+                "--ent-coef (SAC tunes its temperature)",
+            ),
+            (self.airl_state_only.is_some(), "--airl-state-only"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+    }
+
+    /// DAC's `d` with the discriminator flags given applied; any other is refused.
+    fn apply_dac(&self, mut d: DacConfig) -> Result<DacConfig> {
+        if let Some(flag) = self.not_for_dac() {
+            bail!("{flag} is not a flag of --algo dac");
+        }
+        d.disc_updates = self.disc_updates.unwrap_or(d.disc_updates);
+        d.disc_batch_size = self.disc_batch.unwrap_or(d.disc_batch_size);
+        d.disc_lr = self.disc_lr.unwrap_or(d.disc_lr);
+        d.reward = self.reward_form.unwrap_or(d.reward);
+        d.grad_penalty = self.grad_penalty.unwrap_or(d.grad_penalty);
+        d.grad_penalty_target = self.grad_penalty_target.unwrap_or(d.grad_penalty_target);
+        d.absorbing = self.absorbing.unwrap_or(d.absorbing);
+        Ok(d)
+    }
+
     /// `g` with the flags given applied.
     fn apply(&self, mut g: GailConfig) -> GailConfig {
         let n = &mut g.state_norm;
@@ -259,6 +305,8 @@ pub struct Args {
     #[command(flatten)]
     dagger: Box<DaggerArgs>,
     #[command(flatten)]
+    off_policy: Box<OffPolicyArgs>,
+    #[command(flatten)]
     divergence: DivergenceArgs,
     #[command(flatten)]
     output: OutputArgs,
@@ -279,11 +327,16 @@ fn config(a: &Args) -> Result<TrainConfig> {
         None if a.disc_preset == DiscPreset::Tuned => {
             bail!("--disc-preset is for adversarial methods, not {algo}")
         }
-        None if a.method.any() => bail!(
+        None if a.method.any() && algo != Method::Dac => bail!(
             "the discriminator and normalization flags are for adversarial methods, not {algo}"
         ),
         None => None,
     };
+    if let Some(d) = config.dac.take() {
+        config.dac = Some(a.method.apply_dac(d)?);
+    }
+    a.off_policy
+        .apply(config.dac.as_mut(), config.sqil.as_mut())?;
     if let Some(d) = a.dagger.config(algo)? {
         config.total_steps = d.total_steps();
         config.dagger = Some(d);
@@ -294,7 +347,7 @@ fn config(a: &Args) -> Result<TrainConfig> {
     config.expert = a.dagger.expert();
     config.divergence = a
         .divergence
-        .guard(algo.is_adversarial(), "bc learns no reward")?;
+        .guard(algo.learns_reward(), "this method learns no reward")?;
     config.validate()?;
     Ok(config)
 }

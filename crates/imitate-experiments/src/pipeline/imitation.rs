@@ -9,9 +9,11 @@ use crate::{Error, Result};
 use imitate::divergence::DivergenceGuard;
 use imitate::eval;
 use imitate::imitation::bc::{check_bc, train_bc, BcConfig};
+use imitate::imitation::dac::{Dac, DacConfig};
 use imitate::imitation::dagger::DaggerConfig;
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::learned_reward::LearnedReward;
+use imitate::imitation::sqil::{Sqil, SqilConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::policy::{Actor, PolicyMeta};
 use imitate::rl::PpoConfig;
@@ -47,6 +49,12 @@ pub struct TrainConfig {
     /// DAgger's hyperparameters, for `method = dagger`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dagger: Option<DaggerConfig>,
+    /// DAC's hyperparameters, for `method = dac`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dac: Option<DacConfig>,
+    /// SQIL's hyperparameters, for `method = sqil`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sqil: Option<SqilConfig>,
     /// The saved policy that labels DAgger's states (`--expert`), for `method = dagger`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub expert: Option<PathBuf>,
@@ -96,6 +104,8 @@ impl TrainConfig {
             bc: method.bc_config(),
             gail: method.gail_config(ppo),
             dagger,
+            dac: method.dac_config(),
+            sqil: method.sqil_config(),
             expert: None,
             divergence: DivergenceGuard::default(),
             imitate_version: imitate::VERSION.into(),
@@ -103,17 +113,26 @@ impl TrainConfig {
     }
 
     /// Refuses a configuration for another kind of method (`gail` with `method = bc`, `bc`
-    /// with an adversarial method, `dagger` with any but `dagger`) and bounds of the divergence
-    /// guard that are not positive.
+    /// with an adversarial method, `dagger`, `dac` or `sqil` with any but its own) and bounds
+    /// of the divergence guard that are not positive.
     pub fn check(&self) -> Result<()> {
         self.divergence.validate()?;
         let method = self.method;
-        let (takes, ok) = match method {
-            Method::Bc => ("bc", self.gail.is_none() && self.dagger.is_none()),
-            Method::Dagger => ("dagger", self.bc.is_none() && self.gail.is_none()),
-            _ => ("gail", self.bc.is_none() && self.dagger.is_none()),
+        let given = [
+            ("bc", self.bc.is_some()),
+            ("gail", self.gail.is_some()),
+            ("dagger", self.dagger.is_some()),
+            ("dac", self.dac.is_some()),
+            ("sqil", self.sqil.is_some()),
+        ];
+        let takes = match method {
+            Method::Bc => "bc",
+            Method::Dagger => "dagger",
+            Method::Dac => "dac",
+            Method::Sqil => "sqil",
+            _ => "gail",
         };
-        if ok {
+        if given.iter().all(|&(name, set)| !set || name == takes) {
             return Ok(());
         }
         Err(Error::Config(format!(
@@ -134,6 +153,12 @@ impl TrainConfig {
         eval::EPISODES.check_usize("eval_episodes (--eval-episodes)", self.eval_episodes)?;
         if let Some(g) = &self.gail {
             g.validate()?;
+        }
+        if let Some(d) = &self.dac {
+            d.validate()?;
+        }
+        if let Some(q) = &self.sqil {
+            q.validate()?;
         }
         self.bc.as_ref().map_or(Ok(()), BcConfig::validate)
     }
@@ -219,6 +244,14 @@ fn run_imitation(
     let (actor, env_steps, wall) = match learner {
         Learner::Bc(bc) => train_bc_run(&config, &bc, demos, run, on_tick)?,
         Learner::Adversarial(gail) => train_adversarial_run(*gail, &config, run, resume, on_tick)?,
+        Learner::Dac(mut dac) => {
+            let wall = train_run(dac.as_mut(), &config, run, resume, on_tick)?;
+            (dac.actor()?, dac.sac.env_steps, wall)
+        }
+        Learner::Sqil(mut sqil) => {
+            let wall = train_run(sqil.as_mut(), &config, run, resume, on_tick)?;
+            (sqil.actor()?, sqil.sac.env_steps, wall)
+        }
     };
     let meta = policy_meta(&config, &actor, demos, env_steps, wall);
     finish(&actor, meta, config.eval_episodes, run.path())
@@ -237,7 +270,12 @@ pub(super) fn policy_meta(
         env_id: config.env_id.clone(),
         spec: actor.spec.clone(),
         algo: config.method.name().into(),
-        preset: config.gail.as_ref().map(|g| g.ppo.preset.name().into()),
+        preset: match (&config.gail, &config.dac, &config.sqil) {
+            (Some(g), _, _) => Some(g.ppo.preset.name().into()),
+            (_, Some(d), _) => Some(d.sac.preset.clone()),
+            (_, _, Some(q)) => Some(q.sac.preset.clone()),
+            _ => None,
+        },
         seed: config.seed,
         env_steps,
         wall_seconds: wall,
@@ -255,16 +293,31 @@ enum Learner {
     Bc(BcConfig),
     /// An adversarial learner.
     Adversarial(Box<Gail>),
+    /// DAC, on SAC.
+    Dac(Box<Dac>),
+    /// SQIL, on SAC.
+    Sqil(Box<Sqil>),
 }
 
 impl Learner {
     fn new(config: &TrainConfig, demos: &Demonstrations) -> Result<Self> {
+        let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
+        match config.method {
+            Method::Dac => {
+                let c = config.dac.clone().unwrap_or_default();
+                return Ok(Learner::Dac(Box::new(Dac::new(env, demos, c, seed)?)));
+            }
+            Method::Sqil => {
+                let c = config.sqil.clone().unwrap_or_default();
+                return Ok(Learner::Sqil(Box::new(Sqil::new(env, demos, c, seed)?)));
+            }
+            _ => {}
+        }
         if !config.method.is_adversarial() {
             let bc = config.bc.clone().unwrap_or_default();
             check_bc(demos, &bc)?;
             return Ok(Learner::Bc(bc));
         }
-        let (env, seed, steps) = (&config.env_id, config.seed, config.total_steps);
         let gail = Gail::new(env, demos, config.adversarial()?, seed, steps)?;
         Ok(Learner::Adversarial(Box::new(gail)))
     }
@@ -300,6 +353,27 @@ fn train_bc_run(
     })?;
     imitate::io::write_json_atomic(&run.path().join(run::BC_REPORT), &report)?;
     Ok((actor, 0, start.elapsed().as_secs_f64()))
+}
+
+/// `trainer` (DAC, SQIL) into `run`, resuming its checkpoint with `resume`; returns the wall
+/// time.
+fn train_run(
+    trainer: &mut dyn Trainer,
+    config: &TrainConfig,
+    run: &RunDir,
+    resume: bool,
+    on_tick: OnTick<'_>,
+) -> Result<f64> {
+    let (_, wall) = run::train(
+        trainer,
+        run,
+        config.total_steps,
+        config.checkpoint_every,
+        resume,
+        &config.divergence,
+        &mut env_steps_tick(on_tick),
+    )?;
+    Ok(wall)
 }
 
 /// `gail` (an adversarial method) into `run` (resuming its checkpoint with `resume`), with the

@@ -136,6 +136,8 @@ fn learner_config(config: &PipelineConfig, demos: &Path, method: Method) -> Trai
         gail: method.gail_config(PpoConfig::default()),
         divergence: Default::default(),
         dagger: None,
+        dac: None,
+        sqil: None,
         expert: None,
         imitate_version: imitate::VERSION.into(),
     }

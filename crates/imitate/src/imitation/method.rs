@@ -14,13 +14,17 @@
 //! | `gail-obsnorm`     | plain GAIL whose learner normalizes its observations with running statistics (SB3's `VecNormalize`); not in the paper |
 //! | `airl`             | AIRL (Fu et al. 2018): a state-only reward and a potential, the `logit` reward; not in the paper |
 //! | `dagger`           | DAgger: BC on the states the learner visits, labelled by a saved expert; not in the paper |
+//! | `dac`              | DAC (Kostrikov et al. 2019): adversarial imitation with an off-policy SAC learner; not in the paper |
+//! | `sqil`             | SQIL (Reddy et al. 2020): SAC with reward 1 on expert transitions, 0 on its own; not in the paper |
 
 use super::adversarial::RewardForm;
 use super::bc::BcConfig;
+use super::dac::DacConfig;
 use super::dagger::DaggerConfig;
 use super::discriminator::DiscKind;
 use super::gail::{GailConfig, DEFAULT_HISTORY};
 use super::residual_state_norm::{NormMode, StateNormConfig};
+use super::sqil::SqilConfig;
 use crate::rl::PpoConfig;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -53,11 +57,18 @@ pub enum Method {
     /// DAgger (Ross et al. 2011): behaviour cloning on the aggregate of the demonstrations and
     /// the states its own rollouts visit, labelled by a saved expert. Not in the paper.
     Dagger,
+    /// DAC (Kostrikov et al. 2019): a discriminator with a gradient penalty and absorbing
+    /// states, trained on SAC's replay buffer, paying an off-policy SAC learner
+    /// ([`super::dac`]). Continuous actions only. Not in the paper.
+    Dac,
+    /// SQIL (Reddy et al. 2020): SAC on minibatches half expert transitions (reward 1), half
+    /// its own (reward 0) ([`super::sqil`]). Continuous actions only. Not in the paper.
+    Sqil,
 }
 
 impl Method {
     /// Every method, BC first.
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 11] = [
         Method::Bc,
         Method::Gail,
         Method::Gail1,
@@ -67,6 +78,8 @@ impl Method {
         Method::GailObsNorm,
         Method::Airl,
         Method::Dagger,
+        Method::Dac,
+        Method::Sqil,
     ];
 
     /// Its name in flags, paths, tables, plots and `policy.json`.
@@ -81,6 +94,8 @@ impl Method {
             Method::GailObsNorm => "gail-obsnorm",
             Method::Airl => "airl",
             Method::Dagger => "dagger",
+            Method::Dac => "dac",
+            Method::Sqil => "sqil",
         }
     }
 
@@ -98,6 +113,8 @@ impl Method {
             Method::Dagger => {
                 "DAgger: BC on states it visits, labelled by a saved expert (--expert)"
             }
+            Method::Dac => "DAC: adversarial imitation with an off-policy SAC learner",
+            Method::Sqil => "SQIL: SAC paid 1 on expert transitions, 0 on its own",
         }
     }
 
@@ -106,10 +123,34 @@ impl Method {
         Method::ALL.into_iter().find(|m| m.name() == name)
     }
 
-    /// Whether it trains a discriminator against a reinforcement learner (every method but BC
-    /// and DAgger).
+    /// Whether it trains a discriminator against a PPO learner, with a `gail` configuration
+    /// (every method but BC, DAgger and the SAC-based DAC and SQIL).
     pub fn is_adversarial(self) -> bool {
-        !matches!(self, Method::Bc | Method::Dagger)
+        !matches!(
+            self,
+            Method::Bc | Method::Dagger | Method::Dac | Method::Sqil
+        )
+    }
+
+    /// Whether its learner is SAC, off-policy (DAC and SQIL).
+    pub fn is_off_policy(self) -> bool {
+        matches!(self, Method::Dac | Method::Sqil)
+    }
+
+    /// Whether it learns from rewards a discriminator makes (the adversarial methods and DAC;
+    /// SQIL's are 0 and 1), which the divergence guard bounds.
+    pub fn learns_reward(self) -> bool {
+        self.is_adversarial() || self == Method::Dac
+    }
+
+    /// DAC's configuration, for `dac`.
+    pub fn dac_config(self) -> Option<DacConfig> {
+        (self == Method::Dac).then(DacConfig::default)
+    }
+
+    /// SQIL's configuration, for `sqil`.
+    pub fn sqil_config(self) -> Option<SqilConfig> {
+        (self == Method::Sqil).then(SqilConfig::default)
     }
 
     /// BC's configuration, for `bc`.
@@ -135,7 +176,7 @@ impl Method {
         };
         let paper_norm = StateNormConfig::paper();
         let g = match self {
-            Method::Bc | Method::Dagger => return None,
+            Method::Bc | Method::Dagger | Method::Dac | Method::Sqil => return None,
             Method::Gail | Method::GailObsNorm => GailConfig::default(),
             Method::Airl => GailConfig {
                 disc: DiscKind::Airl,

@@ -24,6 +24,8 @@ pub struct ReplayBuffer {
     dones: Vec<f32>,
     /// Where the next transition goes once the buffer is full.
     pos: usize,
+    /// Transitions held whose `dones` is 1.
+    terminals: usize,
 }
 
 /// A sampled minibatch as tensors: `obs (b, obs_dim)`, `actions (b, act_dim)`, `rewards (b,)`,
@@ -86,6 +88,7 @@ impl ReplayBuffer {
             next_obs: Vec::new(),
             dones: Vec::new(),
             pos: 0,
+            terminals: 0,
         })
     }
 
@@ -104,6 +107,7 @@ impl ReplayBuffer {
         debug_assert_eq!(obs.len(), self.obs_dim);
         debug_assert_eq!(action.len(), self.act_dim);
         let d = if done { 1.0 } else { 0.0 };
+        self.terminals += done as usize;
         if self.len() < self.capacity {
             self.obs.extend_from_slice(obs);
             self.actions.extend_from_slice(action);
@@ -116,9 +120,26 @@ impl ReplayBuffer {
             self.actions[i * ad..(i + 1) * ad].copy_from_slice(action);
             self.rewards[i] = reward;
             self.next_obs[i * od..(i + 1) * od].copy_from_slice(next_obs);
+            self.terminals -= (self.dones[i] == 1.0) as usize;
             self.dones[i] = d;
             self.pos = (self.pos + 1) % self.capacity;
         }
+    }
+
+    /// Transitions held that ended their episode in a terminal state (not a truncation).
+    pub fn terminals(&self) -> usize {
+        self.terminals
+    }
+
+    /// The state and the action of transition `i` (in storage order), if held.
+    pub fn pair(&self, i: usize) -> Option<(&[f32], &[f32])> {
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        (i < self.len()).then(|| {
+            (
+                &self.obs[i * od..(i + 1) * od],
+                &self.actions[i * ad..(i + 1) * ad],
+            )
+        })
     }
 
     /// `batch` transitions drawn uniformly with replacement, as tensors (the draws of
@@ -254,7 +275,36 @@ impl ReplayBuffer {
             ));
         }
         (self.obs, self.actions, self.rewards) = (obs, actions, rewards);
+        self.terminals = dones.iter().filter(|&&d| d == 1.0).count();
         (self.next_obs, self.dones, self.pos) = (next_obs, dones, pos);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The terminal count follows pushes and overwrites, and a restored buffer recounts.
+    #[test]
+    fn terminal_transitions_are_counted_through_overwrites_and_restores() {
+        let mut r = ReplayBuffer::new(3, 1, 1).expect("buffer");
+        let push = |r: &mut ReplayBuffer, v: f32, done: bool| r.push(&[v], &[v], 0.0, &[v], done);
+        push(&mut r, 0.0, true);
+        push(&mut r, 1.0, false);
+        push(&mut r, 2.0, true);
+        assert_eq!(r.terminals(), 2);
+        push(&mut r, 3.0, false); // overwrites the terminal 0
+        assert_eq!(r.terminals(), 1);
+        push(&mut r, 4.0, true); // overwrites 1
+        assert_eq!(r.terminals(), 2);
+        assert_eq!(r.pair(1), Some((&[4.0][..], &[4.0][..])));
+        assert_eq!(r.pair(3), None);
+        let (t, pos) = r.state_tensors("r/").expect("tensors");
+        let mut back = ReplayBuffer::new(3, 1, 1).expect("buffer");
+        back.load_state(&t, "r/", pos, Path::new("x"))
+            .expect("load");
+        assert_eq!(back.terminals(), 2);
+        assert!(back == r);
     }
 }

@@ -15,7 +15,7 @@
 
 pub(crate) mod absorbing;
 mod checkpoint;
-mod discriminator_step;
+pub(crate) mod discriminator_step;
 mod generator;
 mod reward;
 

@@ -9,10 +9,12 @@
 //! trained: PPO experts on Humanoid are weak.
 
 mod config;
+mod hook;
 pub mod networks;
 mod update;
 
 pub use config::SacConfig;
+pub use hook::{LearnHook, TrueReward};
 pub use networks::{PolicySample, SquashedPolicy, TwinQ};
 
 use super::recent::RecentEpisodes;
@@ -156,11 +158,18 @@ impl Sac {
         &self.q
     }
 
-    fn obs_dim(&self) -> usize {
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
         self.venv.obs_dim()
     }
 
-    fn act_dim(&self) -> usize {
+    /// The action space (a box).
+    pub fn action_space(&self) -> &Space {
+        self.venv.action_space()
+    }
+
+    /// Action width.
+    pub fn act_dim(&self) -> usize {
         self.policy.net().output() / 2
     }
 
@@ -356,16 +365,26 @@ impl Sac {
     }
 }
 
-/// SAC on the environment's reward: how the MuJoCo experts are trained.
-impl Trainer for Sac {
-    fn iterate(&mut self) -> Result<Row> {
+impl Sac {
+    /// One iteration, `steps_per_iteration` environment steps, each followed by a gradient step
+    /// once `learning_starts` steps are collected, with `hook` relabelling every minibatch
+    /// ([`TrueReward`]: the environment's rewards); its columns follow SAC's.
+    pub fn iterate_with(&mut self, hook: &mut dyn LearnHook) -> Result<Row> {
         let mut sums = StepSums::default();
         for _ in 0..self.config.steps_per_iteration {
             self.env_step()?;
             if self.env_steps > self.config.learning_starts {
-                self.learn(&mut sums)?;
+                hook.before_step(&self.replay, &mut self.rng)?;
+                self.learn(&mut sums, hook)?;
             }
         }
+        let mut row = self.metrics_row(&sums);
+        hook.finish_row(&mut row);
+        Ok(row)
+    }
+
+    /// The iteration's columns from its sums.
+    fn metrics_row(&self, sums: &StepSums) -> Row {
         let mut row = Row::default();
         row.push_opt("ep_return_mean", self.recent_return());
         row.push_opt("ep_length_mean", self.recent.mean_length());
@@ -382,7 +401,14 @@ impl Trainer for Sac {
             per(sums.actor_grad_norm, sums.actor_steps),
         );
         row.push("gradient_steps", self.updates as f64);
-        Ok(row)
+        row
+    }
+}
+
+/// SAC on the environment's reward: how the MuJoCo experts are trained.
+impl Trainer for Sac {
+    fn iterate(&mut self) -> Result<Row> {
+        self.iterate_with(&mut TrueReward)
     }
     fn env_steps(&self) -> u64 {
         self.env_steps

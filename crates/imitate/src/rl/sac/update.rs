@@ -3,6 +3,7 @@
 //! buffer kept between steps.
 
 use super::networks::{PolicySample, TwinQ};
+use super::LearnHook;
 use super::{Sac, StepSums};
 use crate::nn::engine::{self, Grads, Mlp, Tape};
 use crate::rl::Batch;
@@ -73,11 +74,12 @@ impl Sac {
     }
 
     /// One gradient step of the Q-networks, the delayed policy and temperature steps, and the
-    /// target update.
-    pub(super) fn learn(&mut self, sums: &mut StepSums) -> Result<()> {
+    /// target update, on a minibatch `hook` relabelled.
+    pub(super) fn learn(&mut self, sums: &mut StepSums, hook: &mut dyn LearnHook) -> Result<()> {
         let batch = self.config.batch_size;
         self.replay
             .sample_into(batch, &mut self.rng, &mut self.work.batch)?;
+        hook.relabel(&mut self.work.batch, &mut self.rng)?;
         self.fill_noise(batch);
         self.q_step(batch, sums)?;
         let freq = self.config.policy_frequency;

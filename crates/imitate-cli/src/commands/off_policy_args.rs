@@ -1,0 +1,87 @@
+//! `imitate train --algo dac|sqil`'s flags of the SAC learner and of DAC's and SQIL's own
+//! schedule, each overriding one field of the method's configuration.
+
+use anyhow::{bail, Result};
+use imitate::imitation::dac::DacConfig;
+use imitate::imitation::sqil::SqilConfig;
+use imitate::rl::SacConfig;
+
+/// A flag's help with its default.
+fn default(what: &str, value: impl std::fmt::Debug) -> String {
+    format!("{what} [default: {value:?}]")
+}
+
+#[derive(clap::Args)]
+pub struct OffPolicyArgs {
+    #[arg(long, value_delimiter = ',', help = default(
+        "DAC/SQIL: hidden widths of SAC's policy and Q-networks (comma separated)",
+        SacConfig::default().hidden))]
+    sac_hidden: Option<Vec<usize>>,
+    #[arg(long, help = default(
+        "DAC/SQIL: SAC's minibatch size", SacConfig::default().batch_size))]
+    sac_batch: Option<usize>,
+    #[arg(long, help = default(
+        "DAC/SQIL: environment steps of random actions before SAC learns",
+        SacConfig::default().learning_starts))]
+    learning_starts: Option<u64>,
+    #[arg(long, help = default(
+        "DAC/SQIL: SAC's replay capacity in transitions", SacConfig::default().buffer_size))]
+    sac_buffer: Option<usize>,
+    #[arg(long, help = default(
+        "DAC: environment steps between discriminator updates", DacConfig::default().disc_every))]
+    disc_every: Option<u64>,
+    #[arg(long, help = default(
+        "SQIL: the fraction of every minibatch drawn from the demonstrations",
+        SqilConfig::default().expert_fraction))]
+    expert_fraction: Option<f64>,
+}
+
+impl OffPolicyArgs {
+    /// Whether a SAC flag was given.
+    fn any_sac(&self) -> bool {
+        self.sac_hidden.is_some()
+            || self.sac_batch.is_some()
+            || self.learning_starts.is_some()
+            || self.sac_buffer.is_some()
+    }
+
+    /// `sac` with the SAC flags given applied.
+    fn apply_sac(&self, sac: &mut SacConfig) {
+        if let Some(h) = &self.sac_hidden {
+            sac.hidden = h.clone();
+        }
+        sac.batch_size = self.sac_batch.unwrap_or(sac.batch_size);
+        sac.learning_starts = self.learning_starts.unwrap_or(sac.learning_starts);
+        sac.buffer_size = self.sac_buffer.unwrap_or(sac.buffer_size);
+    }
+
+    /// Applies the flags to DAC's or SQIL's configuration, whichever is given; a flag of
+    /// neither method (or of the other) is refused.
+    pub fn apply(&self, dac: Option<&mut DacConfig>, sqil: Option<&mut SqilConfig>) -> Result<()> {
+        match (dac, sqil) {
+            (Some(d), _) => {
+                if self.expert_fraction.is_some() {
+                    bail!("--expert-fraction is for --algo sqil");
+                }
+                self.apply_sac(&mut d.sac);
+                d.disc_every = self.disc_every.unwrap_or(d.disc_every);
+            }
+            (None, Some(q)) => {
+                if self.disc_every.is_some() {
+                    bail!("--disc-every is for --algo dac");
+                }
+                self.apply_sac(&mut q.sac);
+                q.expert_fraction = self.expert_fraction.unwrap_or(q.expert_fraction);
+            }
+            (None, None) => {
+                if self.any_sac() || self.disc_every.is_some() || self.expert_fraction.is_some() {
+                    bail!(
+                        "--sac-*, --learning-starts, --disc-every and --expert-fraction are for \
+                         --algo dac and --algo sqil"
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,217 @@
+//! DAC and SQIL on SAC (`--algo dac`, `--algo sqil`): exact resume, what they write, and what
+//! they refuse. On LunarLanderContinuous-v3 (Box2D, so without MuJoCo), whose episodes
+//! terminate: DAC's absorbing states are exercised.
+
+use imitate::imitation::dac::{Dac, DacConfig};
+use imitate::imitation::sqil::{Sqil, SqilConfig};
+use imitate::imitation::{Demonstrations, Method};
+use imitate::rl::SacConfig;
+use imitate_experiments::pipeline::{self, OutputMode, TrainConfig};
+use imitate_experiments::run;
+use std::path::{Path, PathBuf};
+
+const ENV: &str = "LunarLanderContinuous-v3";
+
+/// Two greedy episodes of the committed expert.
+fn demos(dir: &Path) -> (PathBuf, Demonstrations) {
+    let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experts")
+        .join(ENV);
+    let p = dir.join("demos.npz");
+    let d = pipeline::record_demos(&expert, 2, 0, false, &p, false).expect("demos");
+    (p, d)
+}
+
+fn small_sac() -> SacConfig {
+    SacConfig {
+        learning_starts: 300,
+        batch_size: 32,
+        hidden: vec![32, 32],
+        steps_per_iteration: 100,
+        ..SacConfig::default()
+    }
+}
+
+fn small_dac() -> DacConfig {
+    DacConfig {
+        sac: small_sac(),
+        disc_hidden: vec![16],
+        disc_batch_size: 32,
+        disc_every: 2,
+        ..DacConfig::default()
+    }
+}
+
+/// `imitate train --algo dac` end to end: the configuration recorded, the discriminator's
+/// columns in every row (before learning starts too), a policy saved and evaluated.
+#[test]
+fn a_dac_run_records_its_discriminator_and_saves_a_policy() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (p, _) = demos(tmp.path());
+    let mut config = TrainConfig::for_method(Method::Dac, ENV, p, 1, 600, Default::default());
+    config.dac = Some(small_dac());
+    config.eval_episodes = 2;
+    let out = tmp.path().join("dac");
+    let o = pipeline::train_imitation(config, &out, OutputMode::default(), &mut |_| {})
+        .expect("dac run");
+    assert_eq!(o.env_steps, 600);
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(saved["method"], "dac");
+    assert_eq!(saved["dac"]["grad_penalty"], 10.0);
+    assert_eq!(saved["dac"]["absorbing"], true);
+    assert_eq!(saved["dac"]["reward"], "logit");
+    assert!(saved.get("gail").is_none_or(|g| g.is_null()), "{saved}");
+    let text = std::fs::read_to_string(out.join(run::METRICS)).expect("metrics");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    for col in [
+        "disc_loss",
+        "disc_acc_expert",
+        "disc_acc_policy",
+        "grad_norm_disc",
+        "disc_grad_penalty",
+        "disc_input_grad_norm",
+        "absorbing_reward",
+        "q_loss",
+        "ep_return_mean",
+    ] {
+        assert!(header.contains(&col), "{col} missing from {header:?}");
+    }
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 6);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    let acc = header.iter().position(|&c| c == "disc_acc_policy").unwrap();
+    assert_eq!(
+        rows[0][acc], "",
+        "no discriminator step before learning starts"
+    );
+    assert!(!rows[5][acc].is_empty());
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("policy.json")).unwrap()).unwrap();
+    assert_eq!(meta["algo"], "dac");
+    assert_eq!(o.eval.episodes, 2);
+    assert!(o.eval.mean_return.is_finite());
+}
+
+/// DAC and SQIL need continuous actions (SAC's), and a configuration of their own.
+#[test]
+fn off_policy_methods_refuse_discrete_actions_and_foreign_configurations() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (_, d) = demos(tmp.path());
+    let err = Dac::new("CartPole-v1", &d, small_dac(), 0)
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("continuous actions"), "{err}");
+    let err = Sqil::new("CartPole-v1", &d, SqilConfig::default(), 0)
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("continuous actions"), "{err}");
+    let mut c = TrainConfig::for_method(
+        Method::Sqil,
+        ENV,
+        "d.npz".into(),
+        0,
+        100,
+        Default::default(),
+    );
+    c.dac = Some(DacConfig::default());
+    let err = c.validate().expect_err("two configurations");
+    assert!(
+        err.to_string().contains("`sqil` configuration only"),
+        "{err}"
+    );
+    let mut c =
+        TrainConfig::for_method(Method::Dac, ENV, "d.npz".into(), 0, 100, Default::default());
+    c.dac.as_mut().unwrap().disc_every = 0;
+    let err = c.validate().expect_err("disc_every 0");
+    assert!(err.to_string().contains("--disc-every"), "{err}");
+}
+
+/// Exact resume, on MuJoCo tasks (a Box2D world cannot be saved, so LunarLander's running
+/// episode would restart on resume).
+#[cfg(feature = "mujoco")]
+mod resume {
+    use super::*;
+    use imitate::divergence::DivergenceGuard;
+    use imitate::trainer::Trainer;
+    use imitate_experiments::run::RunDir;
+
+    fn metrics_without_time(dir: &Path) -> Vec<String> {
+        let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
+        text.lines()
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                [&c[..2], &c[3..]].concat().join(",")
+            })
+            .collect()
+    }
+
+    /// Trains `make()` to 900 steps straight, and to 500 then (a fresh learner, from the
+    /// checkpoint) to 900: the metrics and every checkpoint tensor and field agree.
+    fn resumes_exactly<T: Trainer>(make: impl Fn() -> T) {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let guard = DivergenceGuard::DEFAULT;
+        let straight = RunDir::open(&tmp.path().join("a"), false, false).expect("open");
+        let mut a = make();
+        run::train(&mut a, &straight, 900, 2, false, &guard, &mut |_| {}).expect("train");
+        let path = tmp.path().join("b");
+        let first = RunDir::open(&path, false, false).expect("open");
+        let mut b = make();
+        run::train(&mut b, &first, 500, 2, false, &guard, &mut |_| {}).expect("to 500");
+        drop(first);
+        let cont = RunDir::open(&path, false, true).expect("resume");
+        let mut c = make();
+        run::train(&mut c, &cont, 900, 2, true, &guard, &mut |_| {}).expect("rest");
+        assert_eq!(
+            metrics_without_time(&tmp.path().join("a")),
+            metrics_without_time(&path)
+        );
+        let (ta, sa) = a.checkpoint().expect("a").into_parts();
+        let (tc, sc) = c.checkpoint().expect("c").into_parts();
+        assert_eq!(sa, sc);
+        assert_eq!(ta.len(), tc.len());
+        for (k, t) in &ta {
+            let x = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let y = tc[k].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            assert_eq!(x, y, "{k}");
+        }
+    }
+
+    /// DAC's discriminator, its optimiser and its pacing come back with SAC's state, on
+    /// Humanoid-v5 (whose falls under random actions end episodes in terminal states: absorbing
+    /// pairs are drawn) from one episode of its committed expert.
+    #[test]
+    fn dac_stopped_and_resumed_equals_straight_through() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let env = "Humanoid-v5";
+        let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../experts")
+            .join(env);
+        let p = tmp.path().join("demos.npz");
+        let d = pipeline::record_demos(&expert, 1, 0, false, &p, false).expect("demos");
+        let mut probe = Dac::new(env, &d, small_dac(), 4).expect("dac");
+        for _ in 0..5 {
+            probe.iterate().expect("iterate");
+        }
+        assert!(
+            probe.sac.replay.terminals() > 0,
+            "no terminal transition to test"
+        );
+        resumes_exactly(|| Dac::new(env, &d, small_dac(), 4).expect("dac"));
+    }
+
+    /// SQIL keeps nothing but SAC's state; on HalfCheetah-v5 from the committed demonstrations.
+    #[test]
+    fn sqil_stopped_and_resumed_equals_straight_through() {
+        let env = "HalfCheetah-v5";
+        let p =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/demos/HalfCheetah-v5.npz");
+        let d = Demonstrations::load(&p, Some(env)).expect("demos");
+        let config = SqilConfig {
+            sac: small_sac(),
+            ..SqilConfig::default()
+        };
+        resumes_exactly(|| Sqil::new(env, &d, config.clone(), 4).expect("sqil"));
+    }
+}

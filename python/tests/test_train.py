@@ -205,3 +205,24 @@ def test_dagger_labels_with_an_expert(cartpole_demos, tmp_path):
     assert policy.algo == "dagger" and policy.eval_return >= 475
     config = json.loads((tmp_path / "d" / "config.json").read_text())
     assert config["total_steps"] == 1000
+
+
+def test_dac_and_sqil_train_on_sac(cartpole_demos, tmp_path):
+    demos = imitate.record_demos(EXPERTS / "LunarLanderContinuous-v3", episodes=1,
+                                 out=tmp_path / "lunar.npz")
+    sac = {"learning_starts": 200, "hidden": [16], "batch_size": 16, "steps_per_iteration": 100}
+    for algo, extra in [("dac", {"disc_hidden": [8], "disc_batch_size": 16}), ("sqil", {})]:
+        out = tmp_path / algo
+        policy = imitate.train(algo, "LunarLanderContinuous-v3", demos, steps=300, out=out,
+                               eval_episodes=1, config={algo: {"sac": sac, **extra}},
+                               progress=False)
+        assert policy.algo == algo
+        config = json.loads((out / "config.json").read_text())
+        assert config[algo]["sac"]["hidden"] == [16] and config.get("gail") is None
+        header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+        assert "q_loss" in header and ("disc_acc_policy" in header) == (algo == "dac")
+    with pytest.raises(ValueError, match="unknown field `dac.disc_size`"):
+        imitate.train("dac", "LunarLanderContinuous-v3", demos, out=tmp_path / "x",
+                      config={"dac": {"disc_size": 3}}, progress=False)
+    with pytest.raises(ValueError, match="continuous actions"):
+        imitate.train("sqil", "CartPole-v1", cartpole_demos, out=tmp_path / "y", progress=False)

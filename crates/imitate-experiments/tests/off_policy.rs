@@ -201,13 +201,17 @@ mod resume {
         resumes_exactly(|| Dac::new(env, &d, small_dac(), 4).expect("dac"));
     }
 
-    /// SQIL keeps nothing but SAC's state; on HalfCheetah-v5 from the committed demonstrations.
+    /// SQIL keeps nothing but SAC's state; on HalfCheetah-v5 from one episode of its
+    /// committed expert.
     #[test]
     fn sqil_stopped_and_resumed_equals_straight_through() {
+        let tmp = tempfile::tempdir().expect("tmp");
         let env = "HalfCheetah-v5";
-        let p =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/demos/HalfCheetah-v5.npz");
-        let d = Demonstrations::load(&p, Some(env)).expect("demos");
+        let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../experts")
+            .join(env);
+        let p = tmp.path().join("demos.npz");
+        let d = pipeline::record_demos(&expert, 1, 0, false, &p, false).expect("demos");
         let config = SqilConfig {
             sac: small_sac(),
             ..SqilConfig::default()

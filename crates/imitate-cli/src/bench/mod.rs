@@ -39,8 +39,8 @@ pub enum Item {
     GailToScore,
     /// Residual-normalization statistics (paper mode) of 10^6 states x 400 features.
     NormStats,
-    /// SAC training alone: 1000 gradient steps on HalfCheetah-v5 and on Humanoid-v5 (needs the
-    /// `mujoco` feature).
+    /// SAC training: 1000 gradient steps on HalfCheetah-v5 and on Humanoid-v5, then DAC and
+    /// SQIL on the same schedule (needs the `mujoco` feature).
     Sac,
     /// One Adam step over SAC's Humanoid-v5 twin Q-networks (2 x 365-256-256-1), with every
     /// unit alive and with half the first layer's units dead.

@@ -1,9 +1,12 @@
 //! The MuJoCo items (they need the `mujoco` feature): `mujoco` (HalfCheetah-v5 and Humanoid-v5
-//! raw stepping, PPO, GAIL, GAIL-norm and SAC training) and `sac` (SAC alone).
+//! raw stepping, PPO, GAIL, GAIL-norm and SAC training) and `sac` (SAC alone, then DAC and
+//! SQIL on the same schedule).
 
 use super::{adversarial, report, time_until};
 use anyhow::Result;
+use imitate::imitation::dac::{Dac, DacConfig};
 use imitate::imitation::gail::Gail;
+use imitate::imitation::sqil::{Sqil, SqilConfig};
 use imitate::imitation::{Demonstrations, Method};
 use imitate::rl::{Ppo, PpoConfig, Sac, SacConfig};
 use imitate::trainer::Trainer;
@@ -37,10 +40,52 @@ pub(super) fn run(seed: u64) -> Result<()> {
     Ok(())
 }
 
-/// The `sac` item: 1000 gradient steps on HalfCheetah-v5, then on Humanoid-v5.
+/// The `sac` item: 1000 gradient steps on HalfCheetah-v5, then on Humanoid-v5, each of SAC,
+/// DAC and SQIL.
 pub(super) fn sac_item(seed: u64) -> Result<()> {
     for id in ["HalfCheetah-v5", "Humanoid-v5"] {
-        sac(id, 1_000, seed)?;
+        let sac_rate = sac(id, 1_000, seed)?;
+        off_policy(id, 1_000, seed, sac_rate)?;
+    }
+    Ok(())
+}
+
+/// DAC (its default discriminator, updated every step) and SQIL on SAC's schedule of
+/// [`sac`], from 5 demonstrations of the committed expert `experts/ID` (run from the
+/// repository's root), each printed with its rate as a fraction of SAC's `sac_rate`.
+fn off_policy(id: &str, steps: u64, seed: u64, sac_rate: f64) -> Result<()> {
+    let expert = std::path::Path::new("experts").join(id);
+    if !expert.join("policy.json").exists() {
+        println!(
+            "DAC/SQIL {id}: skipped ({} not found; run from the repository's root)",
+            expert.display()
+        );
+        return Ok(());
+    }
+    let tmp = tempfile::tempdir()?;
+    let demos = pipeline::record_demos(&expert, 5, seed, false, &tmp.path().join("d.npz"), true)?;
+    let sac = SacConfig {
+        learning_starts: 1_000,
+        steps_per_iteration: 1_000,
+        ..SacConfig::default()
+    };
+    let dac = DacConfig {
+        sac: sac.clone(),
+        ..DacConfig::default()
+    };
+    let sqil = SqilConfig {
+        sac,
+        ..SqilConfig::default()
+    };
+    let mut learners: [(&str, Box<dyn Trainer>); 2] = [
+        ("DAC", Box::new(Dac::new(id, &demos, dac, seed)?)),
+        ("SQIL", Box::new(Sqil::new(id, &demos, sqil, seed)?)),
+    ];
+    for (name, learner) in &mut learners {
+        learner.iterate()?;
+        let (n, secs) = time_until(learner.as_mut(), steps)?;
+        let note = format!("{:.2} x SAC's rate", n as f64 / secs / sac_rate);
+        report(&format!("{name} {id} (default)"), n, secs, &note);
     }
     Ok(())
 }

@@ -49,9 +49,11 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     let (_, err) = reproduce(&out);
     // The paper's baseline: CartPole: bc, gail, gail-1, gail-2, gail-norm, gail-norm-robust,
     // gail-obsnorm, airl; LunarLander: gail, gail-norm, gail-norm-robust, gail-obsnorm; each
-    // MuJoCo task with an expert: the eight of CartPole. The tuned baseline: CartPole's and
-    // LunarLander's adversarial methods but AIRL (the MuJoCo tasks have no sweep). 2 seeds.
-    let total = 24 + 20 + 16 * mujoco_tasks().len();
+    // MuJoCo task with an expert: the eight of CartPole. The tuned baseline: CartPole's,
+    // LunarLander's and HalfCheetah's adversarial methods but AIRL (Humanoid has no sweep).
+    // 2 seeds.
+    let cheetah = mujoco_tasks().contains(&"HalfCheetah-v5") as usize;
+    let total = 24 + 20 + 16 * mujoco_tasks().len() + 12 * cheetah;
     assert!(
         err.contains(&format!("0 runs already finished, {total} to run")),
         "{err}"
@@ -102,6 +104,17 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         tuned["gail"]["disc_updates"], 32,
         "LunarLander's tuned settings"
     );
+    if cheetah == 1 {
+        let c: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(
+                out.join("runs/HalfCheetah-v5/gail-norm/tuned-quick-seed1/config.json"),
+            )
+            .expect("config"),
+        )
+        .expect("json");
+        assert_eq!(c["gail"]["reward"], "logit", "HalfCheetah's tuned settings");
+        assert_eq!(c["gail"]["ppo"]["ent_coef"], 0.01, "with the entropy bonus");
+    }
     assert!(
         !rows
             .iter()

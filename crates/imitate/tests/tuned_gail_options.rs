@@ -106,6 +106,15 @@ fn tuned_presets_come_from_committed_sweeps_and_unswept_tasks_have_none() {
         let summary = root.join(t.sweep).join("summary.md");
         assert!(summary.is_file(), "{}: {}", t.task, summary.display());
     }
+    let cheetah = tuned::for_task("HalfCheetah-v5").expect("swept");
+    let g = cheetah.apply(base.clone());
+    assert_eq!((g.reward, g.disc_updates), (RewardForm::Logit, 1));
+    assert_eq!(g.ppo.ent_coef, 0.01, "the learner's entropy bonus");
+    assert_eq!(
+        lunar.apply(base.clone()).ppo.ent_coef,
+        base.ppo.ent_coef,
+        "a preset without one keeps the learner's"
+    );
     let err = tuned::for_task("Humanoid-v5")
         .expect_err("no sweep")
         .to_string();

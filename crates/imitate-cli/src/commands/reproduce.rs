@@ -41,8 +41,8 @@ impl From<BudgetArg> for imitate_experiments::layout::Budget {
 pub enum BaselineArg {
     /// The paper's Table 1 settings for every method.
     Paper,
-    /// The tuned discriminator settings of each task with a committed sweep (CartPole-v1,
-    /// LunarLander-v3), the methods' own ideas on top; other tasks are skipped.
+    /// The tuned settings of each task with a committed sweep (CartPole-v1, LunarLander-v3,
+    /// HalfCheetah-v5), the methods' own ideas on top; other tasks are skipped.
     Tuned,
     /// Both: the figures twice.
     Both,

@@ -1,4 +1,5 @@
-//! Tuned discriminator settings per task (`imitate train --disc-preset tuned`), each chosen by a
+//! Tuned discriminator settings per task (`imitate train --disc-preset tuned`; with the learner's
+//! entropy bonus where the sweep changed it), each chosen by a
 //! sweep whose runs are committed under `results/sweeps/` (`scripts/sweep_tuned_gail.sh`), on
 //! seeds that no reported run uses. The paper's settings stay every method's default; a task
 //! without a sweep has no tuned preset (asking for one is an error, not a guess).
@@ -20,6 +21,9 @@ pub struct TunedDisc {
     pub grad_penalty: f64,
     /// `gail.absorbing`.
     pub absorbing: bool,
+    /// `gail.ppo.ent_coef`, the learner's entropy bonus, where the sweep changed it (`None`:
+    /// the method's, from its PPO preset).
+    pub ent_coef: Option<f64>,
     /// Where the sweep's runs and summary are, from the repository's root.
     pub sweep: &'static str,
 }
@@ -35,6 +39,7 @@ pub const TUNED: &[TunedDisc] = &[
         disc_updates: 1,
         grad_penalty: 0.0,
         absorbing: false,
+        ent_coef: None,
         sweep: "results/sweeps/CartPole-v1/stage1-200k",
     },
     // Stage 2 (2M steps, seeds 100-101): 0.975 and 0.994 normalized; every 8-update
@@ -45,7 +50,20 @@ pub const TUNED: &[TunedDisc] = &[
         disc_updates: 32,
         grad_penalty: 0.0,
         absorbing: false,
+        ent_coef: None,
         sweep: "results/sweeps/LunarLander-v3/stage2-2M",
+    },
+    // Stage 1 (1M steps, seed 100): the logit reward with 1 update best; stage 2 (5M steps,
+    // seeds 100-101): with the entropy bonus 0.01, 0.762 against 0.351 without it (the
+    // policy's entropy collapses while the discriminator is right 95-99% of the time).
+    TunedDisc {
+        task: "HalfCheetah-v5",
+        reward: RewardForm::Logit,
+        disc_updates: 1,
+        grad_penalty: 0.0,
+        absorbing: false,
+        ent_coef: Some(0.01),
+        sweep: "results/sweeps/HalfCheetah-v5/stage2-5M",
     },
 ];
 
@@ -62,8 +80,10 @@ pub fn for_task(task: &str) -> Result<&'static TunedDisc> {
 }
 
 impl TunedDisc {
-    /// `g` with this preset's settings (everything else, the learner's included, unchanged).
-    pub fn apply(&self, g: GailConfig) -> GailConfig {
+    /// `g` with this preset's settings (everything else, the rest of the learner's included,
+    /// unchanged).
+    pub fn apply(&self, mut g: GailConfig) -> GailConfig {
+        g.ppo.ent_coef = self.ent_coef.unwrap_or(g.ppo.ent_coef);
         GailConfig {
             reward: self.reward,
             disc_updates: self.disc_updates,

@@ -7,12 +7,14 @@
 //! * [`layout`]: the results directory of `reproduce` and `report`, and the budgets file.
 //! * [`reproduce`]: the paper's figures over several seeds, in parallel, resumable.
 //! * [`report`]: `REPORT.md`, `runs.csv` and the plots from a results directory.
+//! * [`offpolicy`]: `reproduce offpolicy`, BC, DAgger, GAIL, DAC and SQIL per step and per hour.
 //! * [`plot`]: learning-curve and bar plots (PNG and SVG).
 
 #![warn(missing_docs)]
 
 pub mod dir_lock;
 pub mod layout;
+pub mod offpolicy;
 pub mod pipeline;
 pub mod plot;
 pub mod report;

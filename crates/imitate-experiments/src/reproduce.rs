@@ -153,7 +153,12 @@ pub fn prepare(
 /// Whether `key`'s run is finished: its policy is saved with its final evaluation (it is saved
 /// before the evaluation runs, so a run stopped during it is resumed, not counted).
 pub fn finished(out: &Path, key: &RunKey, budget: Budget) -> bool {
-    let meta = run_dir(out, key, budget).join(imitate::policy::POLICY_META);
+    finished_dir(&run_dir(out, key, budget))
+}
+
+/// Whether the run in `dir` is finished (see [`finished`]).
+pub fn finished_dir(dir: &Path) -> bool {
+    let meta = dir.join(imitate::policy::POLICY_META);
     imitate::io::read_json::<PolicyMeta>(&meta).is_ok_and(|m| m.eval_return.is_some())
 }
 

@@ -18,6 +18,10 @@ pub enum FigArg {
     Normalization,
     /// The three figures and the normalization check.
     All,
+    /// Not in the paper: BC, DAgger, the tuned GAIL, DAC and SQIL on HalfCheetah-v5,
+    /// Humanoid-v5 and LunarLanderContinuous-v3, per environment step and per hour, into
+    /// OUT/offpolicy (budgets: --offpolicy-config; --baseline does not apply).
+    Offpolicy,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -100,6 +104,17 @@ pub struct Args {
     /// Budgets per task.
     #[arg(long, default_value = "experiments/budgets.toml")]
     config: PathBuf,
+    /// Budgets of `reproduce offpolicy`, per task and method.
+    #[arg(long, default_value = "experiments/offpolicy.toml")]
+    offpolicy_config: PathBuf,
+    /// `reproduce offpolicy`: only these tasks (comma separated; default: every one of the
+    /// budgets file). The report covers every finished run.
+    #[arg(long, value_delimiter = ',')]
+    tasks: Vec<String>,
+    /// `reproduce offpolicy`: only these methods (comma separated; default: bc, dagger, gail,
+    /// dac, sqil).
+    #[arg(long, value_delimiter = ',')]
+    methods: Vec<imitate::imitation::Method>,
     /// Where the runs execute.
     #[arg(long, value_enum, default_value = "local")]
     executor: ExecutorArg,
@@ -137,6 +152,12 @@ pub fn run(a: Args) -> Result<()> {
     use imitate_experiments::layout::{Budget, Budgets, Figure};
     use imitate_experiments::reproduce::{self, Event, Scope};
     check_executor(&a)?;
+    if a.figure == FigArg::Offpolicy {
+        return offpolicy(&a);
+    }
+    if !a.tasks.is_empty() || !a.methods.is_empty() {
+        anyhow::bail!("--tasks and --methods are for `reproduce offpolicy`");
+    }
     let ray = a.executor == ExecutorArg::Ray;
     if let (true, Some(address)) = (ray, &a.address) {
         super::ray_executor::check_reachable(address)?;
@@ -148,6 +169,7 @@ pub fn run(a: Args) -> Result<()> {
         FigArg::Fig8 => vec![Figure::Fig8],
         FigArg::Normalization => vec![Figure::Normalization],
         FigArg::All => Figure::ALL.to_vec(),
+        FigArg::Offpolicy => unreachable!("handled above"),
     };
     let budget = Budget::from(a.budget);
     let jobs = a.jobs.unwrap_or_else(|| {
@@ -182,6 +204,7 @@ pub fn run(a: Args) -> Result<()> {
             FigArg::Fig8 => "fig8",
             FigArg::Normalization => "normalization",
             FigArg::All => "all",
+            FigArg::Offpolicy => "offpolicy",
         },
         a.seeds,
         budget.name(),
@@ -222,5 +245,46 @@ pub fn run(a: Args) -> Result<()> {
     }
     let r = imitate_experiments::report::report(&a.out, &budgets, &commands)?;
     super::report::print_summary(&r);
+    Ok(())
+}
+
+/// `imitate reproduce offpolicy`: the off-policy comparison's runs here, then its report.
+fn offpolicy(a: &Args) -> Result<()> {
+    use imitate_experiments::offpolicy::{self, OffPolicyBudgets};
+    use imitate_experiments::reproduce::Event;
+    if a.executor == ExecutorArg::Ray {
+        anyhow::bail!("reproduce offpolicy has no Ray executor yet: it runs on this machine (--executor local)");
+    }
+    let budgets = OffPolicyBudgets::load(&a.offpolicy_config)?;
+    let jobs = a.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    imitate_experiments::reproduce::check_counts(a.seeds, jobs)?;
+    let sel = offpolicy::Selection {
+        seeds: a.seeds,
+        tasks: a.tasks.clone(),
+        methods: a.methods.clone(),
+    };
+    sel.check(&budgets)?;
+    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
+    let on_event = |e: Event| match e {
+        Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
+        Event::Planned { done, todo } => {
+            eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
+        }
+        Event::Finished { .. } => {}
+    };
+    let budget = a.budget.into();
+    let r = offpolicy::reproduce(&sel, budget, jobs, &a.out, &budgets, &on_event).with_context(
+        || {
+            format!(
+                "reproducing the off-policy comparison into {}",
+                a.out.display()
+            )
+        },
+    )?;
+    println!("{} finished runs; report in {}", r.runs, r.report.display());
     Ok(())
 }

@@ -15,7 +15,7 @@ mod claims;
 mod consistency;
 mod curves;
 mod plots;
-mod scan;
+pub(crate) mod scan;
 mod settings;
 mod tables;
 

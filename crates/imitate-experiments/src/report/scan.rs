@@ -213,7 +213,7 @@ fn file_name(p: &Path) -> String {
 
 /// The scale of `task`: the expert's return as its runs recorded it (else from the
 /// demonstrations) and the random policy's (cached in `out/cache`).
-fn scale(out: &Path, task: &str, task_dir: &Path) -> Result<Scale> {
+pub(crate) fn scale(out: &Path, task: &str, task_dir: &Path) -> Result<Scale> {
     let random = eval::random_baseline(task, 100, FINAL_EVAL_SEED, &out.join("cache"))?.mean_return;
     let expert = match expert_return_of(task_dir)? {
         Some(e) => e,

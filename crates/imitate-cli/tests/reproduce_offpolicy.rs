@@ -1,0 +1,152 @@
+//! `imitate reproduce offpolicy --budget quick` end to end on LunarLanderContinuous-v3 (Box2D,
+//! its committed expert): BC, DAgger, GAIL, DAC and SQIL each run once, the report has every
+//! method's row and both plots, a second call recomputes nothing, and bad budgets are refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+mod common;
+use common::{fails, imitate};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The repository's budgets of LunarLanderContinuous-v3 alone, with `quick` as given, in
+/// `dir/name`.
+fn budgets(dir: &Path, name: &str, quick: &str) -> PathBuf {
+    let p = dir.join(name);
+    let text = format!(
+        "[tasks.\"LunarLanderContinuous-v3\"]\nexpert = \"{}\"\ngail_preset = \"lunar\"\n\
+         eval_episodes = 2\nfull = {{ off_policy = 300_000, gail = 2_000_000, dagger_rounds = 20, \
+         dagger_round_steps = 5_000 }}\nquick = {quick}\n",
+        root().join("experts/LunarLanderContinuous-v3").display()
+    );
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+fn reproduce(out: &Path, config: &Path) -> (String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .current_dir(root())
+        .args([
+            "reproduce",
+            "offpolicy",
+            "--budget",
+            "quick",
+            "--seeds",
+            "1",
+            "--jobs",
+            "2",
+        ])
+        .arg("--out")
+        .arg(out)
+        .arg("--offpolicy-config")
+        .arg(config)
+        .env("IMITATE_NO_PROGRESS", "1")
+        .output()
+        .expect("run");
+    let (so, se) = (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    );
+    assert!(o.status.success(), "{so}\n{se}");
+    (so, se)
+}
+
+#[test]
+fn the_off_policy_comparison_runs_reports_and_resumes() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let quick = "{ off_policy = 600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, \
+                 dagger_round_steps = 300 }";
+    let config = budgets(tmp.path(), "offpolicy.toml", quick);
+    let out = tmp.path().join("results");
+    let (_, err) = reproduce(&out, &config);
+    assert!(err.contains("0 runs already finished, 5 to run"), "{err}");
+    let dir = out.join("offpolicy");
+    let report = std::fs::read_to_string(dir.join("REPORT.md")).expect("report");
+    assert!(report.contains("## LunarLanderContinuous-v3"), "{report}");
+    for method in ["bc", "dagger", "gail", "dac", "sqil"] {
+        assert!(
+            report.contains(&format!("| {method} | 0 | ")),
+            "{method} row in {report}"
+        );
+        let run = dir
+            .join("LunarLanderContinuous-v3")
+            .join(method)
+            .join("quick-seed0");
+        assert!(run.join("policy.json").exists(), "{method}");
+        assert!(run.join("COMMIT").exists(), "{method}");
+    }
+    for plot in ["steps", "hours"] {
+        let p = dir.join(format!("LunarLanderContinuous-v3_{plot}.png"));
+        assert!(p.exists(), "{}", p.display());
+    }
+    let cfg = |m: &str| -> serde_json::Value {
+        let p = dir
+            .join("LunarLanderContinuous-v3")
+            .join(m)
+            .join("quick-seed0/config.json");
+        serde_json::from_str(&std::fs::read_to_string(p).expect("config")).expect("json")
+    };
+    assert_eq!(cfg("dac")["dac"]["sac"]["learning_starts"], 200);
+    assert_eq!(cfg("dagger")["dagger"]["round_steps"], 300);
+    assert!(cfg("dagger")["expert"]
+        .as_str()
+        .expect("expert")
+        .ends_with("LunarLanderContinuous-v3"));
+    assert_eq!(cfg("gail")["gail"]["ppo"]["preset"], "lunar");
+    let (_, again) = reproduce(&out, &config);
+    assert!(
+        again.contains("5 runs already finished, 0 to run"),
+        "{again}"
+    );
+
+    let bad = budgets(
+        tmp.path(),
+        "bad.toml",
+        "{ off_policy = 0, gail = 2_048, dagger_rounds = 1, dagger_round_steps = 300 }",
+    );
+    let args = [
+        "reproduce",
+        "offpolicy",
+        "--budget",
+        "quick",
+        "--offpolicy-config",
+    ];
+    let mut a: Vec<&str> = args.to_vec();
+    let bad_s = bad.display().to_string();
+    let out_s = tmp.path().join("x").display().to_string();
+    a.extend([bad_s.as_str(), "--out", out_s.as_str()]);
+    let e = fails(&imitate(&a, tmp.path()));
+    assert!(e.contains("quick.off_policy"), "{e}");
+    let mut b: Vec<&str> = vec!["reproduce", "offpolicy", "--offpolicy-config"];
+    let good_s = config.display().to_string();
+    b.extend([good_s.as_str(), "--out", out_s.as_str()]);
+    let e = fails(&imitate(
+        &[&b[..], &["--tasks", "Walker2d-v5"]].concat(),
+        tmp.path(),
+    ));
+    assert!(e.contains("--tasks: Walker2d-v5"), "{e}");
+    let e = fails(&imitate(
+        &[&b[..], &["--methods", "gail-norm"]].concat(),
+        tmp.path(),
+    ));
+    assert!(e.contains("--methods: gail-norm"), "{e}");
+    let e = fails(&imitate(
+        &[
+            "reproduce",
+            "fig7",
+            "--tasks",
+            "CartPole-v1",
+            "--out",
+            &out_s,
+        ],
+        tmp.path(),
+    ));
+    assert!(e.contains("are for `reproduce offpolicy`"), "{e}");
+    assert!(!tmp.path().join("x").exists(), "nothing written");
+    a.extend(["--executor", "ray", "--address", "127.0.0.1:1"]);
+    let e = fails(&imitate(&a, tmp.path()));
+    assert!(e.contains("no Ray executor"), "{e}");
+}

@@ -1,0 +1,261 @@
+//! `imitate reproduce offpolicy` (not the paper's): what imitates best per environment step and
+//! per hour. BC, DAgger, the tuned GAIL (the committed sweep's preset where the task has one,
+//! else the paper's settings), DAC and SQIL, each from the same 50 demonstrations of the
+//! committed expert, over seeds, resumable, into `OUT/offpolicy/` ([`report`] writes its
+//! `REPORT.md` and plots there):
+//!
+//! ```text
+//! OUT/demos/<task>.npz                                 shared with the paper's reproduction
+//! OUT/offpolicy/<task>/<method>/<budget>-seed<k>/      one run directory per run
+//! OUT/offpolicy/REPORT.md, OUT/offpolicy/*.png|svg     the report
+//! ```
+
+pub mod budgets;
+pub mod report;
+
+pub use budgets::{OffPolicyBudgets, OffPolicyTask};
+
+use crate::layout::{commit, demos_path, Budget, RUN_COMMIT};
+use crate::pipeline::{self, OutputMode, TrainConfig};
+use crate::reproduce::{finished_dir, Event};
+use crate::{Error, Result};
+use imitate::imitation::dagger::DaggerConfig;
+use imitate::imitation::{tuned, Method};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The methods compared, in the report's order.
+pub const METHODS: [Method; 5] = [
+    Method::Bc,
+    Method::Dagger,
+    Method::Gail,
+    Method::Dac,
+    Method::Sqil,
+];
+
+/// Greedy evaluation episodes of DAgger's learner after each round: its curve.
+pub const DAGGER_ROUND_EVAL_EPISODES: usize = 3;
+
+/// Which runs of the comparison to make: seeds `0..seeds` of the `methods` on the `tasks`
+/// (empty: every one of the budgets file, every one of [`METHODS`]).
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    /// Seeds per method and task.
+    pub seeds: u64,
+    /// Gymnasium ids, a subset of the budgets file's.
+    pub tasks: Vec<String>,
+    /// A subset of [`METHODS`].
+    pub methods: Vec<Method>,
+}
+
+impl Selection {
+    /// Refuses a task not in `budgets` or a method not compared, naming it.
+    pub fn check(&self, budgets: &OffPolicyBudgets) -> Result<()> {
+        crate::reproduce::SEEDS.check("--seeds", self.seeds)?;
+        if let Some(t) = self.tasks.iter().find(|t| !budgets.tasks.contains_key(*t)) {
+            let known: Vec<&str> = budgets.tasks.keys().map(String::as_str).collect();
+            return Err(Error::Config(format!(
+                "--tasks: {t} has no budget in the off-policy budgets file (it has {})",
+                known.join(", ")
+            )));
+        }
+        if let Some(m) = self.methods.iter().find(|m| !METHODS.contains(m)) {
+            let known: Vec<&str> = METHODS.iter().map(|m| m.name()).collect();
+            return Err(Error::Config(format!(
+                "--methods: {m} is not compared here ({})",
+                known.join(", ")
+            )));
+        }
+        Ok(())
+    }
+
+    fn has_task(&self, task: &str) -> bool {
+        self.tasks.is_empty() || self.tasks.iter().any(|t| t == task)
+    }
+
+    fn has_method(&self, m: Method) -> bool {
+        self.methods.is_empty() || self.methods.contains(&m)
+    }
+}
+
+/// One run of the comparison.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct OffPolicyKey {
+    /// Gymnasium id.
+    pub task: String,
+    /// Method.
+    pub method: Method,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// Where `key`'s run lives at `budget`.
+pub fn run_dir(out: &Path, key: &OffPolicyKey, budget: Budget) -> PathBuf {
+    out.join("offpolicy")
+        .join(&key.task)
+        .join(key.method.name())
+        .join(format!("{}-seed{}", budget.name(), key.seed))
+}
+
+/// Why `task` cannot run here, if it cannot (an environment not built in, no expert).
+fn unavailable(task: &str, t: &OffPolicyTask) -> Option<String> {
+    if let Err(e) = imitate_envs::make(task) {
+        return Some(e.to_string());
+    }
+    let meta = t.expert.join(imitate::policy::POLICY_META);
+    (!meta.exists()).then(|| format!("no committed expert at {}", t.expert.display()))
+}
+
+/// The configuration of `key`'s run at `budget`.
+pub fn config(
+    out: &Path,
+    key: &OffPolicyKey,
+    t: &OffPolicyTask,
+    budget: Budget,
+) -> Result<TrainConfig> {
+    let s = t.steps(budget);
+    let demos = demos_path(out, &key.task);
+    let steps = match key.method {
+        Method::Gail => s.gail,
+        _ => s.off_policy,
+    };
+    let ppo = t.gail_preset.config();
+    let mut c = TrainConfig::for_method(key.method, &key.task, demos, key.seed, steps, ppo);
+    c.eval_episodes = t.eval_episodes;
+    c.checkpoint_every = 10;
+    // GAIL starts from the task's tuned preset where a sweep chose one.
+    if let Some(g) = c.gail.take() {
+        c.gail = Some(tuned::for_task(&key.task).map_or(g.clone(), |p| p.apply(g)));
+    }
+    if let Some(d) = c.dac.as_mut() {
+        d.sac.learning_starts = s.learning_starts.unwrap_or(d.sac.learning_starts);
+    }
+    if let Some(q) = c.sqil.as_mut() {
+        q.sac.learning_starts = s.learning_starts.unwrap_or(q.sac.learning_starts);
+    }
+    if key.method == Method::Dagger {
+        let d = DaggerConfig {
+            rounds: s.dagger_rounds,
+            round_steps: s.dagger_round_steps,
+            eval_episodes: DAGGER_ROUND_EVAL_EPISODES,
+            ..DaggerConfig::default()
+        };
+        c.total_steps = d.total_steps();
+        c.dagger = Some(d);
+        c.expert = Some(t.expert.clone());
+        c.checkpoint_every = 1;
+    }
+    c.validate()?;
+    Ok(c)
+}
+
+/// Every run of `sel` that can run here (tasks that cannot are reported as skipped), with the
+/// demonstrations recorded where missing.
+pub fn plan(
+    sel: &Selection,
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<Vec<OffPolicyKey>> {
+    sel.check(budgets)?;
+    let mut keys = Vec::new();
+    for (task, t) in budgets.tasks.iter().filter(|(task, _)| sel.has_task(task)) {
+        if let Some(why) = unavailable(task, t) {
+            on_event(Event::Skipped(task.clone(), why));
+            continue;
+        }
+        let demos = demos_path(out, task);
+        if !demos.exists() {
+            std::fs::create_dir_all(out.join("demos")).map_err(|e| Error::io(out, e))?;
+            pipeline::record_demos(&t.expert, 50, 0, false, &demos, false)?;
+        }
+        for method in METHODS.into_iter().filter(|&m| sel.has_method(m)) {
+            keys.extend((0..sel.seeds).map(|seed| OffPolicyKey {
+                task: task.clone(),
+                method,
+                seed,
+            }));
+        }
+    }
+    Ok(keys)
+}
+
+/// Runs (or resumes) `key`'s run at `budget` into `out`, and records the commit that made it.
+pub fn run_one(
+    out: &Path,
+    key: &OffPolicyKey,
+    t: &OffPolicyTask,
+    budget: Budget,
+    commit: &str,
+) -> Result<()> {
+    let dir = run_dir(out, key, budget);
+    let cfg = config(out, key, t, budget)?;
+    let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;
+    let mode = OutputMode {
+        force: !resume,
+        resume,
+    };
+    pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
+    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())
+}
+
+/// Every unfinished run of `sel`, `jobs` at a time (each single-threaded), then the report of
+/// every finished run of the whole comparison (all tasks and methods, seeds `0..sel.seeds`).
+pub fn reproduce(
+    sel: &Selection,
+    budget: Budget,
+    jobs: usize,
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<report::OffPolicyReport> {
+    crate::reproduce::check_counts(sel.seeds, jobs)?;
+    let keys = plan(sel, out, budgets, on_event)?;
+    let todo: VecDeque<OffPolicyKey> = keys
+        .iter()
+        .filter(|k| !finished_dir(&run_dir(out, k, budget)))
+        .cloned()
+        .collect();
+    on_event(Event::Planned {
+        done: keys.len() - todo.len(),
+        todo: todo.len(),
+    });
+    let commit = commit();
+    let queue = Mutex::new(todo);
+    let first_error: Mutex<Option<Error>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| loop {
+                let next = queue.lock().ok().and_then(|mut q| q.pop_front());
+                let Some(key) = next else { break };
+                let t = &budgets.tasks[&key.task];
+                let done = run_one(out, &key, t, budget, &commit);
+                if done.is_ok() {
+                    tracing::info!("finished {} {} seed {}", key.task, key.method, key.seed);
+                }
+                if let Err(e) = done {
+                    let err = Error::Config(format!(
+                        "{} {} seed {}: {e}",
+                        key.task, key.method, key.seed
+                    ));
+                    if let Ok(mut f) = first_error.lock() {
+                        f.get_or_insert(err);
+                    }
+                    if let Ok(mut q) = queue.lock() {
+                        q.clear();
+                    }
+                }
+            });
+        }
+    });
+    if let Ok(Some(e)) = first_error.into_inner() {
+        return Err(e);
+    }
+    let all = Selection {
+        seeds: sel.seeds,
+        ..Selection::default()
+    };
+    let keys = plan(&all, out, budgets, &|_| {})?;
+    report::report(out, &keys, budget)
+}

@@ -1,0 +1,245 @@
+//! The report of `imitate reproduce offpolicy`: per task, each method's final normalized score
+//! (mean over seeds, 95% bootstrap interval), raw return, environment steps and hours, and its
+//! training curve against environment steps and against wall-clock hours (single-threaded
+//! runs, so hours on one core), as `OUT/offpolicy/REPORT.md` and plots beside it.
+
+use super::{run_dir, OffPolicyKey, METHODS};
+use crate::layout::Budget;
+use crate::plot::{band_curves, Band};
+use crate::report::scan::scale;
+use crate::report::Scale;
+use crate::run::METRICS;
+use crate::{Error, Result};
+use imitate::imitation::Method;
+use imitate::policy::{PolicyMeta, POLICY_META};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What [`report`] wrote.
+#[derive(Debug, Clone)]
+pub struct OffPolicyReport {
+    /// `REPORT.md`.
+    pub report: PathBuf,
+    /// Finished runs reported.
+    pub runs: usize,
+}
+
+/// A finished run: its final evaluation, budget and curve.
+struct Finished {
+    seed: u64,
+    eval_return: f64,
+    env_steps: u64,
+    wall_seconds: f64,
+    /// `(env_steps, wall_seconds, return)` per metrics row that logged a return.
+    curve: Vec<(f64, f64, f64)>,
+}
+
+/// The return column of a method's `metrics.csv`: DAgger logs its learner's greedy return per
+/// round, the reinforcement learners their recent training episodes' (BC has none).
+fn return_column(method: Method) -> Option<&'static str> {
+    match method {
+        Method::Bc => None,
+        Method::Dagger => Some("learner_return"),
+        _ => Some("ep_return_mean"),
+    }
+}
+
+/// The rows of `metrics.csv` in `dir` that logged `column`, as `(env_steps, wall, value)`.
+fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
+    let path = dir.join(METRICS);
+    let bad = |e: csv::Error| Error::bad_file(&path, e.to_string());
+    let mut r = csv::Reader::from_path(&path).map_err(bad)?;
+    let header = r.headers().map_err(bad)?.clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| Error::bad_file(&path, format!("no column `{name}`")))
+    };
+    let (s, w, v) = (col("env_steps")?, col("wall_seconds")?, col(column)?);
+    let mut out = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(bad)?;
+        let num = |i: usize| rec.get(i).and_then(|c| c.parse::<f64>().ok());
+        if let (Some(s), Some(w), Some(v)) = (num(s), num(w), num(v)) {
+            out.push((s, w, v));
+        }
+    }
+    Ok(out)
+}
+
+/// The finished run of `key`, if it is.
+fn finished(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Finished>> {
+    let dir = run_dir(out, key, budget);
+    let Ok(meta) = imitate::io::read_json::<PolicyMeta>(&dir.join(POLICY_META)) else {
+        return Ok(None);
+    };
+    let Some(eval_return) = meta.eval_return else {
+        return Ok(None);
+    };
+    let curve = match return_column(key.method) {
+        Some(c) => curve(&dir, c)?,
+        None => Vec::new(),
+    };
+    Ok(Some(Finished {
+        seed: key.seed,
+        eval_return,
+        env_steps: meta.env_steps,
+        wall_seconds: meta.wall_seconds,
+        curve,
+    }))
+}
+
+/// `mean [lo, hi]` over `xs`.
+fn interval(xs: &[f64]) -> (f64, f64, f64) {
+    let m = imitate::stats::mean(xs);
+    let (lo, hi) = imitate::stats::bootstrap_ci(xs, imitate::stats::mean, 10_000, 0.05, 0);
+    (m, lo, hi)
+}
+
+/// The band of `runs`' curves row by row (as many rows as the shortest run), normalized: the
+/// mean at each row, between the seeds' minimum and maximum; `x` the mean over seeds of the
+/// row's environment steps (`hours` false) or wall-clock hours.
+fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> {
+    let rows = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
+    (0..rows)
+        .map(|i| {
+            let x: Vec<f64> = runs
+                .iter()
+                .map(|r| {
+                    if hours {
+                        r.curve[i].1 / 3600.0
+                    } else {
+                        r.curve[i].0
+                    }
+                })
+                .collect();
+            let y: Vec<f64> = runs.iter().map(|r| s.norm(r.curve[i].2)).collect();
+            let lo = y.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (imitate::stats::mean(&x), imitate::stats::mean(&y), lo, hi)
+        })
+        .collect()
+}
+
+/// Writes `OUT/offpolicy/REPORT.md` and the plots from the finished runs among `keys`.
+pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPolicyReport> {
+    let dir = out.join("offpolicy");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# What imitates best per environment step and per hour (not the paper's)\n\n\
+         Budget `{}`; 50 demonstrations of each committed expert; normalized so that the \
+         demonstrations' return is 1 and a uniform random policy 0; 95% percentile-bootstrap \
+         intervals over seeds. Hours are each run's wall time on one core (runs are \
+         single-threaded). Curves: DAgger's learner after each round (greedy), the \
+         reinforcement learners' recent training episodes; the band spans the seeds.\n",
+        budget.name()
+    );
+    let mut tasks: Vec<&str> = keys.iter().map(|k| k.task.as_str()).collect();
+    tasks.dedup();
+    let mut count = 0;
+    for task in tasks {
+        let s = scale(out, task, &dir.join(task))?;
+        let _ = writeln!(
+            md,
+            "## {task}\n\nexpert (demonstrations) {:.1}, random {:.1}\n\n\
+             | method | seeds | normalized | 95% CI | return | env steps | hours | env steps/s |\n\
+             |---|---|---|---|---|---|---|---|",
+            s.expert, s.random
+        );
+        let (mut by_steps, mut by_hours) = (Vec::new(), Vec::new());
+        // Methods without a curve (BC): a level line at the final score, drawn last.
+        let mut levels = Vec::new();
+        for method in METHODS {
+            let mut runs = Vec::new();
+            for k in keys.iter().filter(|k| k.task == task && k.method == method) {
+                runs.extend(finished(out, k, budget)?);
+            }
+            if runs.is_empty() {
+                let _ = writeln!(md, "| {method} | 0 | | | | | | |");
+                continue;
+            }
+            count += runs.len();
+            let final_score = table_row(&mut md, method, &runs, &s);
+            let label = method.name().to_string();
+            if runs.iter().all(|r| r.curve.is_empty()) {
+                levels.push((label, final_score));
+                continue;
+            }
+            by_steps.push(Band {
+                label: label.clone(),
+                points: band(&runs, &s, false),
+            });
+            by_hours.push(Band {
+                label,
+                points: band(&runs, &s, true),
+            });
+        }
+        for bands in [&mut by_steps, &mut by_hours] {
+            let end = bands
+                .iter()
+                .flat_map(|b| b.points.iter().map(|p| p.0))
+                .fold(1.0, f64::max);
+            for (label, (m, lo, hi)) in &levels {
+                let points = vec![(0.0, *m, *lo, *hi), (end, *m, *lo, *hi)];
+                bands.push(Band {
+                    label: label.clone(),
+                    points,
+                });
+            }
+        }
+        md.push('\n');
+        let title = format!("{task}: normalized return");
+        let stem = |what: &str| dir.join(format!("{task}_{what}"));
+        band_curves(
+            &stem("steps"),
+            &title,
+            "environment steps",
+            "normalized",
+            &by_steps,
+        )?;
+        band_curves(
+            &stem("hours"),
+            &title,
+            "hours (one core)",
+            "normalized",
+            &by_hours,
+        )?;
+        let _ = writeln!(
+            md,
+            "![{task} by steps]({task}_steps.png) ![{task} by hours]({task}_hours.png)\n"
+        );
+    }
+    let report = dir.join("REPORT.md");
+    imitate::io::write_atomic(&report, md.as_bytes())?;
+    Ok(OffPolicyReport {
+        report,
+        runs: count,
+    })
+}
+
+/// `method`'s row of a task's table; returns its normalized score with its interval.
+fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (f64, f64, f64) {
+    let scores: Vec<f64> = runs.iter().map(|r| s.norm(r.eval_return)).collect();
+    let (m, lo, hi) = interval(&scores);
+    let mean =
+        |f: fn(&Finished) -> f64| imitate::stats::mean(&runs.iter().map(f).collect::<Vec<_>>());
+    let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
+    let steps = mean(|r| r.env_steps as f64);
+    let secs = mean(|r| r.wall_seconds);
+    let rate = if steps > 0.0 {
+        format!("{:.0}", steps / secs)
+    } else {
+        "-".into()
+    };
+    let _ = writeln!(
+        md,
+        "| {method} | {} | {m:.3} | [{lo:.3}, {hi:.3}] | {:.1} | {steps:.0} | {:.3} | {rate} |",
+        seeds.join(","),
+        mean(|r| r.eval_return),
+        secs / 3600.0
+    );
+    (m, lo, hi)
+}

@@ -20,7 +20,6 @@ pub use super::dac_config::DacConfig;
 
 use super::adversarial::absorbing;
 use super::adversarial::discriminator_step::{balanced_labels, disc_step, penalty_of, DiscSums};
-use super::adversarial::RewardForm;
 use super::discriminator::{Batch, DiscKind, DiscOptimizer, Discriminator, DiscriminatorSpec};
 use super::windows::ExpertPairs;
 use super::Demonstrations;
@@ -37,8 +36,6 @@ use rand_chacha::ChaCha8Rng;
 
 /// A DAC learner: SAC and the discriminator that pays it.
 pub struct Dac {
-    /// Hyperparameters.
-    pub config: DacConfig,
     /// The learner.
     pub sac: Sac,
     critic: Critic,
@@ -46,19 +43,14 @@ pub struct Dac {
 
 /// DAC's discriminator side: what SAC's [`LearnHook`] calls.
 struct Critic {
+    config: DacConfig,
     disc: Discriminator,
     disc_opt: DiscOptimizer,
     expert: ExpertPairs,
-    reward: RewardForm,
-    absorbing: bool,
-    gamma: f64,
-    batch_size: usize,
-    updates: usize,
-    every: u64,
     penalty: Option<GradPenalty>,
     obs_dim: usize,
     act_width: usize,
-    /// Calls of [`LearnHook::before_step`] so far (checkpointed: it paces `every`).
+    /// Calls of [`LearnHook::before_step`] so far (checkpointed: it paces `disc_every`).
     calls: u64,
     sums: DiscSums,
     reward_sum: f64,
@@ -67,6 +59,10 @@ struct Critic {
     absorbing_reward: Option<f32>,
     labels: Vec<f32>,
     alphas: Vec<f32>,
+    /// The discriminator's minibatch and the relabelled pairs, reused from step to step.
+    batch: Batch,
+    pairs: Batch,
+    absorbing_pair: Batch,
 }
 
 impl Dac {
@@ -101,15 +97,11 @@ impl Dac {
             false => ExpertPairs::new(demos, d, w, 0),
         };
         let critic = Critic {
+            labels: balanced_labels(config.disc_batch_size),
+            config,
             disc,
             disc_opt,
             expert,
-            reward: config.reward,
-            absorbing: config.absorbing,
-            gamma: config.sac.gamma,
-            batch_size: config.disc_batch_size,
-            updates: config.disc_updates,
-            every: config.disc_every,
             penalty,
             obs_dim: d,
             act_width: w,
@@ -119,14 +111,17 @@ impl Dac {
             reward_count: 0,
             reward_absmax: 0.0,
             absorbing_reward: None,
-            labels: balanced_labels(config.disc_batch_size),
             alphas: Vec::new(),
+            batch: Batch::default(),
+            pairs: Batch::default(),
+            absorbing_pair: absorbing::absorbing_pair(d, w),
         };
-        Ok(Self {
-            config,
-            sac,
-            critic,
-        })
+        Ok(Self { sac, critic })
+    }
+
+    /// Hyperparameters.
+    pub fn config(&self) -> &DacConfig {
+        &self.critic.config
     }
 
     /// The policy.
@@ -144,43 +139,50 @@ impl Critic {
     /// `n` policy pairs drawn from `replay` (flagged, with absorbing pairs in proportion to the
     /// terminal transitions held) into `out`.
     fn policy_pairs(&self, replay: &ReplayBuffer, n: usize, rng: &mut ChaCha8Rng, out: &mut Batch) {
-        let (d, w) = (self.obs_dim, self.act_width);
-        let extra = if self.absorbing {
-            replay.terminals()
-        } else {
-            0
-        };
+        let absorbing = self.config.absorbing;
+        let extra = if absorbing { replay.terminals() } else { 0 };
         for _ in 0..n {
             let j = rng.random_range(0..replay.len() + extra);
             match replay.pair(j) {
-                Some((s, a)) => {
-                    out.obs.extend_from_slice(s);
-                    if self.absorbing {
-                        out.obs.push(0.0);
-                    }
-                    out.actions.extend_from_slice(a);
-                    out.hist_len.push(0);
-                }
-                None => out.extend(&absorbing::absorbing_pair(d, w)),
+                Some((s, a)) => push_pair(out, s, a, absorbing),
+                None => out.extend(&self.absorbing_pair),
             }
         }
     }
 
-    /// The rewards of `pairs` (states unflagged) from the reward form.
+    /// The rewards of `pairs` from the reward form.
     fn rewards_of(&self, pairs: &Batch) -> Result<Vec<f32>> {
-        self.reward.rewards(&self.disc.logits(pairs)?)
+        self.config.reward.rewards(&self.disc.logits(pairs)?)
     }
+}
+
+/// Appends the pair `(s, a)`, its state flagged as real when `flag`.
+fn push_pair(out: &mut Batch, s: &[f32], a: &[f32], flag: bool) {
+    out.obs.extend_from_slice(s);
+    if flag {
+        out.obs.push(0.0);
+    }
+    out.actions.extend_from_slice(a);
+    out.hist_len.push(0);
+}
+
+/// Empties `b` for reuse.
+fn clear(b: &mut Batch) {
+    b.obs.clear();
+    b.actions.clear();
+    b.hist_len.clear();
 }
 
 impl LearnHook for Critic {
     fn before_step(&mut self, replay: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
         self.calls += 1;
-        if self.calls % self.every != 0 {
+        if self.calls % self.config.disc_every != 0 {
             return Ok(());
         }
-        let b = self.batch_size;
-        for _ in 0..self.updates {
-            let mut batch = Batch::default();
+        let b = self.config.disc_batch_size;
+        let mut batch = std::mem::take(&mut self.batch);
+        for _ in 0..self.config.disc_updates {
+            clear(&mut batch);
             self.policy_pairs(replay, b, rng, &mut batch);
             for _ in 0..b {
                 let i = rng.random_range(0..self.expert.len());
@@ -204,26 +206,25 @@ impl LearnHook for Critic {
             })?;
             self.sums.add(&step, b);
         }
+        self.batch = batch;
         Ok(())
     }
 
     fn relabel(&mut self, batch: &mut rl::Batch, _: &mut ChaCha8Rng) -> Result<()> {
-        let (d, w) = (self.obs_dim, self.act_width);
+        let (d, w, absorbing) = (self.obs_dim, self.act_width, self.config.absorbing);
         let n = batch.rewards.len();
-        let mut pairs = Batch {
-            obs: batch.obs.clone(),
-            actions: batch.actions.clone(),
-            hist_len: vec![0; n],
-            ..Batch::default()
-        };
-        if self.absorbing {
-            pairs = absorbing::flagged(&pairs, d);
+        let mut pairs = std::mem::take(&mut self.pairs);
+        clear(&mut pairs);
+        for (s, a) in batch.obs.chunks_exact(d).zip(batch.actions.chunks_exact(w)) {
+            push_pair(&mut pairs, s, a, absorbing);
         }
-        let mut r = self.rewards_of(&pairs)?;
-        if self.absorbing {
-            let r_a = self.rewards_of(&absorbing::absorbing_pair(d, w))?[0];
+        let rewards = self.rewards_of(&pairs);
+        self.pairs = pairs;
+        let mut r = rewards?;
+        if absorbing {
+            let r_a = self.rewards_of(&self.absorbing_pair)?[0];
             let terminal: Vec<bool> = batch.dones.iter().map(|&v| v == 1.0).collect();
-            absorbing::add_terminal_value(&mut r, &terminal, r_a, self.gamma);
+            absorbing::add_terminal_value(&mut r, &terminal, r_a, self.config.sac.gamma);
             self.absorbing_reward = Some(r_a);
         }
         self.reward_sum += r.iter().map(|&v| v as f64).sum::<f64>();
@@ -240,7 +241,7 @@ impl LearnHook for Critic {
         };
         row.push("disc_steps", self.sums.steps() as f64);
         self.sums.take().write_to(row, mean);
-        if self.absorbing {
+        if self.config.absorbing {
             let r = self.absorbing_reward.map_or(f64::NAN, |r| r as f64);
             row.push("absorbing_reward", r);
         }

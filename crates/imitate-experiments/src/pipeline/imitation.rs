@@ -355,8 +355,8 @@ fn train_bc_run(
     Ok((actor, 0, start.elapsed().as_secs_f64()))
 }
 
-/// `trainer` (DAC, SQIL) into `run`, resuming its checkpoint with `resume`; returns the wall
-/// time.
+/// `trainer` into `run` for the configuration's budget, resuming its checkpoint with `resume`;
+/// returns the wall time.
 fn train_run(
     trainer: &mut dyn Trainer,
     config: &TrainConfig,
@@ -387,15 +387,7 @@ fn train_adversarial_run(
     resume: bool,
     on_tick: OnTick<'_>,
 ) -> Result<(Actor, u64, f64)> {
-    let (_, wall) = run::train(
-        &mut gail,
-        run,
-        config.total_steps,
-        config.checkpoint_every,
-        resume,
-        &config.divergence,
-        &mut env_steps_tick(on_tick),
-    )?;
+    let wall = train_run(&mut gail, config, run, resume, on_tick)?;
     let expert = gail.expert_batch(256);
     if let Some(w) = gail.disc.attention_weights(&expert)? {
         save_attention(&run.path().join(ATTENTION_FILE), &w, &expert.hist_len)?;

@@ -323,13 +323,18 @@ pub fn run_one(
         expert: None,
         imitate_version: imitate::VERSION.into(),
     };
-    let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;
+    train_resumably(cfg, &dir, commit)
+}
+
+/// Trains `cfg` into `dir`: resumed from its checkpoint if it has one (BC keeps none), else
+/// afresh; then records the commit that made the run (for `runs.csv`; a resumed run: the
+/// commit that finished it).
+pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()> {
+    let resume = dir.join(crate::run::CHECKPOINT).exists() && cfg.method != Method::Bc;
     let mode = OutputMode {
         force: !resume,
         resume,
     };
-    pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
-    // The commit that made the run, for `runs.csv` (a resumed run: the commit that finished it).
-    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())?;
-    Ok(())
+    pipeline::train_imitation(cfg, dir, mode, &mut |_| {})?;
+    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())
 }

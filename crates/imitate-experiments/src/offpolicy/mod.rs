@@ -15,8 +15,8 @@ pub mod report;
 
 pub use budgets::{OffPolicyBudgets, OffPolicyTask};
 
-use crate::layout::{commit, demos_path, Budget, RUN_COMMIT};
-use crate::pipeline::{self, OutputMode, TrainConfig};
+use crate::layout::{commit, demos_path, Budget};
+use crate::pipeline::{self, TrainConfig};
 use crate::reproduce::{finished_dir, Event};
 use crate::{Error, Result};
 use imitate::imitation::dagger::DaggerConfig;
@@ -189,15 +189,8 @@ pub fn run_one(
     budget: Budget,
     commit: &str,
 ) -> Result<()> {
-    let dir = run_dir(out, key, budget);
     let cfg = config(out, key, t, budget)?;
-    let resume = dir.join(crate::run::CHECKPOINT).exists() && key.method != Method::Bc;
-    let mode = OutputMode {
-        force: !resume,
-        resume,
-    };
-    pipeline::train_imitation(cfg, &dir, mode, &mut |_| {})?;
-    imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())
+    crate::reproduce::train_resumably(cfg, &run_dir(out, key, budget), commit)
 }
 
 /// Every unfinished run of `sel`, `jobs` at a time (each single-threaded), then the report of

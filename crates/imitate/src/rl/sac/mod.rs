@@ -163,11 +163,6 @@ impl Sac {
         self.venv.obs_dim()
     }
 
-    /// The action space (a box).
-    pub fn action_space(&self) -> &Space {
-        self.venv.action_space()
-    }
-
     /// Action width.
     pub fn act_dim(&self) -> usize {
         self.policy.net().output() / 2

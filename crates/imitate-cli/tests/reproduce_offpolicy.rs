@@ -102,6 +102,44 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         "{again}"
     );
 
+    // A task of the budgets with no run yet (a second task, LunarLander-v3, not selected) is
+    // reported as such; a method not run has an empty row.
+    let text = std::fs::read_to_string(&config).expect("config");
+    let two = tmp.path().join("two.toml");
+    let lunar = text.replace("LunarLanderContinuous-v3", "LunarLander-v3");
+    std::fs::write(&two, format!("{text}{lunar}")).expect("write");
+    let fresh = tmp.path().join("fresh");
+    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .current_dir(root())
+        .args([
+            "reproduce",
+            "offpolicy",
+            "--budget",
+            "quick",
+            "--seeds",
+            "1",
+        ])
+        .args([
+            "--methods",
+            "bc",
+            "--tasks",
+            "LunarLanderContinuous-v3",
+            "--out",
+        ])
+        .arg(&fresh)
+        .arg("--offpolicy-config")
+        .arg(&two)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(fresh.join("offpolicy/REPORT.md")).expect("report");
+    assert!(report.contains("| bc | 0 | "), "{report}");
+    assert!(report.contains("| dac | 0 | | |"), "{report}");
+    assert!(
+        report.contains("## LunarLander-v3\n\nNo run yet."),
+        "{report}"
+    );
+
     let bad = budgets(
         tmp.path(),
         "bad.toml",

@@ -141,6 +141,10 @@ pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPo
     tasks.dedup();
     let mut count = 0;
     for task in tasks {
+        if !dir.join(task).is_dir() {
+            let _ = writeln!(md, "## {task}\n\nNo run yet.\n");
+            continue;
+        }
         let s = scale(out, task, &dir.join(task))?;
         let _ = writeln!(
             md,

@@ -134,7 +134,7 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = std::fs::read_to_string(fresh.join("offpolicy/REPORT.md")).expect("report");
     assert!(report.contains("| bc | 0 | "), "{report}");
-    assert!(report.contains("| dac | 0 | | |"), "{report}");
+    assert!(report.contains("| dac | none yet | | |"), "{report}");
     assert!(
         report.contains("## LunarLander-v3\n\nNo run yet."),
         "{report}"

@@ -162,7 +162,7 @@ pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPo
                 runs.extend(finished(out, k, budget)?);
             }
             if runs.is_empty() {
-                let _ = writeln!(md, "| {method} | 0 | | | | | | |");
+                let _ = writeln!(md, "| {method} | none yet | | | | | | |");
                 continue;
             }
             count += runs.len();

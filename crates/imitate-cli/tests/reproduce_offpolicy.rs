@@ -26,7 +26,9 @@ fn budgets(dir: &Path, name: &str, quick: &str) -> PathBuf {
     p
 }
 
-fn reproduce(out: &Path, config: &Path) -> (String, String) {
+/// `imitate reproduce offpolicy --budget quick --seeds 1 EXTRA` into `out` with the budgets
+/// `config`; asserts it succeeded.
+fn reproduce_with(out: &Path, config: &Path, extra: &[&str]) -> (String, String) {
     let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
         .current_dir(root())
         .args([
@@ -36,9 +38,8 @@ fn reproduce(out: &Path, config: &Path) -> (String, String) {
             "quick",
             "--seeds",
             "1",
-            "--jobs",
-            "2",
         ])
+        .args(extra)
         .arg("--out")
         .arg(out)
         .arg("--offpolicy-config")
@@ -52,6 +53,10 @@ fn reproduce(out: &Path, config: &Path) -> (String, String) {
     );
     assert!(o.status.success(), "{so}\n{se}");
     (so, se)
+}
+
+fn reproduce(out: &Path, config: &Path) -> (String, String) {
+    reproduce_with(out, config, &["--jobs", "2"])
 }
 
 #[test]
@@ -109,29 +114,8 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     let lunar = text.replace("LunarLanderContinuous-v3", "LunarLander-v3");
     std::fs::write(&two, format!("{text}{lunar}")).expect("write");
     let fresh = tmp.path().join("fresh");
-    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
-        .current_dir(root())
-        .args([
-            "reproduce",
-            "offpolicy",
-            "--budget",
-            "quick",
-            "--seeds",
-            "1",
-        ])
-        .args([
-            "--methods",
-            "bc",
-            "--tasks",
-            "LunarLanderContinuous-v3",
-            "--out",
-        ])
-        .arg(&fresh)
-        .arg("--offpolicy-config")
-        .arg(&two)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let only = ["--methods", "bc", "--tasks", "LunarLanderContinuous-v3"];
+    reproduce_with(&fresh, &two, &only);
     let report = std::fs::read_to_string(fresh.join("offpolicy/REPORT.md")).expect("report");
     assert!(report.contains("| bc | 0 | "), "{report}");
     assert!(report.contains("| dac | none yet | | |"), "{report}");

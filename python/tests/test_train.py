@@ -224,5 +224,9 @@ def test_dac_and_sqil_train_on_sac(cartpole_demos, tmp_path):
     with pytest.raises(ValueError, match="unknown field `dac.disc_size`"):
         imitate.train("dac", "LunarLanderContinuous-v3", demos, out=tmp_path / "x",
                       config={"dac": {"disc_size": 3}}, progress=False)
-    with pytest.raises(ValueError, match="continuous actions"):
-        imitate.train("sqil", "CartPole-v1", cartpole_demos, out=tmp_path / "y", progress=False)
+    # On a discrete task the learner is discrete SAC; its policy acts with indices.
+    policy = imitate.train("sqil", "CartPole-v1", cartpole_demos, steps=300, out=tmp_path / "y",
+                           eval_episodes=1, config={"sqil": {"sac": sac}}, progress=False)
+    assert policy.algo == "sqil" and int(policy.predict([0.0, 0.0, 0.0, 0.0])[0]) in (0, 1)
+    with pytest.raises(ValueError, match="not `CartPole-v1`"):
+        imitate.train("sqil", "CartPole-v1", demos, out=tmp_path / "z", progress=False)

@@ -852,12 +852,21 @@ fn expert_resume_dir_continues_a_run_to_a_larger_budget() {
     assert!(err.contains("different directories"), "{err}");
     let err = fails(&imitate(&["expert", "--resume", &other], &cache));
     assert!(err.contains("no checkpoint"), "{err}");
-    // SAC needs continuous actions and says what to use instead.
+    // SAC learns from raw observations and says so.
     let err = fails(&imitate(
-        &["expert", "--algo", "sac", "--out", &other, "--steps", "10"],
+        &[
+            "expert",
+            "--algo",
+            "sac",
+            "--out",
+            &other,
+            "--steps",
+            "10",
+            "--normalize-obs",
+        ],
         &cache,
     ));
-    assert!(err.contains("--algo ppo"), "{err}");
+    assert!(err.contains("--normalize-obs is a PPO option"), "{err}");
     assert!(
         !tmp.path().join("other").exists(),
         "a refused run leaves nothing behind"
@@ -1754,7 +1763,7 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
             "--algo",
             "dac",
             "--env",
-            "CartPole-v1",
+            "LunarLanderContinuous-v3",
             "--demos",
             &demos,
             "--out",
@@ -1762,6 +1771,9 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         ],
         tmp.path(),
     ));
-    assert!(err.contains("continuous actions"), "{err}");
+    assert!(
+        err.contains("demonstrations are for `CartPole-v1`, not `LunarLanderContinuous-v3`"),
+        "{err}"
+    );
     assert!(!out.exists(), "nothing written");
 }

@@ -94,19 +94,20 @@ fn a_dac_run_records_its_discriminator_and_saves_a_policy() {
     assert!(o.eval.mean_return.is_finite());
 }
 
-/// DAC and SQIL need continuous actions (SAC's), and a configuration of their own.
+/// DAC and SQIL refuse demonstrations of another task (LunarLanderContinuous-v3's on
+/// CartPole-v1, where they run discrete SAC), and need a configuration of their own.
 #[test]
-fn off_policy_methods_refuse_discrete_actions_and_foreign_configurations() {
+fn off_policy_methods_refuse_foreign_demonstrations_and_configurations() {
     let tmp = tempfile::tempdir().expect("tmp");
     let (_, d) = demos(tmp.path());
     let err = Dac::new("CartPole-v1", &d, small_dac(), 0)
         .err()
         .expect("refused");
-    assert!(err.to_string().contains("continuous actions"), "{err}");
+    assert!(err.to_string().contains("do not fit CartPole-v1"), "{err}");
     let err = Sqil::new("CartPole-v1", &d, SqilConfig::default(), 0)
         .err()
         .expect("refused");
-    assert!(err.to_string().contains("continuous actions"), "{err}");
+    assert!(err.to_string().contains("do not fit CartPole-v1"), "{err}");
     let mut c = TrainConfig::for_method(
         Method::Sqil,
         ENV,

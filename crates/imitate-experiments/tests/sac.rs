@@ -211,13 +211,20 @@ fn sac_configuration_errors_name_the_field() {
     check(|c| c.policy_frequency = 0, "policy_frequency");
     check(|c| c.hidden = vec![], "sac.hidden");
     assert!(SacConfig::default().validate().is_ok());
-    // SAC on a discrete task says what to use instead.
-    let err = refused(imitate::rl::Sac::new(
-        "CartPole-v1",
-        SacConfig::default(),
-        0,
-    ));
-    assert!(err.to_string().contains("--algo ppo"), "{err}");
+    // The temperature's default aim: -dim(A) on a box, 0.89 ln(n) for n discrete actions.
+    let c = SacConfig::default();
+    let boxed = imitate_envs::Space::Box {
+        low: vec![-1.0; 3],
+        high: vec![1.0; 3],
+    };
+    assert_eq!(c.target_entropy_for(&boxed), -3.0);
+    let h = c.target_entropy_for(&imitate_envs::Space::Discrete { n: 2 });
+    assert!((h - 0.89 * 2f64.ln()).abs() < 1e-12, "{h}");
+    let set = SacConfig {
+        target_entropy: Some(0.1),
+        ..c
+    };
+    assert_eq!(set.target_entropy_for(&boxed), 0.1);
 }
 
 #[cfg(feature = "mujoco")]

@@ -65,7 +65,7 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 ///   learned with `config={"reward": {"run": DIR, "terms": "base" | "shaped"}}`), or an
 ///   imitation method: `bc`, `gail`, `gail-1`, `gail-2`, `gail-norm`, `gail-norm-robust`,
 ///   `gail-obsnorm`, `airl`, `dagger` (which needs `expert`), `dac` and `sqil` (on SAC,
-///   continuous actions; their settings under `config={"dac": {...}}` / `{"sqil": {...}}`).
+///   discrete SAC for a discrete action space; their settings under `config={"dac": {...}}` / `{"sqil": {...}}`).
 /// * `env`: a native id, any Gymnasium id, a `gymnasium.Env`, a function returning one, or a
 ///   Gymnasium vector environment.
 /// * `demos`: a `Demonstrations` or the path of a `.npz` file (imitation methods).

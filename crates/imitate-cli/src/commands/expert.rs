@@ -28,7 +28,7 @@ pub struct Args {
     /// Gymnasium environment id.
     #[arg(long, default_value = "CartPole-v1")]
     env: String,
-    /// Learner: PPO, or SAC (continuous actions; the MuJoCo experts).
+    /// Learner: PPO, or SAC (the MuJoCo experts; discrete SAC on a discrete action space).
     #[arg(long, value_enum, default_value = "ppo")]
     algo: ExpertAlgo,
     /// Output directory (policy, config, metrics, checkpoint).

@@ -66,8 +66,9 @@ struct Critic {
 }
 
 impl Dac {
-    /// A DAC learner imitating `demos` on `env_id` (continuous actions), seeded with `seed`;
-    /// the discriminator is initialised from SAC's generator after SAC's networks.
+    /// A DAC learner imitating `demos` on `env_id` (continuous actions, or discrete ones with
+    /// discrete SAC), seeded with `seed`; the discriminator is initialised from SAC's generator
+    /// after SAC's networks.
     pub fn new(env_id: &str, demos: &Demonstrations, config: DacConfig, seed: u64) -> Result<Self> {
         config.validate()?;
         let mut sac = Sac::new(env_id, config.sac.clone(), seed)?;
@@ -77,10 +78,12 @@ impl Dac {
                 "the demonstrations' states or actions do not fit {env_id} ({d} and {w} wide)"
             )));
         }
+        // A discrete action reaches the discriminator one-hot, as on-policy GAIL's.
+        let n = sac.action_space().discrete_n();
         let spec = DiscriminatorSpec {
             obs_dim: d + config.absorbing as usize,
-            n_actions: w,
-            discrete: false,
+            n_actions: n.unwrap_or(w),
+            discrete: n.is_some(),
             hidden: config.disc_hidden.clone(),
             activation: config.disc_activation,
             kind: DiscKind::Mlp,

@@ -81,7 +81,8 @@ struct ExpertRows {
 }
 
 impl Sqil {
-    /// A SQIL learner imitating `demos` on `env_id` (continuous actions), seeded with `seed`.
+    /// A SQIL learner imitating `demos` on `env_id` (continuous actions, or discrete ones with
+    /// discrete SAC), seeded with `seed`.
     pub fn new(
         env_id: &str,
         demos: &Demonstrations,

@@ -34,7 +34,8 @@ pub struct SacConfig {
     pub alpha: f64,
     /// Tune the temperature so that the policy's entropy tracks `target_entropy`.
     pub autotune: bool,
-    /// Target entropy; `None` means `-dim(A)`.
+    /// Target entropy; `None` means `-dim(A)` for a box, and
+    /// [`DISCRETE_TARGET_ENTROPY_SCALE`]` * ln(n)` for `n` discrete actions.
     pub target_entropy: Option<f64>,
     /// Hidden widths of the policy and of each Q-network.
     pub hidden: Vec<usize>,
@@ -74,7 +75,21 @@ pub const STEPS_PER_ITERATION: Count = Count::new(1, 1_000_000);
 /// [`SacConfig::target_network_frequency`]).
 pub const FREQUENCY: Count = Count::new(1, 1_000);
 
+/// The fraction of the uniform policy's entropy `ln(n)` that discrete SAC's temperature aims
+/// at by default (CleanRL's `sac_atari.py`, `target_entropy_scale`; Christodoulou 2019 used
+/// 0.98).
+pub const DISCRETE_TARGET_ENTROPY_SCALE: f64 = 0.89;
+
 impl SacConfig {
+    /// The entropy the temperature aims at on `space`: `target_entropy` if set, else the
+    /// default of its kind.
+    pub fn target_entropy_for(&self, space: &imitate_envs::Space) -> f64 {
+        self.target_entropy.unwrap_or_else(|| match space {
+            imitate_envs::Space::Box { low, .. } => -(low.len() as f64),
+            imitate_envs::Space::Discrete { n } => DISCRETE_TARGET_ENTROPY_SCALE * (*n as f64).ln(),
+        })
+    }
+
     /// Checks every value, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         let bad = |f: &str, why: &str| Err(Error::Config(format!("sac.{f}: {why}")));

@@ -1,28 +1,38 @@
-//! Soft actor-critic (Haarnoja et al., 2018) for continuous actions, following CleanRL's
-//! `sac_continuous_action.py`: twin Q-networks with Polyak-averaged targets, a tanh-squashed
-//! Gaussian policy, automatic entropy tuning, delayed policy updates. Every hyperparameter is in
-//! [`SacConfig`]; one [`Sac::iterate`] is `steps_per_iteration` environment steps, each followed
-//! by one gradient step once `learning_starts` steps have been collected.
+//! Soft actor-critic (Haarnoja et al., 2018) following CleanRL's `sac_continuous_action.py`:
+//! twin Q-networks with Polyak-averaged targets, a tanh-squashed Gaussian policy, automatic
+//! entropy tuning, delayed policy updates. Every hyperparameter is in [`SacConfig`]; one
+//! [`Sac::iterate`] is `steps_per_iteration` environment steps, each followed by one gradient
+//! step once `learning_starts` steps have been collected.
 //!
-//! The networks run on the MLP engine ([`crate::nn::engine`]): [`networks`] holds the policy
-//! and the Q-functions, `update.rs` the gradient step. This is how the MuJoCo experts are
-//! trained: PPO experts on Humanoid are weak.
+//! On a discrete action space it is discrete SAC (Christodoulou 2019, as CleanRL's
+//! `sac_atari.py` on vector states): a categorical policy, Q-networks `s -> Q(s, .)` over every
+//! action, and expectations over the actions computed exactly instead of sampled
+//! (`update_discrete.rs`); the same schedule, optimisers, targets and checkpoint.
+//!
+//! The networks run on the MLP engine ([`crate::nn::engine`]): [`networks`] holds the squashed
+//! policy and the Q-functions, [`categorical_policy`] the discrete policy, `update.rs` the
+//! gradient step. This is how the MuJoCo experts are trained: PPO experts on Humanoid are weak.
 
+pub mod categorical_policy;
 mod config;
 mod hook;
 pub mod networks;
+mod policy;
 mod update;
+mod update_discrete;
 
-pub use config::SacConfig;
+pub use categorical_policy::{ActionProbs, CategoricalPolicy};
+pub use config::{SacConfig, DISCRETE_TARGET_ENTROPY_SCALE};
 pub use hook::{LearnHook, TrueReward};
 pub use networks::{PolicySample, SquashedPolicy, TwinQ};
+pub use policy::SacPolicy;
 
 use super::recent::RecentEpisodes;
 use super::replay_buffer::ReplayBuffer;
 use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::engine::{self, Tape};
-use crate::nn::{Activation, AdamConfig};
-use crate::policy::{Actor, ActorSpec};
+use crate::nn::AdamConfig;
+use crate::policy::Actor;
 use crate::trainer::{Row, Trainer, Vitals};
 use crate::{Error, Result};
 use candle_core::Tensor;
@@ -49,7 +59,7 @@ struct StepSums {
 pub struct Sac {
     /// Hyperparameters.
     pub config: SacConfig,
-    policy: SquashedPolicy,
+    policy: SacPolicy,
     q: TwinQ,
     q_target: TwinQ,
     log_alpha: Vec<f32>,
@@ -60,6 +70,8 @@ pub struct Sac {
     /// The transitions learned from.
     pub replay: ReplayBuffer,
     venv: VecEnv,
+    /// Floats per action in the replay buffer: the dimension, or 1 (the index).
+    act_width: usize,
     /// The seed of the environment's first reset: with the actions stepped since, it
     /// regenerates the replay buffer.
     venv_seed: u64,
@@ -81,29 +93,21 @@ const RECENT: usize = 10;
 const LOG_ALPHA: &str = "alpha/log_alpha";
 
 impl Sac {
-    /// A learner on `env_id` (continuous actions), seeded with `seed`.
+    /// A learner on `env_id` (continuous or discrete actions), seeded with `seed`.
     pub fn new(env_id: &str, config: SacConfig, seed: u64) -> Result<Self> {
         config.validate()?;
         let mut venv = VecEnv::new(1, || imitate_envs::make(env_id))?;
-        let Space::Box { low, .. } = venv.action_space() else {
-            return Err(Error::Config(format!(
-                "SAC needs continuous actions, and {env_id} has a discrete action space; use --algo ppo"
-            )));
-        };
-        let act_dim = low.len();
-        let obs_dim = venv.obs_dim();
+        let space = venv.action_space().clone();
+        let (obs_dim, act_width) = (venv.obs_dim(), space.flat_dim());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let spec = ActorSpec {
-            obs_dim,
-            action_space: venv.action_space().clone(),
-            hidden: config.hidden.clone(),
-            activation: Activation::Relu,
-            input_transform: false,
-            squashed: true,
+        let policy = SacPolicy::new(obs_dim, &space, &config.hidden, &mut rng)?;
+        // Continuous: Q(s, a) on [s | a]; discrete: Q(s, .), one output per action.
+        let (q_in, q_out) = match space.discrete_n() {
+            Some(n) => (obs_dim, n),
+            None => (obs_dim + act_width, 1),
         };
-        let policy = SquashedPolicy::new(spec, &mut rng)?;
-        let q = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng);
-        let mut q_target = TwinQ::new(obs_dim + act_dim, &config.hidden, &mut rng);
+        let q = TwinQ::new(q_in, &config.hidden, q_out, &mut rng);
+        let mut q_target = TwinQ::new(q_in, &config.hidden, q_out, &mut rng);
         q_target.clone_from(&q);
         let actor_opt =
             engine::Adam::for_nets(&[policy.net()], AdamConfig::with_lr(config.policy_lr));
@@ -112,8 +116,8 @@ impl Sac {
             vec![("log_alpha".into(), vec![1])],
             AdamConfig::with_lr(config.q_lr),
         );
-        let target_entropy = config.target_entropy.unwrap_or(-(act_dim as f64));
-        let replay = ReplayBuffer::new(config.buffer_size, obs_dim, act_dim)?;
+        let target_entropy = config.target_entropy_for(&space);
+        let replay = ReplayBuffer::new(config.buffer_size, obs_dim, act_width)?;
         let venv_seed = rng.random();
         venv.reset(venv_seed);
         Ok(Self {
@@ -128,6 +132,7 @@ impl Sac {
             target_entropy,
             replay,
             venv,
+            act_width,
             venv_seed,
             rng,
             env_steps: 0,
@@ -144,7 +149,7 @@ impl Sac {
     }
 
     /// The policy, on the engine.
-    pub fn policy(&self) -> &SquashedPolicy {
+    pub fn policy(&self) -> &SacPolicy {
         &self.policy
     }
 
@@ -163,15 +168,23 @@ impl Sac {
         self.venv.obs_dim()
     }
 
-    /// Action width.
+    /// Floats per action in the replay buffer and its minibatches: the dimension of a box, 1
+    /// (the index) for a discrete space.
     pub fn act_dim(&self) -> usize {
-        self.policy.net().output() / 2
+        self.act_width
+    }
+
+    /// The environment's action space.
+    pub fn action_space(&self) -> &Space {
+        self.venv.action_space()
     }
 
     /// Multiply-adds of one gradient step on average (the TD step, and the policy step once per
     /// step on average): forward products count once per sample, backward products twice
     /// (parameter and input gradients), except the first layer's input gradient, which is
     /// skipped.
+    ///
+    /// Discrete SAC's policy step needs no input gradients of the Q-networks.
     pub fn fmas_per_gradient_step(&self) -> u64 {
         let b = self.config.batch_size as u64;
         let first = |n: &engine::Mlp| (n.layers()[0].fan_in * n.layers()[0].fan_out) as u64;
@@ -180,7 +193,11 @@ impl Sac {
         // TD: pi(s') + 2 Q'(s', a') + 2 Q(s, a) forward, 2 Q backward (parameters, no input).
         let td = f(pi) + 4 * f(q) + 2 * (2 * f(q) - first(q));
         // Policy: pi(s) + 2 Q(s, pi) forward, 2 Q input gradients, pi parameter gradients.
-        let policy = f(pi) + 2 * f(q) + 2 * f(q) + (2 * f(pi) - first(pi));
+        let q_input_grads = match self.policy {
+            SacPolicy::Squashed(_) => 2 * f(q),
+            SacPolicy::Categorical(_) => 0,
+        };
+        let policy = f(pi) + 2 * f(q) + q_input_grads + (2 * f(pi) - first(pi));
         b * (td + policy)
     }
 
@@ -189,14 +206,14 @@ impl Sac {
     fn env_step(&mut self) -> Result<()> {
         let obs = self.venv.obs().to_vec();
         let action = if self.env_steps < self.config.learning_starts {
-            let Space::Box { low, high } = self.venv.action_space() else {
-                unreachable!("checked in Sac::new")
-            };
-            let (low, high) = (low.clone(), high.clone());
-            low.iter()
-                .zip(&high)
-                .map(|(&l, &h)| l + (h - l) * self.rng.random::<f32>())
-                .collect::<Vec<f32>>()
+            match self.venv.action_space().clone() {
+                Space::Box { low, high } => low
+                    .iter()
+                    .zip(&high)
+                    .map(|(&l, &h)| l + (h - l) * self.rng.random::<f32>())
+                    .collect::<Vec<f32>>(),
+                Space::Discrete { n } => vec![self.rng.random_range(0..n) as f32],
+            }
         } else {
             self.policy
                 .act(&obs, Some(&mut self.rng), &mut self.act_tape)?
@@ -209,7 +226,12 @@ impl Sac {
 
     /// Steps the environment with `action` from observation `obs` and stores the transition.
     fn step_with(&mut self, obs: Vec<f32>, action: &[f32]) -> Result<()> {
-        self.venv.step(VecActions::Continuous(action))?;
+        if self.venv.action_space().discrete_n().is_some() {
+            let index: Vec<usize> = action.iter().map(|&a| a as usize).collect();
+            self.venv.step(VecActions::Discrete(&index))?;
+        } else {
+            self.venv.step(VecActions::Continuous(action))?;
+        }
         let done = self.venv.terminated()[0] || self.venv.truncated()[0];
         let next = if done {
             self.venv.final_obs(0).to_vec()
@@ -250,6 +272,17 @@ impl Sac {
                      environment step)"
                 ),
             ));
+        }
+        if let Some(k) = self.venv.action_space().discrete_n() {
+            if let Some(v) = a
+                .iter()
+                .find(|&&v| v < 0.0 || v >= k as f32 || v.fract() != 0.0)
+            {
+                return Err(Error::bad_file(
+                    file,
+                    format!("tensor `replay/actions` holds {v}, not an action of Discrete({k})"),
+                ));
+            }
         }
         tracing::info!(
             "{}: regenerating the replay buffer from {n} actions",

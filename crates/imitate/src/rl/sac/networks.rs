@@ -166,7 +166,8 @@ impl SquashedPolicy {
     }
 }
 
-/// Twin Q-functions `Q_k(s, a) = MLP_k([s, a])` (ReLU), parameters `q1.*` and `q2.*`.
+/// Twin Q-functions `Q_k(s, a) = MLP_k([s, a])` (ReLU), parameters `q1.*` and `q2.*`; for
+/// discrete actions `Q_k(s, .) = MLP_k(s)`, one output per action.
 #[derive(Clone)]
 pub struct TwinQ {
     /// The first Q-network.
@@ -176,12 +177,13 @@ pub struct TwinQ {
 }
 
 impl TwinQ {
-    /// Fresh networks on `input = dim(S) + dim(A)`, drawn from `rng` (first `q1`, then `q2`).
-    pub fn new(input: usize, hidden: &[usize], rng: &mut ChaCha8Rng) -> Self {
+    /// Fresh networks of `input` (`dim(S) + dim(A)`, or `dim(S)`) to `output` (1, or the
+    /// number of actions), drawn from `rng` (first `q1`, then `q2`).
+    pub fn new(input: usize, hidden: &[usize], output: usize, rng: &mut ChaCha8Rng) -> Self {
         let spec = MlpSpec {
             input,
             hidden: hidden.to_vec(),
-            output: 1,
+            output,
             activation: Activation::Relu,
         };
         let q1 = engine::Mlp::new("q1", &spec, 1.0, rng);

@@ -1,10 +1,12 @@
 //! One SAC gradient step on the engine: the Q-networks' TD step, the delayed policy and
 //! temperature steps, and the target update (CleanRL's `sac_continuous_action.py`), with every
-//! buffer kept between steps.
+//! buffer kept between steps. The discrete policy's TD and policy steps are in
+//! `update_discrete.rs`; the schedule, the optimiser steps and the temperature are shared.
 
-use super::networks::{PolicySample, TwinQ};
+use super::networks::{PolicySample, SquashedPolicy, TwinQ};
+use super::update_discrete::DiscreteWork;
 use super::LearnHook;
-use super::{Sac, StepSums};
+use super::{Sac, SacPolicy, StepSums};
 use crate::nn::engine::{self, Grads, Mlp, Tape};
 use crate::rl::Batch;
 use crate::{Error, Result};
@@ -13,23 +15,24 @@ use rand::Rng;
 /// The buffers of a gradient step, sized on first use and reused after.
 #[derive(Default)]
 pub(super) struct Workspace {
-    batch: Batch,
-    noise: Vec<f32>,
-    next: PolicySample,
-    pi: PolicySample,
+    pub(super) batch: Batch,
+    pub(super) noise: Vec<f32>,
+    pub(super) next: PolicySample,
+    pub(super) pi: PolicySample,
     /// `[s | a]` rows, the Q-networks' input.
-    x: Vec<f32>,
-    y: Vec<f32>,
-    dq: [Vec<f32>; 2],
+    pub(super) x: Vec<f32>,
+    pub(super) y: Vec<f32>,
+    pub(super) dq: [Vec<f32>; 2],
     /// `dL/dQ_k` of the policy loss: `-1/batch` where `Q_k` was the minimum.
-    mask: [Vec<f32>; 2],
-    dx: [Vec<f32>; 2],
-    g_logp: Vec<f32>,
-    g_actions: Vec<f32>,
-    tape_pi: Tape,
-    tape_q: [Tape; 2],
-    grads_q: Option<[Grads; 2]>,
-    grads_pi: Option<Grads>,
+    pub(super) mask: [Vec<f32>; 2],
+    pub(super) dx: [Vec<f32>; 2],
+    pub(super) g_logp: Vec<f32>,
+    pub(super) g_actions: Vec<f32>,
+    pub(super) tape_pi: Tape,
+    pub(super) tape_q: [Tape; 2],
+    pub(super) grads_q: Option<[Grads; 2]>,
+    pub(super) grads_pi: Option<Grads>,
+    pub(super) discrete: DiscreteWork,
 }
 
 /// `[a | b]` row by row into `dst`: `a` has `ad` columns, `b` has `bd`.
@@ -44,7 +47,7 @@ fn concat_rows(dst: &mut Vec<f32>, a: &[f32], ad: usize, b: &[f32], bd: usize) {
 /// `f(a)` and `f(b)`: side by side on two threads when the engine may use two
 /// ([`engine::threads`]), else one after the other. Each call's arithmetic is the same either
 /// way, so the results are too.
-fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) -> [R; 2] {
+pub(super) fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) -> [R; 2] {
     if engine::threads() > 1 {
         let (x, y) = rayon::join(|| f(a), || f(b));
         [x, y]
@@ -55,7 +58,7 @@ fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) -> [R; 2] {
 
 /// Runs `Q1` and `Q2` on the `[s | a]` rows in `x`; their outputs `(batch,)` are then on the
 /// tapes.
-fn twin_forward(q: &TwinQ, x: &[f32], batch: usize, tapes: &mut [Tape; 2]) {
+pub(super) fn twin_forward(q: &TwinQ, x: &[f32], batch: usize, tapes: &mut [Tape; 2]) {
     let [t1, t2] = tapes;
     pair([(&q.q1, t1), (&q.q2, t2)], |(net, tape)| {
         net.forward(x, batch, tape);
@@ -77,16 +80,25 @@ impl Sac {
     /// target update, on a minibatch `hook` relabelled.
     pub(super) fn learn(&mut self, sums: &mut StepSums, hook: &mut dyn LearnHook) -> Result<()> {
         let batch = self.config.batch_size;
+        let discrete = matches!(self.policy, SacPolicy::Categorical(_));
         self.replay
             .sample_into(batch, &mut self.rng, &mut self.work.batch)?;
         hook.relabel(&mut self.work.batch, &mut self.rng)?;
-        self.fill_noise(batch);
-        self.q_step(batch, sums)?;
+        if discrete {
+            self.discrete_q_step(batch, sums)?;
+        } else {
+            self.fill_noise(batch);
+            self.q_step(batch, sums)?;
+        }
         let freq = self.config.policy_frequency;
         if self.updates % freq == 0 {
             for _ in 0..freq {
-                self.fill_noise(batch);
-                self.policy_step(batch, sums)?;
+                if discrete {
+                    self.discrete_policy_step(batch, sums)?;
+                } else {
+                    self.fill_noise(batch);
+                    self.policy_step(batch, sums)?;
+                }
             }
         }
         if self.updates % self.config.target_network_frequency == 0 {
@@ -101,9 +113,9 @@ impl Sac {
         let alpha = self.alpha() as f32;
         let gamma = self.config.gamma as f32;
         let (od, ad) = (self.obs_dim(), self.act_dim());
+        let policy = squashed(&self.policy)?;
         let ws = &mut self.work;
-        self.policy
-            .rsample(&ws.batch.next_obs, &ws.noise, &mut ws.tape_pi, &mut ws.next);
+        policy.rsample(&ws.batch.next_obs, &ws.noise, &mut ws.tape_pi, &mut ws.next);
         concat_rows(&mut ws.x, &ws.batch.next_obs, od, &ws.next.actions, ad);
         twin_forward(&self.q_target, &ws.x, batch, &mut ws.tape_q);
         let (t1, t2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
@@ -133,13 +145,21 @@ impl Sac {
             [(&self.q.q1, t1, g1, d1), (&self.q.q2, t2, g2, d2)],
             |(net, tape, g, dq)| td_step(net, x, y, tape, g, dq),
         );
-        let loss = l1 + l2;
+        self.q_opt_step(l1 + l2, q_mean, sums)
+    }
+
+    /// Adam on both Q-networks from the workspace's gradients of the TD loss `loss` (the
+    /// networks' mean Q `q_mean`), into the sums; counts the gradient step.
+    pub(super) fn q_opt_step(&mut self, loss: f64, q_mean: f64, sums: &mut StepSums) -> Result<()> {
         if !loss.is_finite() {
             return Err(Error::NonFinite(format!(
                 "SAC Q loss at gradient step {}",
                 self.updates
             )));
         }
+        let Some(grads) = &self.work.grads_q else {
+            return Err(Error::Config("SAC: no Q gradients to step on".into()));
+        };
         let g: Vec<&[f32]> = grads.iter().flat_map(|g| g.slices()).collect();
         let st = self.q_opt.step(self.q.params_mut(), g)?;
         sums.q_loss += loss;
@@ -155,9 +175,9 @@ impl Sac {
     fn policy_step(&mut self, batch: usize, sums: &mut StepSums) -> Result<()> {
         let alpha = self.alpha() as f32;
         let (od, ad) = (self.obs_dim(), self.act_dim());
+        let policy = squashed(&self.policy)?;
         let ws = &mut self.work;
-        self.policy
-            .rsample(&ws.batch.obs, &ws.noise, &mut ws.tape_pi, &mut ws.pi);
+        policy.rsample(&ws.batch.obs, &ws.noise, &mut ws.tape_pi, &mut ws.pi);
         concat_rows(&mut ws.x, &ws.batch.obs, od, &ws.pi.actions, ad);
         twin_forward(&self.q, &ws.x, batch, &mut ws.tape_q);
         let (q1, q2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
@@ -185,14 +205,39 @@ impl Sac {
             )));
         }
         self.policy_backward(batch, alpha * inv)?;
+        self.finish_policy_step(actor_loss, false, sums)
+    }
+
+    /// Adam on the policy from the workspace's gradients, the sums of a policy step of loss
+    /// `actor_loss`, then the temperature step on the policy step's log-probabilities.
+    pub(super) fn finish_policy_step(
+        &mut self,
+        actor_loss: f64,
+        discrete: bool,
+        sums: &mut StepSums,
+    ) -> Result<()> {
         let st = self.actor_opt_step()?;
         sums.actor_loss += actor_loss;
         sums.actor_grad_norm += st;
         sums.actor_steps += 1;
-        let mean_logp = self.work.pi.log_prob.iter().sum::<f32>() / batch as f32;
+        // The temperature step: `J(alpha) = E[-alpha (log pi(a|s) + target_entropy)]` (Haarnoja
+        // et al. 2018b, Eq. 18; Christodoulou 2019, Eq. 11, exact over discrete actions) on the
+        // policy step's sample (as SB3; CleanRL draws anew); its gradient in `log alpha` is `J`.
+        // The policy step's `log pi(a|s)` per state: its sample's, or for discrete actions the
+        // exact `sum_a pi(a|s) log pi(a|s)`.
+        let logp = match discrete {
+            true => &self.work.discrete.mean_logp,
+            false => &self.work.pi.log_prob,
+        };
+        let mean_logp = logp.iter().sum::<f32>() / logp.len() as f32;
         sums.entropy -= mean_logp as f64;
         if self.config.autotune {
-            self.alpha_step(sums)?;
+            let a = self.log_alpha[0].exp();
+            let h = self.target_entropy as f32;
+            let loss = -(logp.iter().map(|&l| a * (l + h)).sum::<f32>() / logp.len() as f32);
+            sums.alpha_loss += loss as f64;
+            self.alpha_opt
+                .step(vec![&mut self.log_alpha[..]], vec![&[loss][..]])?;
         }
         Ok(())
     }
@@ -202,6 +247,7 @@ impl Sac {
     /// the minimum).
     fn policy_backward(&mut self, batch: usize, g_logp: f32) -> Result<()> {
         let (od, ad) = (self.obs_dim(), self.act_dim());
+        let policy = squashed(&self.policy)?;
         let ws = &mut self.work;
         let [t1, t2] = &mut ws.tape_q;
         let [x1, x2] = &mut ws.dx;
@@ -222,8 +268,8 @@ impl Sac {
         }
         ws.g_logp.clear();
         ws.g_logp.resize(batch, g_logp);
-        let grads = ws.grads_pi.get_or_insert_with(|| self.policy.net().grads());
-        self.policy.backward(
+        let grads = ws.grads_pi.get_or_insert_with(|| policy.net().grads());
+        policy.backward(
             &ws.batch.obs,
             &mut ws.tape_pi,
             &mut ws.pi,
@@ -244,19 +290,15 @@ impl Sac {
             .step(self.policy.net_mut().params_mut(), grads.slices())?;
         Ok(st.grad_norm)
     }
+}
 
-    /// `J(alpha) = E[-alpha (log pi(a|s) + target_entropy)]` (Haarnoja et al. 2018b, Eq. 18) on
-    /// the policy step's sample (as SB3; CleanRL draws anew); its gradient in `log alpha` is
-    /// `J` itself.
-    fn alpha_step(&mut self, sums: &mut StepSums) -> Result<()> {
-        let a = self.log_alpha[0].exp();
-        let h = self.target_entropy as f32;
-        let logp = &self.work.pi.log_prob;
-        let loss = -(logp.iter().map(|&l| a * (l + h)).sum::<f32>() / logp.len() as f32);
-        sums.alpha_loss += loss as f64;
-        self.alpha_opt
-            .step(vec![&mut self.log_alpha[..]], vec![&[loss][..]])?;
-        Ok(())
+/// The squashed policy, which the continuous steps need.
+fn squashed(policy: &SacPolicy) -> Result<&SquashedPolicy> {
+    match policy {
+        SacPolicy::Squashed(p) => Ok(p),
+        SacPolicy::Categorical(_) => Err(Error::Config(
+            "SAC: a continuous gradient step on a discrete policy".into(),
+        )),
     }
 }
 

@@ -8,7 +8,6 @@ use crate::nn::MlpSpec;
 use crate::policy::{Actor, ActorSpec};
 use crate::{Error, Result};
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
 
 /// A categorical policy on the engine; the same network as the candle [`Actor`] of its spec.
 pub struct CategoricalPolicy {
@@ -100,11 +99,6 @@ impl CategoricalPolicy {
     /// The policy as a candle [`Actor`] with these parameters (to save and evaluate; greedy
     /// evaluation takes the most probable action).
     pub fn actor(&self) -> Result<Actor> {
-        let mut rng = rand::SeedableRng::seed_from_u64(0);
-        let actor = Actor::new(self.spec.clone(), &mut rng)?;
-        actor
-            .params
-            .load(&self.net.tensors("")?, "", Path::new("(SAC policy)"))?;
-        Ok(actor)
+        super::networks::actor_of(&self.spec, &self.net)
     }
 }

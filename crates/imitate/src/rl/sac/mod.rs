@@ -70,8 +70,6 @@ pub struct Sac {
     /// The transitions learned from.
     pub replay: ReplayBuffer,
     venv: VecEnv,
-    /// Floats per action in the replay buffer: the dimension, or 1 (the index).
-    act_width: usize,
     /// The seed of the environment's first reset: with the actions stepped since, it
     /// regenerates the replay buffer.
     venv_seed: u64,
@@ -132,7 +130,6 @@ impl Sac {
             target_entropy,
             replay,
             venv,
-            act_width,
             venv_seed,
             rng,
             env_steps: 0,
@@ -171,7 +168,7 @@ impl Sac {
     /// Floats per action in the replay buffer and its minibatches: the dimension of a box, 1
     /// (the index) for a discrete space.
     pub fn act_dim(&self) -> usize {
-        self.act_width
+        self.venv.action_space().flat_dim()
     }
 
     /// The environment's action space.

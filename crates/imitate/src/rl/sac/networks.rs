@@ -157,13 +157,19 @@ impl SquashedPolicy {
 
     /// The policy as a candle [`Actor`] with these parameters (to save and evaluate).
     pub fn actor(&self) -> Result<Actor> {
-        let mut rng = rand::SeedableRng::seed_from_u64(0);
-        let actor = Actor::new(self.spec.clone(), &mut rng)?;
-        actor
-            .params
-            .load(&self.net.tensors("")?, "", Path::new("(SAC policy)"))?;
-        Ok(actor)
+        actor_of(&self.spec, &self.net)
     }
+}
+
+/// The candle [`Actor`] of `spec` with the parameters of the engine network `net` (the same
+/// layout): how SAC's policies are saved and evaluated.
+pub(super) fn actor_of(spec: &ActorSpec, net: &engine::Mlp) -> Result<Actor> {
+    let mut rng = rand::SeedableRng::seed_from_u64(0);
+    let actor = Actor::new(spec.clone(), &mut rng)?;
+    actor
+        .params
+        .load(&net.tensors("")?, "", Path::new("(SAC policy)"))?;
+    Ok(actor)
 }
 
 /// Twin Q-functions `Q_k(s, a) = MLP_k([s, a])` (ReLU), parameters `q1.*` and `q2.*`; for

@@ -1556,10 +1556,11 @@ fn a_refused_run_leaves_nothing_behind() {
             &p("sac"),
             "--steps",
             "10",
+            "--normalize-obs",
         ],
         &cache,
     ));
-    assert!(err.contains("--algo ppo"), "{err}");
+    assert!(err.contains("--normalize-obs is a PPO option"), "{err}");
     assert!(!tmp.path().join("sac").exists(), "nothing written");
 }
 

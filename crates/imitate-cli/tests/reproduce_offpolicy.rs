@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{fails, imitate};
+use common::{fails, imitate, ok};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -105,6 +105,49 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     assert!(
         again.contains("5 runs already finished, 0 to run"),
         "{again}"
+    );
+
+    // The report covers the seeds on disk, whatever --seeds said: a finished run at seed 3 is
+    // in the table, a run still training (metrics, no final evaluation) is named with its
+    // progress; `imitate report --offpolicy` rebuilds it without running anything.
+    let task = dir.join("LunarLanderContinuous-v3");
+    let seed3 = task.join("bc/quick-seed3");
+    std::fs::create_dir_all(&seed3).expect("mkdir");
+    for f in ["policy.json", "config.json"] {
+        std::fs::copy(task.join("bc/quick-seed0").join(f), seed3.join(f)).expect("copy");
+    }
+    let running = task.join("dac/quick-seed1");
+    std::fs::create_dir_all(&running).expect("mkdir");
+    std::fs::write(
+        running.join("metrics.csv"),
+        "iteration,env_steps,wall_seconds,ep_return_mean\n1,1000,2.5,-50.5\n",
+    )
+    .expect("write");
+    let out_s = out.display().to_string();
+    let cfg_s = config.display().to_string();
+    let so = ok(&imitate(
+        &[
+            "report",
+            &out_s,
+            "--offpolicy",
+            "--budget",
+            "quick",
+            "--offpolicy-config",
+            &cfg_s,
+        ],
+        tmp.path(),
+    ));
+    assert!(so.contains("6 finished runs"), "{so}");
+    let report = std::fs::read_to_string(dir.join("REPORT.md")).expect("report");
+    assert!(report.contains("| bc | 0,3 | "), "{report}");
+    assert!(
+        report
+            .contains("Still training: dac seed 1 at 1000 env steps, recent training return -50.5"),
+        "{report}"
+    );
+    assert!(
+        !out.join("REPORT.md").exists(),
+        "the paper's report is not written"
     );
 
     // A task of the budgets with no run yet (a second task, LunarLander-v3, not selected) is

@@ -11,6 +11,16 @@ pub struct Args {
     /// Budgets per task.
     #[arg(long, default_value = "experiments/budgets.toml")]
     config: PathBuf,
+    /// Rebuild the off-policy comparison's report (`OUT/offpolicy/REPORT.md`, from every run
+    /// of `imitate reproduce offpolicy` on disk) instead of the paper's.
+    #[arg(long)]
+    offpolicy: bool,
+    /// With --offpolicy: the budgets of `reproduce offpolicy` (its tasks).
+    #[arg(long, default_value = "experiments/offpolicy.toml")]
+    offpolicy_config: PathBuf,
+    /// With --offpolicy: which budget's runs.
+    #[arg(long, value_enum, default_value = "full")]
+    budget: super::reproduce::BudgetArg,
 }
 
 /// Runs `imitate report`.
@@ -24,12 +34,25 @@ pub fn run(a: Args) -> Result<()> {
     }
     // Refused while `imitate reproduce` (or another report) is writing into it.
     let _lock = imitate_experiments::layout::lock_results(&a.out)?;
+    if a.offpolicy {
+        return offpolicy(&a);
+    }
     // The commands that made the runs, as `reproduce` recorded them.
     let command = std::fs::read_to_string(a.out.join("COMMAND"))
         .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());
     let r = imitate_experiments::report::report(&a.out, &budgets, &command)
         .with_context(|| format!("reporting on {}", a.out.display()))?;
     print_summary(&r);
+    Ok(())
+}
+
+/// `imitate report --offpolicy`: the off-policy comparison's report from the runs on disk.
+fn offpolicy(a: &Args) -> Result<()> {
+    use imitate_experiments::offpolicy::{report, OffPolicyBudgets};
+    let budgets = OffPolicyBudgets::load(&a.offpolicy_config)?;
+    let r = report::report(&a.out, &budgets, a.budget.into())
+        .with_context(|| format!("reporting on {}", a.out.join("offpolicy").display()))?;
+    println!("{} finished runs; report in {}", r.runs, r.report.display());
     Ok(())
 }
 

@@ -194,7 +194,7 @@ pub fn run_one(
 }
 
 /// Every unfinished run of `sel`, `jobs` at a time (each single-threaded), then the report of
-/// every finished run of the whole comparison (all tasks and methods, seeds `0..sel.seeds`).
+/// every run of the whole comparison on disk (all tasks, methods and seeds, [`report::report`]).
 pub fn reproduce(
     sel: &Selection,
     budget: Budget,
@@ -245,10 +245,5 @@ pub fn reproduce(
     if let Ok(Some(e)) = first_error.into_inner() {
         return Err(e);
     }
-    let all = Selection {
-        seeds: sel.seeds,
-        ..Selection::default()
-    };
-    let keys = plan(&all, out, budgets, &|_| {})?;
-    report::report(out, &keys, budget)
+    report::report(out, budgets, budget)
 }

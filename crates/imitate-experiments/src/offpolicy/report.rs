@@ -3,7 +3,7 @@
 //! training curve against environment steps and against wall-clock hours (single-threaded
 //! runs, so hours on one core), as `OUT/offpolicy/REPORT.md` and plots beside it.
 
-use super::{run_dir, OffPolicyKey, METHODS};
+use super::{run_dir, OffPolicyBudgets, OffPolicyKey, METHODS};
 use crate::layout::Budget;
 use crate::plot::{band_curves, Band};
 use crate::report::scan::scale;
@@ -68,9 +68,58 @@ fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
     Ok(out)
 }
 
-/// The finished run of `key`, if it is.
-fn finished(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Finished>> {
+/// The seeds with a run directory of `method` on `task` at `budget` under `out`, ascending.
+fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<u64> {
+    let dir = out.join("offpolicy").join(task).join(method.name());
+    let prefix = format!("{}-seed", budget.name());
+    let mut seeds: Vec<u64> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.parse().ok())
+        .collect();
+    seeds.sort_unstable();
+    seeds
+}
+
+/// A run still training: its seed, the environment steps and the recent training return of its
+/// last metrics row.
+struct Running {
+    seed: u64,
+    env_steps: f64,
+    recent_return: f64,
+}
+
+/// The state of `key`'s run: finished, still training (metrics but no final evaluation), or
+/// neither (`None`: nothing logged yet).
+enum RunState {
+    Finished(Finished),
+    Running(Running),
+}
+
+/// What `key`'s run directory holds, if anything.
+fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<RunState>> {
     let dir = run_dir(out, key, budget);
+    if let Some(f) = finished(&dir, key)? {
+        return Ok(Some(RunState::Finished(f)));
+    }
+    let Some(column) = return_column(key.method) else {
+        return Ok(None);
+    };
+    if !dir.join(METRICS).exists() {
+        return Ok(None);
+    }
+    Ok(curve(&dir, column)?.last().map(|&(steps, _, ret)| {
+        RunState::Running(Running {
+            seed: key.seed,
+            env_steps: steps,
+            recent_return: ret,
+        })
+    }))
+}
+
+/// The finished run of `key` in `dir`, if it is.
+fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
     let Ok(meta) = imitate::io::read_json::<PolicyMeta>(&dir.join(POLICY_META)) else {
         return Ok(None);
     };
@@ -78,7 +127,7 @@ fn finished(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Fin
         return Ok(None);
     };
     let curve = match return_column(key.method) {
-        Some(c) => curve(&dir, c)?,
+        Some(c) => curve(dir, c)?,
         None => Vec::new(),
     };
     Ok(Some(Finished {
@@ -122,8 +171,10 @@ fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> 
         .collect()
 }
 
-/// Writes `OUT/offpolicy/REPORT.md` and the plots from the finished runs among `keys`.
-pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPolicyReport> {
+/// Writes `OUT/offpolicy/REPORT.md` and the plots from every finished run of the budgets
+/// file's tasks at `budget` (whichever seeds are on disk); runs still training are named with
+/// their progress.
+pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<OffPolicyReport> {
     let dir = out.join("offpolicy");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let mut md = String::new();
@@ -137,10 +188,9 @@ pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPo
          reinforcement learners' recent training episodes; the band spans the seeds.\n",
         budget.name()
     );
-    let mut tasks: Vec<&str> = keys.iter().map(|k| k.task.as_str()).collect();
-    tasks.dedup();
     let mut count = 0;
-    for task in tasks {
+    for task in budgets.tasks.keys() {
+        let task = task.as_str();
         if !dir.join(task).is_dir() {
             let _ = writeln!(md, "## {task}\n\nNo run yet.\n");
             continue;
@@ -156,10 +206,20 @@ pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPo
         let (mut by_steps, mut by_hours) = (Vec::new(), Vec::new());
         // Methods without a curve (BC): a level line at the final score, drawn last.
         let mut levels = Vec::new();
+        let mut running = Vec::new();
         for method in METHODS {
             let mut runs = Vec::new();
-            for k in keys.iter().filter(|k| k.task == task && k.method == method) {
-                runs.extend(finished(out, k, budget)?);
+            for seed in seeds_on_disk(out, task, method, budget) {
+                let key = OffPolicyKey {
+                    task: task.to_string(),
+                    method,
+                    seed,
+                };
+                match run_state(out, &key, budget)? {
+                    Some(RunState::Finished(f)) => runs.push(f),
+                    Some(RunState::Running(r)) => running.push((method, r)),
+                    None => {}
+                }
             }
             if runs.is_empty() {
                 let _ = writeln!(md, "| {method} | none yet | | | | | | |");
@@ -195,6 +255,17 @@ pub fn report(out: &Path, keys: &[OffPolicyKey], budget: Budget) -> Result<OffPo
             }
         }
         md.push('\n');
+        for (method, r) in &running {
+            let _ = writeln!(
+                md,
+                "Still training: {method} seed {} at {:.0} env steps, recent training return \
+                 {:.1} ({:.3} normalized; not in the table or the plots).\n",
+                r.seed,
+                r.env_steps,
+                r.recent_return,
+                s.norm(r.recent_return)
+            );
+        }
         let title = format!("{task}: normalized return");
         let stem = |what: &str| dir.join(format!("{task}_{what}"));
         band_curves(

@@ -77,6 +77,9 @@ enum Command {
     /// One run of a reproduction (what each Ray task of `reproduce --executor ray` runs).
     #[command(hide = true)]
     ReproduceRun(reproduce_run::Args),
+    /// One run of `imitate reproduce offpolicy`, as its Ray executor's tasks run it.
+    #[command(hide = true)]
+    ReproduceOffpolicyRun(reproduce_run::OffPolicyArgs),
     /// Rebuild REPORT.md, runs.csv and the plots of a results directory from its finished runs.
     Report(report::Args),
 }
@@ -142,6 +145,7 @@ fn run(cli: Cli, sub: &ArgMatches) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::ReproduceRun(a) => reproduce_run::run(a),
+        Command::ReproduceOffpolicyRun(a) => reproduce_run::run_offpolicy(a),
         Command::Report(a) => report::run(a),
     }
 }

@@ -213,5 +213,9 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     assert!(!tmp.path().join("x").exists(), "nothing written");
     a.extend(["--executor", "ray", "--address", "127.0.0.1:1"]);
     let e = fails(&imitate(&a, tmp.path()));
-    assert!(e.contains("no Ray executor"), "{e}");
+    assert!(
+        e.contains("cannot reach the Ray cluster at 127.0.0.1:1"),
+        "{e}"
+    );
+    assert!(!tmp.path().join("x").exists(), "nothing written");
 }

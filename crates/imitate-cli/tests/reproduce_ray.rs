@@ -187,12 +187,20 @@ fn without_wall_seconds(path: &Path) -> Vec<String> {
 /// weights, its `policy.json` (evaluation, steps) but its wall time, its `config.json`; the
 /// results directory's path in them (where the demonstrations are) written `OUT`.
 fn deterministic(out: &Path, method: &str, seed: u64) -> (Vec<String>, Vec<u8>, String, String) {
-    let dir = run_dir(out, method, seed);
+    deterministic_in(&run_dir(out, method, seed), out)
+}
+
+/// [`deterministic`] of the run in `dir` under the results directory `out`; the repository's
+/// absolute path (where an expert was found) dropped too.
+fn deterministic_in(dir: &Path, out: &Path) -> (Vec<String>, Vec<u8>, String, String) {
+    let repo = format!("{}/", root().canonicalize().expect("root").display());
     let metrics = without_wall_seconds(&dir.join("metrics.csv"));
     let weights = std::fs::read(dir.join("policy.safetensors")).expect("policy.safetensors");
     let json = |f: &str| {
         let text = std::fs::read_to_string(dir.join(f)).expect("json");
-        let text = text.replace(&out.display().to_string(), "OUT");
+        let text = text
+            .replace(&out.display().to_string(), "OUT")
+            .replace(&repo, "");
         let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
         v.as_object_mut().expect("object").remove("wall_seconds");
         v.to_string()
@@ -368,6 +376,84 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
         "the resumed run differs"
     );
     assert_eq!(mtime(&metrics), before);
+    offpolicy_on_ray(&head, tmp.path());
     drop(head);
     eprintln!("whole test: {:.1} s", t.elapsed().as_secs_f64());
+}
+
+/// `imitate reproduce offpolicy` through Ray makes what its local executor makes (BC and DAC at
+/// quick budgets on LunarLanderContinuous-v3), with the budgets file's expert path relative to
+/// the repository (the Ray tasks run elsewhere), and its report.
+fn offpolicy_on_ray(head: &RayHead, tmp: &Path) {
+    let t = Instant::now();
+    let config = tmp.join("offpolicy.toml");
+    std::fs::write(
+        &config,
+        "[tasks.\"LunarLanderContinuous-v3\"]\nexpert = \"experts/LunarLanderContinuous-v3\"\n\
+         gail_preset = \"lunar\"\neval_episodes = 2\nfull = { off_policy = 300_000, gail = \
+         2_000_000, dagger_rounds = 20, dagger_round_steps = 5_000 }\nquick = { off_policy = \
+         600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, dagger_round_steps = 300 \
+         }\n",
+    )
+    .expect("write");
+    let py = python().display().to_string();
+    let run = |out: &Path, extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_imitate"))
+            .current_dir(root())
+            .args([
+                "reproduce",
+                "offpolicy",
+                "--budget",
+                "quick",
+                "--seeds",
+                "1",
+            ])
+            .args(["--methods", "bc,dac", "--offpolicy-config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .env("IMITATE_NO_PROGRESS", "1")
+            .env("RAY_AUTH_MODE", "disabled")
+            .output()
+            .expect("run imitate")
+    };
+    let (local, ray) = (tmp.join("off-local"), tmp.join("off-ray"));
+    ok(&run(&local, &["--jobs", "2"]));
+    let flags = [
+        "--executor",
+        "ray",
+        "--address",
+        &head.address,
+        "--python",
+        &py,
+    ];
+    let err = ok(&run(&ray, &flags));
+    assert!(
+        err.contains("0 runs already finished, 2 to run as Ray tasks"),
+        "{err}"
+    );
+    assert!(
+        err.contains("finished LunarLanderContinuous-v3 dac seed 0"),
+        "{err}"
+    );
+    for method in ["bc", "dac"] {
+        let dir = |out: &Path| {
+            out.join("offpolicy/LunarLanderContinuous-v3")
+                .join(method)
+                .join("quick-seed0")
+        };
+        assert!(
+            deterministic_in(&dir(&local), &local) == deterministic_in(&dir(&ray), &ray),
+            "{method} differs between the local and the Ray executor"
+        );
+    }
+    let report = std::fs::read_to_string(ray.join("offpolicy/REPORT.md")).expect("report");
+    assert!(report.contains("| dac | 0 | "), "{report}");
+    let err = ok(&run(&ray, &flags));
+    assert!(err.contains("2 runs already finished, 0 to run"), "{err}");
+    eprintln!(
+        "off-policy comparison, local and Ray: {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
 }

@@ -1,10 +1,11 @@
-//! `imitate reproduce --executor ray`: the runs still to do, one Ray task each, on an existing
-//! Ray cluster.
+//! `imitate reproduce --executor ray` (the paper's figures, and `offpolicy`): the runs still to
+//! do, one Ray task each, on an existing Ray cluster.
 //!
 //! Planning, the demonstrations, the results directory's lock and the report stay here; the
 //! runs go to a small Python driver (`python/imitate/ray_executor.py`, embedded in the binary),
 //! which connects to the cluster and submits one task (1 CPU) per run. Each task runs
-//! `imitate reproduce-run` (this binary, by its absolute path) on whichever node it lands, into
+//! `imitate reproduce-run` or `imitate reproduce-offpolicy-run` (this binary, by its absolute
+//! path; the experts' paths made absolute too) on whichever node it lands, into
 //! the results directory (absolute too): on a multi-node cluster both must be on a file system
 //! every node shares, at the same path. A failed run is reported with its key and the end of its
 //! stderr, and the other runs go on; a rerun skips finished runs and resumes partial ones from
@@ -12,7 +13,8 @@
 
 use anyhow::{bail, Context, Result};
 use imitate_experiments::layout::{Budget, Budgets, RunKey};
-use imitate_experiments::reproduce::{eta_seconds, Event, Plan};
+use imitate_experiments::offpolicy::{OffPolicyBudgets, OffPolicyKey};
+use imitate_experiments::reproduce::{eta_seconds, Plan};
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -78,20 +80,52 @@ pub fn check_reachable(address: &str) -> Result<()> {
     Err(unreachable(last))
 }
 
-/// Runs `plan`'s runs still to do at `budget` into `out` (absolute) on `cluster`, reporting each
-/// finished one through `on_event`; fails naming the runs that failed.
+/// One run for the cluster: its name in reports and the command line it runs.
+pub struct RayRun {
+    /// `CartPole-v1 gail seed 0 (paper)`.
+    pub name: String,
+    /// This binary's absolute path, its global flags, then the hidden subcommand and its flags.
+    pub argv: Vec<String>,
+}
+
+/// Where a Ray reproduction stands when a run finishes.
+pub struct Progress {
+    /// Runs finished so far, including those finished before.
+    pub done: usize,
+    /// All runs of the plan.
+    pub total: usize,
+    /// Running now.
+    pub running: usize,
+    /// Estimated seconds until the plan is done.
+    pub eta_seconds: f64,
+}
+
+/// The command line's start for a run of `subcommand`: this binary (absolute), the kernel path
+/// and the threads of this process.
+pub fn argv_of(subcommand: &str) -> Result<Vec<String>> {
+    let exe = std::env::current_exe().context("this binary's path, for the Ray tasks")?;
+    Ok(vec![
+        exe.display().to_string(),
+        "--kernels".into(),
+        imitate::nn::kernel_path()?.name().into(),
+        "--threads".into(),
+        imitate::nn::engine::threads().to_string(),
+        subcommand.into(),
+    ])
+}
+
+/// Runs `runs` on `cluster`, one task each, `done_before` of the plan's runs being finished
+/// already; `on_finished(i, progress)` as run `i` finishes; fails naming the runs that failed.
 pub fn run(
-    plan: &Plan,
-    budget: Budget,
-    out: &Path,
-    budgets: &Budgets,
+    runs: &[RayRun],
+    done_before: usize,
     cluster: &RayCluster,
-    on_event: &dyn Fn(Event),
+    on_finished: &dyn Fn(usize, Progress),
 ) -> Result<()> {
-    if plan.todo.is_empty() {
+    if runs.is_empty() {
         return Ok(());
     }
-    let spec = spec(plan, budget, out, budgets, &cluster.address)?;
+    let spec = spec(runs, &cluster.address);
     let dir = tempfile::tempdir().context("a temporary directory for the Ray driver")?;
     let (script, spec_path) = (
         dir.path().join("ray_executor.py"),
@@ -118,9 +152,9 @@ pub fn run(
     let _stdin = child.stdin.take();
     let stdout = child.stdout.take().context("the Ray driver's stdout")?;
     let mut tally = Tally {
-        total: plan.total,
-        done: plan.total - plan.todo.len(),
-        left: plan.todo.len(),
+        total: done_before + runs.len(),
+        done: done_before,
+        left: runs.len(),
         cpus: 1,
         durations: Vec::new(),
         failed: Vec::new(),
@@ -129,7 +163,7 @@ pub fn run(
     for line in BufReader::new(stdout).lines() {
         let line = line.context("reading the Ray driver's output")?;
         match line.strip_prefix(PREFIX) {
-            Some(report) => tally.report(report, &plan.todo, &cluster.address, on_event),
+            Some(report) => tally.report(report, runs, &cluster.address, on_finished),
             // Something else printed on stdout (Ray, a library): passed on.
             None => eprintln!("{line}"),
         }
@@ -147,13 +181,12 @@ pub fn run(
             cluster.python.display()
         );
     }
-    if let Some((key, why)) = tally.failed.first() {
+    if let Some((name, why)) = tally.failed.first() {
         bail!(
-            "{} of {} runs failed on the Ray cluster (the first: {}: {why}); `imitate \
+            "{} of {} runs failed on the Ray cluster (the first: {name}: {why}); `imitate \
              reproduce` again resumes them",
             tally.failed.len(),
-            plan.todo.len(),
-            name(key)
+            runs.len(),
         );
     }
     if tally.left > 0 {
@@ -162,28 +195,21 @@ pub fn run(
     Ok(())
 }
 
-/// The driver's input: the cluster, and each run's command line.
-fn spec(
+/// The runs of `plan` still to do at `budget` into `out` (absolute), as `imitate
+/// reproduce-run` command lines, in `plan.todo`'s order.
+pub fn paper_runs(
     plan: &Plan,
     budget: Budget,
     out: &Path,
     budgets: &Budgets,
-    address: &str,
-) -> Result<Value> {
-    let exe = std::env::current_exe().context("this binary's path, for the Ray tasks")?;
-    let kernels = imitate::nn::kernel_path()?.name();
-    let threads = imitate::nn::engine::threads();
+) -> Result<Vec<RayRun>> {
     let commit = imitate_experiments::layout::commit();
     let mut runs = Vec::with_capacity(plan.todo.len());
     for key in &plan.todo {
-        let task_budget = serde_json::to_string(&budgets.tasks[&key.task])?;
-        let argv: Vec<String> = vec![
-            exe.display().to_string(),
-            "--kernels".into(),
-            kernels.into(),
-            "--threads".into(),
-            threads.to_string(),
-            "reproduce-run".into(),
+        let mut task = budgets.tasks[&key.task].clone();
+        task.expert = absolute(&task.expert)?;
+        let mut argv = argv_of("reproduce-run")?;
+        argv.extend([
             "--out".into(),
             out.display().to_string(),
             "--budget".into(),
@@ -197,24 +223,80 @@ fn spec(
             "--baseline".into(),
             key.baseline.name().into(),
             "--task-budget".into(),
-            task_budget,
+            serde_json::to_string(&task)?,
             "--commit".into(),
             commit.clone(),
-        ];
-        runs.push(json!({"argv": argv, "cpus": threads, "name": format!("imitate {}", name(key))}));
+        ]);
+        runs.push(RayRun {
+            name: name(key),
+            argv,
+        });
     }
+    Ok(runs)
+}
+
+/// The off-policy comparison's runs `todo` at `budget` into `out` (absolute), as `imitate
+/// reproduce-offpolicy-run` command lines, in `todo`'s order.
+pub fn offpolicy_runs(
+    todo: &[OffPolicyKey],
+    budget: Budget,
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+) -> Result<Vec<RayRun>> {
+    let commit = imitate_experiments::layout::commit();
+    let mut runs = Vec::with_capacity(todo.len());
+    for key in todo {
+        let mut task = budgets.tasks[&key.task].clone();
+        task.expert = absolute(&task.expert)?;
+        let mut argv = argv_of("reproduce-offpolicy-run")?;
+        argv.extend([
+            "--out".into(),
+            out.display().to_string(),
+            "--budget".into(),
+            budget.name().into(),
+            "--task".into(),
+            key.task.clone(),
+            "--method".into(),
+            key.method.name().into(),
+            "--seed".into(),
+            key.seed.to_string(),
+            "--task-budget".into(),
+            serde_json::to_string(&task)?,
+            "--commit".into(),
+            commit.clone(),
+        ]);
+        runs.push(RayRun {
+            name: format!("{} {} seed {}", key.task, key.method.name(), key.seed),
+            argv,
+        });
+    }
+    Ok(runs)
+}
+
+/// `path` made absolute against this process's directory: a task runs in another.
+pub fn absolute(path: &Path) -> Result<PathBuf> {
+    std::path::absolute(path).with_context(|| format!("the absolute path of {}", path.display()))
+}
+
+/// The driver's input: the cluster, and each run's command line.
+fn spec(runs: &[RayRun], address: &str) -> Value {
+    let threads = imitate::nn::engine::threads();
+    let runs: Vec<Value> = runs
+        .iter()
+        .map(|r| json!({"argv": r.argv, "cpus": threads, "name": format!("imitate {}", r.name)}))
+        .collect();
     // The runs see this process's IMITATE_* variables (MuJoCo's assets, the cache directory,
     // the log filter) and its RAYON_NUM_THREADS, whatever the Ray workers' environment.
     let env: serde_json::Map<String, Value> = std::env::vars()
         .filter(|(k, _)| k.starts_with("IMITATE_") || k == "RAYON_NUM_THREADS")
         .map(|(k, v)| (k, Value::String(v)))
         .collect();
-    Ok(json!({
+    json!({
         "address": address,
         "connect_timeout_s": CONNECT_TIMEOUT_S,
         "env": env,
         "runs": runs,
-    }))
+    })
 }
 
 /// `CartPole-v1 gail seed 0 (paper)`.
@@ -236,20 +318,30 @@ struct Tally {
     left: usize,
     cpus: usize,
     durations: Vec<f64>,
-    failed: Vec<(RunKey, String)>,
+    /// Each failed run's name and status.
+    failed: Vec<(String, String)>,
     error: Option<String>,
 }
 
 impl Tally {
     /// Takes in one report line of the driver (JSON after the prefix).
-    fn report(&mut self, report: &str, todo: &[RunKey], address: &str, on_event: &dyn Fn(Event)) {
+    fn report(
+        &mut self,
+        report: &str,
+        runs: &[RayRun],
+        address: &str,
+        on_finished: &dyn Fn(usize, Progress),
+    ) {
         let Ok(r) = serde_json::from_str::<Value>(report) else {
             eprintln!("(unreadable report of the Ray driver: {report})");
             return;
         };
-        let key = r["run"].as_u64().and_then(|i| todo.get(i as usize));
+        let index = r["run"]
+            .as_u64()
+            .map(|i| i as usize)
+            .filter(|&i| i < runs.len());
         let node = r["node"].as_str().unwrap_or("?");
-        match (r["event"].as_str(), key) {
+        match (r["event"].as_str(), index) {
             (Some("connected"), _) => {
                 self.cpus = (r["cpus"].as_f64().unwrap_or(1.0) as usize).max(1);
                 eprintln!(
@@ -257,31 +349,32 @@ impl Tally {
                     r["nodes"], self.cpus
                 );
             }
-            (Some("finished"), Some(key)) => {
+            (Some("finished"), Some(i)) => {
                 self.done += 1;
                 self.left = self.left.saturating_sub(1);
                 self.durations.push(r["seconds"].as_f64().unwrap_or(0.0));
-                let running = self.left.min(self.cpus);
-                on_event(Event::Finished {
-                    key: key.clone(),
-                    done: self.done,
-                    total: self.total,
-                    running,
-                    eta_seconds: eta_seconds(&self.durations, self.left, self.cpus),
-                });
+                on_finished(
+                    i,
+                    Progress {
+                        done: self.done,
+                        total: self.total,
+                        running: self.left.min(self.cpus),
+                        eta_seconds: eta_seconds(&self.durations, self.left, self.cpus),
+                    },
+                );
             }
-            (Some("failed"), Some(key)) => {
+            (Some("failed"), Some(i)) => {
                 self.left = self.left.saturating_sub(1);
                 let status = r["status"].as_str().unwrap_or("failed").to_string();
                 let stderr = r["stderr"].as_str().unwrap_or("").trim_end();
                 eprintln!(
                     "FAILED {} on {node} ({status}); its stderr ends:",
-                    name(key)
+                    runs[i].name
                 );
                 for l in stderr.lines() {
                     eprintln!("    {l}");
                 }
-                self.failed.push((key.clone(), status));
+                self.failed.push((runs[i].name.clone(), status));
             }
             (Some("error"), _) => {
                 self.error = Some(

@@ -25,7 +25,6 @@ pub struct Args {
 
 /// Runs `imitate report`.
 pub fn run(a: Args) -> Result<()> {
-    let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
     if !a.out.is_dir() {
         bail!(
             "{} is not a results directory: it does not exist",
@@ -37,6 +36,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.offpolicy {
         return offpolicy(&a);
     }
+    let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
     // The commands that made the runs, as `reproduce` recorded them.
     let command = std::fs::read_to_string(a.out.join("COMMAND"))
         .unwrap_or_else(|_| "imitate reproduce (command not recorded)".into());

@@ -231,8 +231,18 @@ pub fn run(a: Args) -> Result<()> {
             address,
             python: super::ray_executor::python(a.python.clone()),
         };
-        super::ray_executor::run(&plan, budget, &out, &budgets, &cluster, &on_event)
-            .with_context(into)?;
+        let runs = super::ray_executor::paper_runs(&plan, budget, &out, &budgets)?;
+        let done_before = plan.total - plan.todo.len();
+        let on_finished = |i: usize, p: super::ray_executor::Progress| {
+            on_event(Event::Finished {
+                key: plan.todo[i].clone(),
+                done: p.done,
+                total: p.total,
+                running: p.running,
+                eta_seconds: p.eta_seconds,
+            })
+        };
+        super::ray_executor::run(&runs, done_before, &cluster, &on_finished).with_context(into)?;
     } else {
         reproduce::reproduce(&scope, jobs, &a.out, &budgets, &on_event).with_context(into)?;
     }
@@ -248,12 +258,14 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// `imitate reproduce offpolicy`: the off-policy comparison's runs here, then its report.
+/// `imitate reproduce offpolicy`: the off-policy comparison's runs (here, or one Ray task
+/// each), then its report.
 fn offpolicy(a: &Args) -> Result<()> {
     use imitate_experiments::offpolicy::{self, OffPolicyBudgets};
     use imitate_experiments::reproduce::Event;
-    if a.executor == ExecutorArg::Ray {
-        anyhow::bail!("reproduce offpolicy has no Ray executor yet: it runs on this machine (--executor local)");
+    let ray = a.executor == ExecutorArg::Ray;
+    if let (true, Some(address)) = (ray, &a.address) {
+        super::ray_executor::check_reachable(address)?;
     }
     let budgets = OffPolicyBudgets::load(&a.offpolicy_config)?;
     let jobs = a.jobs.unwrap_or_else(|| {
@@ -271,20 +283,44 @@ fn offpolicy(a: &Args) -> Result<()> {
     let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     let on_event = |e: Event| match e {
         Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
+        Event::Planned { done, todo } if ray => {
+            eprintln!("{done} runs already finished, {todo} to run as Ray tasks")
+        }
         Event::Planned { done, todo } => {
             eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
         }
         Event::Finished { .. } => {}
     };
     let budget = a.budget.into();
-    let r = offpolicy::reproduce(&sel, budget, jobs, &a.out, &budgets, &on_event).with_context(
-        || {
-            format!(
-                "reproducing the off-policy comparison into {}",
-                a.out.display()
-            )
-        },
-    )?;
+    let into = || {
+        format!(
+            "reproducing the off-policy comparison into {}",
+            a.out.display()
+        )
+    };
+    let r = match (ray, a.address.clone()) {
+        (true, Some(address)) => {
+            // The tasks may run on any node, in any directory.
+            let out = super::ray_executor::absolute(&a.out)?;
+            let (todo, done) =
+                offpolicy::prepare(&sel, budget, &out, &budgets, &on_event).with_context(into)?;
+            let runs = super::ray_executor::offpolicy_runs(&todo, budget, &out, &budgets)?;
+            let cluster = super::ray_executor::RayCluster {
+                address,
+                python: super::ray_executor::python(a.python.clone()),
+            };
+            let on_finished = |i: usize, p: super::ray_executor::Progress| {
+                eprintln!(
+                    "[{}/{} done, {} running, ETA {:.0} s] finished {}",
+                    p.done, p.total, p.running, p.eta_seconds, runs[i].name
+                )
+            };
+            super::ray_executor::run(&runs, done, &cluster, &on_finished).with_context(into)?;
+            offpolicy::report::report(&out, &budgets, budget).with_context(into)?
+        }
+        _ => offpolicy::reproduce(&sel, budget, jobs, &a.out, &budgets, &on_event)
+            .with_context(into)?,
+    };
     println!("{} finished runs; report in {}", r.runs, r.report.display());
     Ok(())
 }

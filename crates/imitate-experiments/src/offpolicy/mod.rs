@@ -181,6 +181,30 @@ pub fn plan(
     Ok(keys)
 }
 
+/// The runs of `sel` still to do at `budget` (new, or resumed from a checkpoint) and how many
+/// are finished, after [`plan`] (which records missing demonstrations), reported as
+/// [`Event::Planned`]; an executor then runs each with [`run_one`].
+pub fn prepare(
+    sel: &Selection,
+    budget: Budget,
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<(Vec<OffPolicyKey>, usize)> {
+    let keys = plan(sel, out, budgets, on_event)?;
+    let total = keys.len();
+    let todo: Vec<OffPolicyKey> = keys
+        .into_iter()
+        .filter(|k| !finished_dir(&run_dir(out, k, budget)))
+        .collect();
+    let done = total - todo.len();
+    on_event(Event::Planned {
+        done,
+        todo: todo.len(),
+    });
+    Ok((todo, done))
+}
+
 /// Runs (or resumes) `key`'s run at `budget` into `out`, and records the commit that made it.
 pub fn run_one(
     out: &Path,
@@ -204,18 +228,9 @@ pub fn reproduce(
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<report::OffPolicyReport> {
     crate::reproduce::check_counts(sel.seeds, jobs)?;
-    let keys = plan(sel, out, budgets, on_event)?;
-    let todo: VecDeque<OffPolicyKey> = keys
-        .iter()
-        .filter(|k| !finished_dir(&run_dir(out, k, budget)))
-        .cloned()
-        .collect();
-    on_event(Event::Planned {
-        done: keys.len() - todo.len(),
-        todo: todo.len(),
-    });
+    let (todo, _) = prepare(sel, budget, out, budgets, on_event)?;
     let commit = commit();
-    let queue = Mutex::new(todo);
+    let queue = Mutex::new(VecDeque::from(todo));
     let first_error: Mutex<Option<Error>> = Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..jobs.max(1) {

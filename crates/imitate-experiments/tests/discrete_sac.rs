@@ -4,6 +4,8 @@
 //! refused, and each learns CartPole within a CartPole-sized budget: SAC on the environment's
 //! reward, DAC and SQIL from 50 demonstrations of the committed expert without it.
 
+mod common;
+use common::metrics_without_time;
 use imitate::divergence::DivergenceGuard;
 use imitate::imitation::Method;
 use imitate::rl::sac::SacPolicy;
@@ -24,16 +26,6 @@ fn small() -> SacConfig {
         steps_per_iteration: 500,
         ..SacConfig::default()
     }
-}
-
-fn metrics_without_time(dir: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
-    text.lines()
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            [&c[..2], &c[3..]].concat().join(",")
-        })
-        .collect()
 }
 
 /// The categorical policy on the engine and the candle actor it exports choose the same

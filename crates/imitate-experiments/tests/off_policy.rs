@@ -2,6 +2,7 @@
 //! they refuse. On LunarLanderContinuous-v3 (Box2D, so without MuJoCo), whose episodes
 //! terminate: DAC's absorbing states are exercised.
 
+mod common;
 use imitate::imitation::dac::{Dac, DacConfig};
 use imitate::imitation::sqil::{Sqil, SqilConfig};
 use imitate::imitation::{Demonstrations, Method};
@@ -134,19 +135,10 @@ fn off_policy_methods_refuse_foreign_demonstrations_and_configurations() {
 #[cfg(feature = "mujoco")]
 mod resume {
     use super::*;
+    use crate::common::metrics_without_time;
     use imitate::divergence::DivergenceGuard;
     use imitate::trainer::Trainer;
     use imitate_experiments::run::RunDir;
-
-    fn metrics_without_time(dir: &Path) -> Vec<String> {
-        let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
-        text.lines()
-            .map(|l| {
-                let c: Vec<&str> = l.split(',').collect();
-                [&c[..2], &c[3..]].concat().join(",")
-            })
-            .collect()
-    }
 
     /// Trains `make()` to 900 steps straight, and to 500 then (a fresh learner, from the
     /// checkpoint) to 900: the metrics and every checkpoint tensor and field agree.

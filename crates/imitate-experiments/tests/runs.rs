@@ -1,5 +1,7 @@
 //! Run directories: determinism, exact resumption, refusing to clobber, checkpoints.
 
+mod common;
+use common::metrics_without_time;
 use imitate::divergence::DivergenceGuard;
 use imitate::imitation::gail::{Gail, GailConfig};
 use imitate::imitation::Method;
@@ -8,17 +10,6 @@ use imitate::Error;
 use imitate_experiments::pipeline::{self, OutputMode, TrainConfig};
 use imitate_experiments::run::{self, RunDir};
 use std::path::Path;
-
-/// `metrics.csv` without its wall-clock column.
-fn metrics_without_time(dir: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
-    text.lines()
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            [&cells[..2], &cells[3..]].concat().join(",")
-        })
-        .collect()
-}
 
 fn small_demos(dir: &Path) -> std::path::PathBuf {
     let cfg = pipeline::ExpertConfig {

@@ -2,6 +2,7 @@
 //! configuration checks; with MuJoCo, exact resumption on HalfCheetah (learning is in
 //! `mujoco_learning.rs`).
 
+mod common;
 use candle_core::{Device, Tensor};
 use imitate::nn::Activation;
 use imitate::policy::{Actor, ActorSpec};
@@ -229,6 +230,7 @@ fn sac_configuration_errors_name_the_field() {
 
 #[cfg(feature = "mujoco")]
 mod mujoco {
+    use crate::common::metrics_without_time;
     use imitate::divergence::DivergenceGuard;
     use imitate::rl::{Sac, SacConfig};
     use imitate_experiments::run::{self, RunDir};
@@ -241,16 +243,6 @@ mod mujoco {
             steps_per_iteration: 100,
             ..SacConfig::default()
         }
-    }
-
-    fn metrics_without_time(dir: &std::path::Path) -> Vec<String> {
-        let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
-        text.lines()
-            .map(|l| {
-                let c: Vec<&str> = l.split(',').collect();
-                [&c[..2], &c[3..]].concat().join(",")
-            })
-            .collect()
     }
 
     /// Stopped after 5 iterations and resumed in a new process's worth of objects: the same

@@ -108,7 +108,7 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     );
 
     // The report covers the seeds on disk, whatever --seeds said: a finished run at seed 3 is
-    // in the table, a run still training (metrics, no final evaluation) is named with its
+    // in the table, an unfinished run (metrics, no final evaluation) is named with its
     // progress; `imitate report --offpolicy` rebuilds it without running anything.
     let task = dir.join("LunarLanderContinuous-v3");
     let seed3 = task.join("bc/quick-seed3");
@@ -141,8 +141,9 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     let report = std::fs::read_to_string(dir.join("REPORT.md")).expect("report");
     assert!(report.contains("| bc | 0,3 | "), "{report}");
     assert!(
-        report
-            .contains("Still training: dac seed 1 at 1000 env steps, recent training return -50.5"),
+        report.contains(
+            "Unfinished (it resumes): dac seed 1 at 1000 env steps, recent training return -50.5"
+        ),
         "{report}"
     );
     assert!(

@@ -82,19 +82,18 @@ fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<
     seeds
 }
 
-/// A run still training: its seed, the environment steps and the recent training return of its
+/// An unfinished run (stopped or still training): its seed, the environment steps and the recent training return of its
 /// last metrics row.
-struct Running {
+struct Unfinished {
     seed: u64,
     env_steps: f64,
     recent_return: f64,
 }
 
-/// The state of `key`'s run: finished, still training (metrics but no final evaluation), or
-/// neither (`None`: nothing logged yet).
+/// The state of `key`'s run: finished, or unfinished (metrics but no final evaluation).
 enum RunState {
     Finished(Finished),
-    Running(Running),
+    Unfinished(Unfinished),
 }
 
 /// What `key`'s run directory holds, if anything.
@@ -110,7 +109,7 @@ fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Ru
         return Ok(None);
     }
     Ok(curve(&dir, column)?.last().map(|&(steps, _, ret)| {
-        RunState::Running(Running {
+        RunState::Unfinished(Unfinished {
             seed: key.seed,
             env_steps: steps,
             recent_return: ret,
@@ -172,7 +171,7 @@ fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> 
 }
 
 /// Writes `OUT/offpolicy/REPORT.md` and the plots from every finished run of the budgets
-/// file's tasks at `budget` (whichever seeds are on disk); runs still training are named with
+/// file's tasks at `budget` (whichever seeds are on disk); unfinished runs are named with
 /// their progress.
 pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<OffPolicyReport> {
     let dir = out.join("offpolicy");
@@ -206,7 +205,7 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
         let (mut by_steps, mut by_hours) = (Vec::new(), Vec::new());
         // Methods without a curve (BC): a level line at the final score, drawn last.
         let mut levels = Vec::new();
-        let mut running = Vec::new();
+        let mut unfinished = Vec::new();
         for method in METHODS {
             let mut runs = Vec::new();
             for seed in seeds_on_disk(out, task, method, budget) {
@@ -217,7 +216,7 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
                 };
                 match run_state(out, &key, budget)? {
                     Some(RunState::Finished(f)) => runs.push(f),
-                    Some(RunState::Running(r)) => running.push((method, r)),
+                    Some(RunState::Unfinished(r)) => unfinished.push((method, r)),
                     None => {}
                 }
             }
@@ -255,10 +254,10 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             }
         }
         md.push('\n');
-        for (method, r) in &running {
+        for (method, r) in &unfinished {
             let _ = writeln!(
                 md,
-                "Still training: {method} seed {} at {:.0} env steps, recent training return \
+                "Unfinished (it resumes): {method} seed {} at {:.0} env steps, recent training return \
                  {:.1} ({:.3} normalized; not in the table or the plots).\n",
                 r.seed,
                 r.env_steps,

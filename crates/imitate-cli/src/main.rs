@@ -79,7 +79,7 @@ enum Command {
     ReproduceRun(reproduce_run::Args),
     /// One run of `imitate reproduce offpolicy`, as its Ray executor's tasks run it.
     #[command(hide = true)]
-    ReproduceOffpolicyRun(reproduce_run::OffPolicyArgs),
+    ReproduceOffpolicyRun(reproduce_run::RunArgs),
     /// Rebuild REPORT.md, runs.csv and the plots of a results directory from its finished runs.
     Report(report::Args),
 }

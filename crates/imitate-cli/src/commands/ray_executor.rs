@@ -195,6 +195,42 @@ pub fn run(
     Ok(())
 }
 
+/// One run's command line: this binary running `subcommand` on `task`, `method` and `seed`
+/// at `budget` into `out`, with the task's budget entry as JSON and this commit.
+struct RunLine<'a> {
+    subcommand: &'a str,
+    out: &'a Path,
+    budget: Budget,
+    task: &'a str,
+    method: imitate::imitation::Method,
+    seed: u64,
+    task_budget: String,
+    commit: &'a str,
+}
+
+impl RunLine<'_> {
+    fn argv(self) -> Result<Vec<String>> {
+        let mut argv = argv_of(self.subcommand)?;
+        argv.extend([
+            "--out".into(),
+            self.out.display().to_string(),
+            "--budget".into(),
+            self.budget.name().into(),
+            "--task".into(),
+            self.task.into(),
+            "--method".into(),
+            self.method.name().into(),
+            "--seed".into(),
+            self.seed.to_string(),
+            "--task-budget".into(),
+            self.task_budget,
+            "--commit".into(),
+            self.commit.into(),
+        ]);
+        Ok(argv)
+    }
+}
+
 /// The runs of `plan` still to do at `budget` into `out` (absolute), as `imitate
 /// reproduce-run` command lines, in `plan.todo`'s order.
 pub fn paper_runs(
@@ -208,25 +244,18 @@ pub fn paper_runs(
     for key in &plan.todo {
         let mut task = budgets.tasks[&key.task].clone();
         task.expert = absolute(&task.expert)?;
-        let mut argv = argv_of("reproduce-run")?;
-        argv.extend([
-            "--out".into(),
-            out.display().to_string(),
-            "--budget".into(),
-            budget.name().into(),
-            "--task".into(),
-            key.task.clone(),
-            "--method".into(),
-            key.method.name().into(),
-            "--seed".into(),
-            key.seed.to_string(),
-            "--baseline".into(),
-            key.baseline.name().into(),
-            "--task-budget".into(),
-            serde_json::to_string(&task)?,
-            "--commit".into(),
-            commit.clone(),
-        ]);
+        let mut argv = RunLine {
+            subcommand: "reproduce-run",
+            out,
+            budget,
+            task: &key.task,
+            method: key.method,
+            seed: key.seed,
+            task_budget: serde_json::to_string(&task)?,
+            commit: &commit,
+        }
+        .argv()?;
+        argv.extend(["--baseline".into(), key.baseline.name().into()]);
         runs.push(RayRun {
             name: name(key),
             argv,
@@ -248,23 +277,17 @@ pub fn offpolicy_runs(
     for key in todo {
         let mut task = budgets.tasks[&key.task].clone();
         task.expert = absolute(&task.expert)?;
-        let mut argv = argv_of("reproduce-offpolicy-run")?;
-        argv.extend([
-            "--out".into(),
-            out.display().to_string(),
-            "--budget".into(),
-            budget.name().into(),
-            "--task".into(),
-            key.task.clone(),
-            "--method".into(),
-            key.method.name().into(),
-            "--seed".into(),
-            key.seed.to_string(),
-            "--task-budget".into(),
-            serde_json::to_string(&task)?,
-            "--commit".into(),
-            commit.clone(),
-        ]);
+        let argv = RunLine {
+            subcommand: "reproduce-offpolicy-run",
+            out,
+            budget,
+            task: &key.task,
+            method: key.method,
+            seed: key.seed,
+            task_budget: serde_json::to_string(&task)?,
+            commit: &commit,
+        }
+        .argv()?;
         runs.push(RayRun {
             name: format!("{} {} seed {}", key.task, key.method.name(), key.seed),
             argv,

@@ -26,6 +26,8 @@ use std::time::Instant;
 pub struct RunDir {
     path: PathBuf,
     _lock: DirLock,
+    /// The digest of the demonstrations bound by [`RunDir::bind_demos`].
+    demos: std::cell::OnceCell<String>,
 }
 
 /// The file name of a run's configuration.
@@ -35,6 +37,10 @@ pub const COMPUTE: &str = "compute";
 /// The key of `config.json` listing the warnings about the run's setup (demonstrations too
 /// small to imitate from, ...), kept across resumes.
 pub const WARNINGS: &str = "warnings";
+/// The key of `config.json` holding the SHA-256 digest of the demonstrations an imitation run
+/// trains on ([`imitate::imitation::Demonstrations::digest`]): recorded when it starts, checked
+/// whenever it resumes ([`RunDir::bind_demos`]).
+pub const DEMOS_DIGEST: &str = "demos_sha256";
 /// The file name of a run's metrics.
 pub const METRICS: &str = "metrics.csv";
 /// The file name of a run's checkpoint.
@@ -157,6 +163,7 @@ impl RunDir {
         Ok(Self {
             path: path.to_path_buf(),
             _lock: lock,
+            demos: std::cell::OnceCell::new(),
         })
     }
 
@@ -176,22 +183,68 @@ impl RunDir {
             compute.push(now);
         }
         let warnings = self.warnings()?;
+        let demos = match self.demos.get() {
+            Some(d) => Some(d.clone()),
+            None => self.recorded_value::<String>(DEMOS_DIGEST)?,
+        };
         let mut value = serde_json::to_value(config)
             .map_err(|e| Error::bad_file(&path, format!("cannot serialize: {e}")))?;
         if let serde_json::Value::Object(map) = &mut value {
             map.insert(COMPUTE.into(), serde_json::json!(compute));
             map.insert(WARNINGS.into(), serde_json::json!(warnings));
+            if let Some(d) = demos {
+                map.insert(DEMOS_DIGEST.into(), serde_json::json!(d));
+            }
         }
         imitate::io::write_json_atomic(&path, &value)
     }
 
-    /// Reads the configuration back (for `--resume`), without [`COMPUTE`] and [`WARNINGS`].
+    /// Binds the run to the demonstrations `demos` (read from `file`), for
+    /// [`Self::write_config`] to record their digest. A run that recorded another digest is
+    /// refused, before anything is written: its demonstrations were replaced since it began.
+    /// A resumed run that began before digests were kept gets the digest now, and a warning
+    /// to record (its earlier segments may have trained on other demonstrations).
+    pub fn bind_demos(
+        &self,
+        demos: &imitate::imitation::Demonstrations,
+        file: &Path,
+    ) -> Result<Option<String>> {
+        let digest = demos.digest();
+        let short = |d: &str| d.chars().take(12).collect::<String>();
+        let warning = match self.recorded_value::<String>(DEMOS_DIGEST)? {
+            Some(d) if d != digest => {
+                return Err(Error::Config(format!(
+                    "{}: the demonstrations in {} are not the ones this run began with \
+                     (SHA-256 {}..., now {}...): put the original file back, or start the run \
+                     afresh",
+                    self.path.display(),
+                    file.display(),
+                    short(&d),
+                    short(&digest)
+                )))
+            }
+            Some(_) => None,
+            None if self.path.join(CHECKPOINT).exists() => Some(format!(
+                "the demonstrations' digest (SHA-256 {}...) was first recorded when this run \
+                 resumed: it began before digests were kept, so its earlier segments may have \
+                 trained on other demonstrations",
+                short(&digest)
+            )),
+            None => None,
+        };
+        let _ = self.demos.set(digest);
+        Ok(warning)
+    }
+
+    /// Reads the configuration back (for `--resume`), without [`COMPUTE`], [`WARNINGS`] and
+    /// [`DEMOS_DIGEST`].
     pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
         let path = self.path.join(CONFIG);
         let mut value: serde_json::Value = imitate::io::read_json(&path)?;
         if let serde_json::Value::Object(map) = &mut value {
             map.remove(COMPUTE);
             map.remove(WARNINGS);
+            map.remove(DEMOS_DIGEST);
         }
         serde_json::from_value(value).map_err(|e| Error::bad_file(&path, e.to_string()))
     }
@@ -230,14 +283,21 @@ impl RunDir {
 
     /// The list under `key` of the `config.json` there is (empty without the file or the key).
     fn recorded<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<Vec<T>> {
+        Ok(self.recorded_value(key)?.unwrap_or_default())
+    }
+
+    /// The value under `key` of the `config.json` there is (`None` without the file or the
+    /// key).
+    fn recorded_value<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<Option<T>> {
         let path = self.path.join(CONFIG);
         if !path.exists() {
-            return Ok(Vec::new());
+            return Ok(None);
         }
         let value: serde_json::Value = imitate::io::read_json(&path)?;
         match value.get(key) {
-            None => Ok(Vec::new()),
+            None => Ok(None),
             Some(v) => serde_json::from_value(v.clone())
+                .map(Some)
                 .map_err(|e| Error::bad_file(&path, format!("`{key}`: {e}"))),
         }
     }

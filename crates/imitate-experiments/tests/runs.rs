@@ -349,6 +349,74 @@ fn a_run_stopped_before_its_first_checkpoint_starts_again_without_its_temporarie
     );
 }
 
+/// A run records the digest of its demonstrations; resuming it on other demonstrations is
+/// refused with nothing written; a run from before digests were kept gets one on resume, with
+/// a warning.
+#[test]
+fn a_run_is_bound_to_the_demonstrations_it_began_with() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let out = tmp.path().join("run");
+    let cfg = TrainConfig {
+        checkpoint_every: 1,
+        ..TrainConfig::for_method(
+            Method::Gail,
+            "CartPole-v1",
+            demos.clone(),
+            0,
+            2048,
+            PpoConfig::default(),
+        )
+    };
+    pipeline::train_imitation(cfg, &out, OutputMode::default(), &mut |_| {}).expect("train");
+    let config = || -> serde_json::Value {
+        let text = std::fs::read_to_string(out.join(run::CONFIG)).expect("config");
+        serde_json::from_str(&text).expect("json")
+    };
+    let digest = pipeline::load_demos_for(&demos, "CartPole-v1")
+        .expect("demos")
+        .digest();
+    assert_eq!(digest.len(), 64);
+    assert_eq!(config()[run::DEMOS_DIGEST], serde_json::json!(digest));
+
+    // Other demonstrations under the same name: refused, naming the file, nothing written.
+    let before = std::fs::read(out.join(run::CONFIG)).expect("config");
+    pipeline::record_demos(&tmp.path().join("expert"), 4, 1, false, &demos, true).expect("other");
+    let resume = || pipeline::resume_imitation(&out, None, Default::default(), &mut |_| {});
+    let err = resume().expect_err("other demonstrations");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("not the ones this run began with") && msg.contains("demos.npz"),
+        "{msg}"
+    );
+    assert_eq!(
+        std::fs::read(out.join(run::CONFIG)).expect("config"),
+        before
+    );
+
+    // A run begun before digests were kept: it gets this file's, and a warning.
+    let mut old = config();
+    old.as_object_mut()
+        .expect("object")
+        .remove(run::DEMOS_DIGEST);
+    std::fs::write(out.join(run::CONFIG), old.to_string()).expect("write");
+    resume().expect("resumes");
+    let now = pipeline::load_demos_for(&demos, "CartPole-v1")
+        .expect("demos")
+        .digest();
+    assert_ne!(now, digest);
+    assert_eq!(config()[run::DEMOS_DIGEST], serde_json::json!(now));
+    let warned = config()[run::WARNINGS]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .any(|w| {
+            w.as_str()
+                .is_some_and(|w| w.contains("first recorded when this run resumed"))
+        });
+    assert!(warned, "{}", config());
+}
+
 #[test]
 fn training_refuses_bad_demonstrations_before_touching_the_output() {
     let tmp = tempfile::tempdir().expect("tmp");

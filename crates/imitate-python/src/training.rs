@@ -17,8 +17,6 @@ use imitate_experiments::pipeline::{
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 
 /// What a call trains: an expert on the reward, or an imitation method.
@@ -284,7 +282,8 @@ impl Job<'_> {
 
 /// Records `episodes` episodes of `policy` on `env` (default: the policy's environment),
 /// episode `k` reset with seed `seed + k`, greedy unless `deterministic=False`; saved to `out`
-/// if given.
+/// if given. The policy acts on the reproducible kernels, so the demonstrations are the same
+/// on every CPU.
 #[pyfunction]
 #[pyo3(signature = (policy, env = None, episodes = 50, seed = 0, deterministic = true, out = None))]
 pub fn record_demos(
@@ -301,19 +300,19 @@ pub fn record_demos(
     eval::EPISODES.check_usize("episodes", episodes).py()?;
     let id = pyo3::types::PyString::new(py, &policy.meta.env_id);
     let arg = env_arg::resolve(py, env.unwrap_or(id.as_any()))?;
-    let actor = &policy.actor;
-    let eps = py
+    let expert = Some(policy.dir.clone());
+    let inner = py
         .detach(|| {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xde40);
-            eval::run_episodes(&arg.id, episodes, seed, true, &mut |obs| {
-                let r = if deterministic { None } else { Some(&mut rng) };
-                Ok(actor.act(obs, r)?.0)
-            })
+            Demos::record(
+                &policy.actor,
+                &arg.id,
+                episodes,
+                seed,
+                deterministic,
+                expert,
+            )
         })
         .py()?;
-    let (obs_dim, space) = (actor.spec.obs_dim, actor.spec.action_space.clone());
-    let expert = Some(policy.dir.clone());
-    let inner = Demos::from_episodes(&eps, &arg.id, obs_dim, space, seed, deterministic, expert);
     if let Some(path) = out {
         inner.save(&path).py()?;
     }

@@ -1,8 +1,10 @@
 //! The demonstrations file: round trip, and every kind of bad input gets an error naming the
 //! file and the field.
 
-use imitate::eval::{Episodes, Transition};
+use imitate::eval::{self, Episodes, Transition};
 use imitate::imitation::Demonstrations;
+use imitate::nn::{with_kernel_path, KernelPath};
+use imitate::policy::Actor;
 use imitate_envs::Space;
 use ndarray::{Array1, Array2};
 use ndarray_npy::NpzWriter;
@@ -67,6 +69,61 @@ fn round_trip_keeps_every_array_and_the_metadata() {
     ] {
         assert!(text.contains(name), "{name} member");
     }
+}
+
+/// The digest is SHA-256 over the arrays' little-endian bytes, each after its length (as a
+/// `u64`), in the file's order: the value below is Python's
+/// `hashlib.sha256` of that layout of [`sample`] (README, "Demonstrations").
+#[test]
+fn the_digest_is_sha256_of_the_transitions_and_survives_a_round_trip() {
+    let demos = sample();
+    assert_eq!(
+        demos.digest(),
+        "e47f716602930b4c2bfc68b6aa05f90003a2254357eb6ca80bd8445cfaade813"
+    );
+    let d = dir();
+    let p = d.path().join("demos.npz");
+    demos.save(&p).expect("save");
+    let mut back = Demonstrations::load(&p, Some("CartPole-v1")).expect("load");
+    assert_eq!(back.digest(), demos.digest());
+    // The metadata is not part of it; one action is.
+    back.meta.seed += 1;
+    assert_eq!(back.digest(), demos.digest());
+    back.actions[1] = 0.0;
+    assert_ne!(back.digest(), demos.digest());
+}
+
+/// Recording runs the expert on the reproducible kernels whatever the process chose: with the
+/// native ones its episodes differ (checked first, so that the test can fail), while the
+/// recorded demonstrations are the same bits under either choice.
+#[test]
+fn recorded_demonstrations_do_not_depend_on_the_kernel_path() {
+    let expert =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experts/LunarLanderContinuous-v3");
+    let (actor, meta) = Actor::load(&expert).expect("the committed expert");
+    let env = meta.env_id.as_str();
+    let rollout = |path| {
+        with_kernel_path(path, || {
+            eval::run_episodes(env, 2, 0, true, &mut |o| Ok(actor.act(o, None)?.0))
+                .expect("episodes")
+        })
+    };
+    let (native, fixed) = (
+        rollout(KernelPath::Native),
+        rollout(KernelPath::Reproducible),
+    );
+    assert_ne!(
+        native.returns, fixed.returns,
+        "the kernel paths differ on this expert"
+    );
+    let record = |path| {
+        with_kernel_path(path, || {
+            Demonstrations::record(&actor, env, 2, 0, true, None).expect("record")
+        })
+    };
+    let (a, b) = (record(KernelPath::Native), record(KernelPath::Reproducible));
+    assert_eq!(a, b);
+    assert_eq!(a.episode_returns, fixed.returns);
 }
 
 /// `np.savez_compressed` files (deflated members) load like stored ones.

@@ -3,7 +3,10 @@
 //! two products it should be (checked against central finite differences too).
 
 use candle_core::{Device, Tensor, Var};
-use imitate::nn::{fixed_order_gemm, matmul, set_kernel_path, FixedOrderIsa, KernelPath, Linear};
+use imitate::nn::{
+    fixed_order_gemm, kernel_path, matmul, set_kernel_path, with_kernel_path, FixedOrderIsa,
+    KernelPath, Linear,
+};
 use rand::{Rng, SeedableRng};
 
 fn random(len: usize, seed: u64) -> Vec<f32> {
@@ -219,4 +222,27 @@ fn linear_layers_agree_between_paths() {
     for (f, n) in fixed.iter().zip(values(&native)) {
         assert!((f - n).abs() < 1e-5, "{f} vs {n}");
     }
+}
+
+/// `with_kernel_path` holds on its thread for its closure only, nests, and is undone by a
+/// panic (the process-wide path, which other tests here set, is never read).
+#[test]
+fn a_scoped_kernel_path_nests_and_is_undone_by_a_panic() {
+    use KernelPath::{Native, Reproducible};
+    let path = || kernel_path().expect("path");
+    with_kernel_path(Native, || {
+        assert_eq!(path(), Native);
+        with_kernel_path(Reproducible, || assert_eq!(path(), Reproducible));
+        assert_eq!(path(), Native);
+        let panicked = std::panic::catch_unwind(|| {
+            with_kernel_path(Reproducible, || panic!("inside"));
+        });
+        assert!(panicked.is_err());
+        assert_eq!(path(), Native, "restored after the panic");
+        let other = std::thread::spawn(move || {
+            with_kernel_path(Reproducible, || kernel_path().expect("path"))
+        });
+        assert_eq!(other.join().expect("thread"), Reproducible);
+        assert_eq!(path(), Native, "another thread's scope is its own");
+    });
 }

@@ -30,8 +30,21 @@ struct Finished {
     eval_return: f64,
     env_steps: u64,
     wall_seconds: f64,
+    /// The mean return of the demonstrations it trained on (`policy.json`'s), which it is
+    /// normalized against; the task's where not recorded.
+    expert_return: Option<f64>,
     /// `(env_steps, wall_seconds, return)` per metrics row that logged a return.
     curve: Vec<(f64, f64, f64)>,
+}
+
+impl Finished {
+    /// The task's scale `s` with this run's own demonstrations as the expert's return.
+    fn scale(&self, s: &Scale) -> Scale {
+        Scale {
+            expert: self.expert_return.unwrap_or(s.expert),
+            random: s.random,
+        }
+    }
 }
 
 /// The return column of a method's `metrics.csv`: DAgger logs its learner's greedy return per
@@ -134,6 +147,7 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         eval_return,
         env_steps: meta.env_steps,
         wall_seconds: meta.wall_seconds,
+        expert_return: meta.expert_return,
         curve,
     }))
 }
@@ -162,7 +176,7 @@ fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> 
                     }
                 })
                 .collect();
-            let y: Vec<f64> = runs.iter().map(|r| s.norm(r.curve[i].2)).collect();
+            let y: Vec<f64> = runs.iter().map(|r| r.scale(s).norm(r.curve[i].2)).collect();
             let lo = y.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             (imitate::stats::mean(&x), imitate::stats::mean(&y), lo, hi)
@@ -195,37 +209,30 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             continue;
         }
         let s = scale(out, task, &dir.join(task))?;
+        let (finished, unfinished) = task_runs(out, task, budget)?;
         let _ = writeln!(
             md,
-            "## {task}\n\nexpert (demonstrations) {:.1}, random {:.1}\n\n\
-             | method | seeds | normalized | 95% CI | return | env steps | hours | env steps/s |\n\
-             |---|---|---|---|---|---|---|---|",
+            "## {task}\n\nexpert (demonstrations) {:.1}, random {:.1}\n",
             s.expert, s.random
+        );
+        if let Some(line) = demonstration_sets(&finished) {
+            let _ = writeln!(md, "{line}\n");
+        }
+        let _ = writeln!(
+            md,
+            "| method | seeds | normalized | 95% CI | return | env steps | hours | env steps/s |\n\
+             |---|---|---|---|---|---|---|---|"
         );
         let (mut by_steps, mut by_hours) = (Vec::new(), Vec::new());
         // Methods without a curve (BC): a level line at the final score, drawn last.
         let mut levels = Vec::new();
-        let mut unfinished = Vec::new();
-        for method in METHODS {
-            let mut runs = Vec::new();
-            for seed in seeds_on_disk(out, task, method, budget) {
-                let key = OffPolicyKey {
-                    task: task.to_string(),
-                    method,
-                    seed,
-                };
-                match run_state(out, &key, budget)? {
-                    Some(RunState::Finished(f)) => runs.push(f),
-                    Some(RunState::Unfinished(r)) => unfinished.push((method, r)),
-                    None => {}
-                }
-            }
+        for (method, runs) in &finished {
             if runs.is_empty() {
                 let _ = writeln!(md, "| {method} | none yet | | | | | | |");
                 continue;
             }
             count += runs.len();
-            let final_score = table_row(&mut md, method, &runs, &s);
+            let final_score = table_row(&mut md, *method, runs, &s);
             let label = method.name().to_string();
             if runs.iter().all(|r| r.curve.is_empty()) {
                 levels.push((label, final_score));
@@ -233,11 +240,11 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             }
             by_steps.push(Band {
                 label: label.clone(),
-                points: band(&runs, &s, false),
+                points: band(runs, &s, false),
             });
             by_hours.push(Band {
                 label,
-                points: band(&runs, &s, true),
+                points: band(runs, &s, true),
             });
         }
         for bands in [&mut by_steps, &mut by_hours] {
@@ -294,9 +301,70 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
     })
 }
 
+/// Every method's finished runs of `task` at `budget` (in [`METHODS`]' order, seeds
+/// ascending), and the unfinished runs.
+type TaskRuns = (Vec<(Method, Vec<Finished>)>, Vec<(Method, Unfinished)>);
+
+fn task_runs(out: &Path, task: &str, budget: Budget) -> Result<TaskRuns> {
+    let (mut finished, mut unfinished) = (Vec::new(), Vec::new());
+    for method in METHODS {
+        let mut runs = Vec::new();
+        for seed in seeds_on_disk(out, task, method, budget) {
+            let key = OffPolicyKey {
+                task: task.to_string(),
+                method,
+                seed,
+            };
+            match run_state(out, &key, budget)? {
+                Some(RunState::Finished(f)) => runs.push(f),
+                Some(RunState::Unfinished(r)) => unfinished.push((method, r)),
+                None => {}
+            }
+        }
+        finished.push((method, runs));
+    }
+    Ok((finished, unfinished))
+}
+
+/// A sentence naming the sets of demonstrations a task's finished runs were trained on, when
+/// there is more than one (told apart by their mean return; each run is normalized against its
+/// own), else `None`.
+fn demonstration_sets(finished: &[(Method, Vec<Finished>)]) -> Option<String> {
+    let mut sets: Vec<(f64, Vec<String>)> = Vec::new();
+    for (method, runs) in finished {
+        for r in runs {
+            let Some(e) = r.expert_return else { continue };
+            let who = format!("{method} seed {}", r.seed);
+            match sets.iter_mut().find(|(x, _)| *x == e) {
+                Some((_, names)) => names.push(who),
+                None => sets.push((e, vec![who])),
+            }
+        }
+    }
+    if sets.len() < 2 {
+        return None;
+    }
+    sets.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let list: Vec<String> = sets
+        .iter()
+        .map(|(e, names)| format!("{e:.1}: {}", names.join(", ")))
+        .collect();
+    Some(format!(
+        "These runs were trained on {} different sets of demonstrations of the same expert \
+         (mean return {}); each run is normalized against its own. Demonstrations recorded \
+         before they were made on the reproducible kernels depended on the CPU that recorded \
+         them.",
+        sets.len(),
+        list.join("; ")
+    ))
+}
+
 /// `method`'s row of a task's table; returns its normalized score with its interval.
 fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (f64, f64, f64) {
-    let scores: Vec<f64> = runs.iter().map(|r| s.norm(r.eval_return)).collect();
+    let scores: Vec<f64> = runs
+        .iter()
+        .map(|r| r.scale(s).norm(r.eval_return))
+        .collect();
     let (m, lo, hi) = interval(&scores);
     let mean =
         |f: fn(&Finished) -> f64| imitate::stats::mean(&runs.iter().map(f).collect::<Vec<_>>());
@@ -316,4 +384,60 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
         secs / 3600.0
     );
     (m, lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(seed: u64, eval_return: f64, expert_return: Option<f64>) -> Finished {
+        Finished {
+            seed,
+            eval_return,
+            env_steps: 1000,
+            wall_seconds: 10.0,
+            expert_return,
+            curve: vec![(1000.0, 10.0, eval_return)],
+        }
+    }
+
+    /// Each run is normalized against its own demonstrations; the sets are named when a
+    /// task's runs differ, and not otherwise.
+    #[test]
+    fn runs_on_different_demonstrations_are_normalized_against_their_own_and_named() {
+        let task = Scale {
+            expert: 110.0,
+            random: 10.0,
+        };
+        let (a, b) = (run(0, 60.0, Some(110.0)), run(1, 60.0, Some(210.0)));
+        assert_eq!(a.scale(&task).norm(a.eval_return), 0.5);
+        assert_eq!(b.scale(&task).norm(b.eval_return), 0.25);
+        assert_eq!(run(2, 60.0, None).scale(&task).norm(60.0), 0.5);
+        let mut md = String::new();
+        let (m, lo, hi) = table_row(&mut md, Method::Dac, &[a, b], &task);
+        assert_eq!((m, lo, hi), (0.375, 0.25, 0.5));
+        assert!(
+            md.starts_with("| dac | 0,1 | 0.375 | [0.250, 0.500] | 60.0 |"),
+            "{md}"
+        );
+
+        let sets = vec![
+            (
+                Method::Dagger,
+                vec![run(0, 1.0, Some(8585.1)), run(1, 1.0, Some(8585.1))],
+            ),
+            (Method::Dac, vec![run(0, 1.0, Some(8551.8))]),
+        ];
+        let line = demonstration_sets(&sets).expect("two sets");
+        assert!(
+            line.contains("2 different sets")
+                && line.contains("8551.8: dac seed 0; 8585.1: dagger seed 0, dagger seed 1"),
+            "{line}"
+        );
+        let one = vec![(
+            Method::Dac,
+            vec![run(0, 1.0, Some(8585.1)), run(1, 1.0, None)],
+        )];
+        assert_eq!(demonstration_sets(&one), None);
+    }
 }

@@ -82,8 +82,11 @@ fn run_dagger(
     resume: bool,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
+    let unbound = run.bind_demos(demos, &config.demos)?;
     run.write_config(&config)?;
-    run.record_warnings(&imitation_warnings(&config, demos)?)?;
+    let mut warnings = imitation_warnings(&config, demos)?;
+    warnings.extend(unbound);
+    run.record_warnings(&warnings)?;
     let (total, every) = (config.total_steps, config.checkpoint_every);
     let guard = &config.divergence;
     let (_, wall) = run::train(&mut dagger, run, total, every, resume, guard, &mut |p| {

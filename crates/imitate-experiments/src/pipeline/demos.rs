@@ -8,7 +8,8 @@ use std::path::Path;
 
 /// Records `episodes` episodes of the policy in `expert` (greedy unless `stochastic`),
 /// episode `k` seeded with `seed + k`, and writes them to `out` (refusing to overwrite unless
-/// `force`). `episodes` must lie in [`eval::EPISODES`].
+/// `force`). `episodes` must lie in [`eval::EPISODES`]. The expert acts on the reproducible
+/// kernels, so the file is the same on every CPU ([`Demonstrations::record`]).
 pub fn record_demos(
     expert: &Path,
     episodes: usize,
@@ -25,20 +26,15 @@ pub fn record_demos(
         )));
     }
     let (actor, meta) = Actor::load(expert)?;
-    let mut rng = rand::SeedableRng::seed_from_u64(seed ^ 0xde40);
-    let eps = eval::run_episodes(&meta.env_id, episodes, seed, true, &mut |obs| {
-        let r = if stochastic { Some(&mut rng) } else { None };
-        Ok(actor.act(obs, r)?.0)
-    })?;
-    let demos = Demonstrations::from_episodes(
-        &eps,
+    let expert_dir = Some(expert.to_path_buf());
+    let demos = Demonstrations::record(
+        &actor,
         &meta.env_id,
-        actor.spec.obs_dim,
-        actor.spec.action_space.clone(),
+        episodes,
         seed,
         !stochastic,
-        Some(expert.to_path_buf()),
-    );
+        expert_dir,
+    )?;
     demos.save(out)?;
     Ok(demos)
 }

@@ -239,8 +239,11 @@ fn run_imitation(
     resume: bool,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
+    let unbound = run.bind_demos(demos, &config.demos)?;
     run.write_config(&config)?;
-    run.record_warnings(&imitation_warnings(&config, demos)?)?;
+    let mut warnings = imitation_warnings(&config, demos)?;
+    warnings.extend(unbound);
+    run.record_warnings(&warnings)?;
     let (actor, env_steps, wall) = match learner {
         Learner::Bc(bc) => train_bc_run(&config, &bc, demos, run, on_tick)?,
         Learner::Adversarial(gail) => train_adversarial_run(*gail, &config, run, resume, on_tick)?,

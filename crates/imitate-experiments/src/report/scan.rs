@@ -23,7 +23,8 @@ pub struct RunResult {
     pub env_steps: u64,
     /// Mean evaluation return.
     pub eval_return: f64,
-    /// Normalized evaluation score.
+    /// Normalized evaluation score, against the demonstrations the run trained on (its
+    /// `policy.json`'s `expert_return`; the task's where it recorded none).
     pub score: f64,
     /// Wall-clock seconds.
     pub wall_seconds: f64,
@@ -290,7 +291,12 @@ fn finished_run(
         budget: budget.to_string(),
         env_steps: meta.env_steps,
         eval_return: r,
-        score: scale.norm(r),
+        // Against the demonstrations this run trained on, where it recorded them.
+        score: Scale {
+            expert: meta.expert_return.unwrap_or(scale.expert),
+            ..scale
+        }
+        .norm(r),
         wall_seconds: meta.wall_seconds,
         commit: std::fs::read_to_string(run_dir.join(RUN_COMMIT))
             .map(|c| c.trim().to_string())

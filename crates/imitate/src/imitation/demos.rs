@@ -95,6 +95,71 @@ impl Demonstrations {
         d
     }
 
+    /// Records `episodes` episodes of `actor` on `env_id` (greedy if `deterministic`, else
+    /// sampling from a generator seeded by `seed`), episode `k` reset with `seed + k`.
+    ///
+    /// The actor runs on the reproducible kernels ([`crate::nn::KernelPath::Reproducible`])
+    /// whatever the process uses: with the native ones the expert's actions, and so the
+    /// demonstrations, would depend on the CPU (three sets of HalfCheetah-v5 demonstrations of
+    /// the same expert and seed, of returns 8,543, 8,552 and 8,585, came from three machines).
+    pub fn record(
+        actor: &crate::policy::Actor,
+        env_id: &str,
+        episodes: usize,
+        seed: u64,
+        deterministic: bool,
+        expert: Option<PathBuf>,
+    ) -> Result<Self> {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xde40);
+        let eps = crate::nn::with_kernel_path(crate::nn::KernelPath::Reproducible, || {
+            crate::eval::run_episodes(env_id, episodes, seed, true, &mut |obs| {
+                let r = if deterministic { None } else { Some(&mut rng) };
+                Ok(actor.act(obs, r)?.0)
+            })
+        })?;
+        let (obs_dim, space) = (actor.spec.obs_dim, actor.spec.action_space.clone());
+        Ok(Self::from_episodes(
+            &eps,
+            env_id,
+            obs_dim,
+            space,
+            seed,
+            deterministic,
+            expert,
+        ))
+    }
+
+    /// A SHA-256 digest of the transitions (every array but the metadata, in the file's
+    /// order, with their lengths), as lowercase hex: equal for the same demonstrations
+    /// whatever their file's compression or metadata.
+    pub fn digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let mut h = Sha256::new();
+        let mut buf = Vec::with_capacity(4 * 4096);
+        let mut floats = |v: &[f32]| {
+            h.update((v.len() as u64).to_le_bytes());
+            for chunk in v.chunks(4096) {
+                buf.clear();
+                chunk.iter().for_each(|x| buf.extend(x.to_le_bytes()));
+                h.update(&buf);
+            }
+        };
+        floats(&self.obs);
+        floats(&self.actions);
+        floats(&self.rewards);
+        floats(&self.next_obs);
+        for flags in [&self.terminated, &self.truncated] {
+            h.update((flags.len() as u64).to_le_bytes());
+            h.update(flags.iter().map(|&b| b as u8).collect::<Vec<u8>>());
+        }
+        h.update((self.episode_lengths.len() as u64).to_le_bytes());
+        self.episode_lengths
+            .iter()
+            .for_each(|l| h.update(l.to_le_bytes()));
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+
     /// No transitions yet, with the metadata given (no episodes, an expert return of 0).
     pub fn empty(
         env_id: &str,

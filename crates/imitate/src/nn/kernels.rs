@@ -10,6 +10,7 @@
 //! for the CPU) is the default elsewhere.
 
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// The environment variable that chooses the kernel path (`native` or `reproducible`) for a
@@ -65,13 +66,38 @@ pub fn set_kernel_path(path: KernelPath) {
     PATH.store(encode(path), Ordering::Relaxed);
 }
 
-/// The kernel path in force: the one [`set_kernel_path`] chose, else the one [`KERNELS_ENV`]
+thread_local! {
+    /// The path [`with_kernel_path`] puts in force on this thread ([`UNSET`]: none).
+    static SCOPED: Cell<u8> = const { Cell::new(UNSET) };
+}
+
+/// Runs `f` with `path` in force on this thread only (other threads keep theirs), restoring
+/// what was there after, even if `f` panics: for work whose numbers must not depend on the CPU
+/// whatever the process chose, such as recording demonstrations.
+pub fn with_kernel_path<R>(path: KernelPath, f: impl FnOnce() -> R) -> R {
+    struct Restore(u8);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SCOPED.with(|s| s.set(self.0));
+        }
+    }
+    let _restore = Restore(SCOPED.with(|s| s.replace(encode(path))));
+    f()
+}
+
+/// The kernel path in force: [`with_kernel_path`]'s on this thread, else the one
+/// [`set_kernel_path`] chose, else the one [`KERNELS_ENV`]
 /// names, else [`KernelPath::Native`].
 ///
 /// # Errors
 /// [`KERNELS_ENV`] holds something other than `native` or `reproducible`: a typo there must not
 /// silently give CPU-dependent results.
 pub fn kernel_path() -> crate::Result<KernelPath> {
+    match SCOPED.with(Cell::get) {
+        NATIVE => return Ok(KernelPath::Native),
+        REPRODUCIBLE => return Ok(KernelPath::Reproducible),
+        _ => {}
+    }
     match PATH.load(Ordering::Relaxed) {
         NATIVE => Ok(KernelPath::Native),
         REPRODUCIBLE => Ok(KernelPath::Reproducible),

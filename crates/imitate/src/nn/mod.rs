@@ -13,7 +13,7 @@ mod tanh;
 
 pub use adam::{Adam, AdamConfig, StepStats};
 pub use input::InputTransform;
-pub use kernels::{kernel_path, set_kernel_path, ComputeInfo, KernelPath};
+pub use kernels::{kernel_path, set_kernel_path, with_kernel_path, ComputeInfo, KernelPath};
 pub use linear::Linear;
 pub use matmul::{fixed_order_gemm, matmul, FixedOrderIsa};
 pub use mlp::{check_hidden, linear, Activation, Mlp, MlpSpec, HIDDEN_LAYERS, LAYER_WIDTH};

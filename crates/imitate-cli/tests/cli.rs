@@ -487,6 +487,7 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["grad_penalty"], 0.0);
     assert_eq!(g["gail"]["grad_penalty_target"], 1.0);
     assert_eq!(g["gail"]["absorbing"], false);
+    assert_eq!(g["gail"]["spectral_norm"], false);
     let g = config(&["--algo", "gail-norm", "--reward-form", "logit"]);
     assert_eq!(g["gail"]["reward"], "logit");
     assert_eq!(g["gail"]["state_norm"]["mode"], "paper");
@@ -499,10 +500,13 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
         "0",
         "--absorbing",
         "true",
+        "--spectral-norm",
+        "true",
     ]);
     assert_eq!(g["gail"]["grad_penalty"], 10.0);
     assert_eq!(g["gail"]["grad_penalty_target"], 0.0);
     assert_eq!(g["gail"]["absorbing"], true);
+    assert_eq!(g["gail"]["spectral_norm"], true);
     let g = config(&["--algo", "gail", "--ent-coef", "0.01"]);
     assert_eq!(g["gail"]["ppo"]["ent_coef"], 0.01);
     // The tuned preset of a swept task, with a flag overriding one of its fields.
@@ -1712,8 +1716,11 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         "false",
         "--reward-form",
         "minus-log-d",
+        "--spectral-norm",
+        "true",
     ]);
     let d = &dac["dac"];
+    assert_eq!(d["spectral_norm"], true);
     assert_eq!(d["sac"]["hidden"], serde_json::json!([64, 32]));
     assert_eq!(d["sac"]["learning_starts"], 700);
     assert_eq!(d["disc_every"], 4);
@@ -1753,6 +1760,8 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
     assert!(err.contains("adversarial methods"), "{err}");
     let err = refused(&["--algo", "gail", "--sac-hidden", "8"]);
     assert!(err.contains("--algo dac and --algo sqil"), "{err}");
+    let err = refused(&["--algo", "airl", "--spectral-norm", "true"]);
+    assert!(err.contains("--spectral-norm"), "{err}");
     let err = refused(&["--algo", "sqil", "--expert-fraction", "1"]);
     assert!(err.contains("sqil.expert_fraction"), "{err}");
 

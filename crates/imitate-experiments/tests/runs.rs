@@ -164,13 +164,15 @@ fn gail_norm_resumes_exactly_with_its_statistics_and_windows() {
 }
 
 /// The tuned options together: the gradient penalty's interpolation weights come from the
-/// same stream, the replay holds flagged states and absorbing pairs, the statistics skip them.
+/// same stream, the spectral normalization's raw weights and singular vectors are restored, the
+/// replay holds flagged states and absorbing pairs, the statistics skip them.
 #[test]
-fn gail_with_a_gradient_penalty_and_absorbing_states_resumes_exactly() {
+fn gail_with_a_gradient_penalty_spectral_norm_and_absorbing_states_resumes_exactly() {
     use imitate::imitation::adversarial::RewardForm;
     use imitate::imitation::residual_state_norm::{NormMode, StateNormConfig};
     let cfg = GailConfig {
         grad_penalty: 10.0,
+        spectral_norm: true,
         absorbing: true,
         reward: RewardForm::Logit,
         state_norm: StateNormConfig {

@@ -27,6 +27,7 @@ fn spec(discrete: bool) -> DiscriminatorSpec {
         history: 0,
         attn_dim: 0,
         airl: None,
+        spectral_norm: false,
     }
 }
 
@@ -155,4 +156,128 @@ fn non_finite_losses_and_wrong_labels_are_refused() {
         .err()
         .expect("refused");
     assert!(matches!(err, imitate::Error::NonFinite(_)), "{err}");
+}
+
+/// The largest singular value of the row-major `(m, n)` matrix `w`, by 500 power iterations
+/// in `f64` from a vector of ones (independent of the library's estimate).
+fn largest_singular_value(w: &[f32], m: usize, n: usize) -> f64 {
+    let mut v = vec![1.0f64; n];
+    let mut sigma = 0.0;
+    for _ in 0..500 {
+        let u: Vec<f64> = (0..m)
+            .map(|r| (0..n).map(|c| w[r * n + c] as f64 * v[c]).sum())
+            .collect();
+        let next: Vec<f64> = (0..n)
+            .map(|c| (0..m).map(|r| w[r * n + c] as f64 * u[r]).sum())
+            .collect();
+        let norm = next.iter().map(|x| x * x).sum::<f64>().sqrt();
+        sigma = norm.sqrt();
+        v = next.iter().map(|x| x / norm).collect();
+    }
+    sigma
+}
+
+fn normalized_spec() -> DiscriminatorSpec {
+    DiscriminatorSpec {
+        spectral_norm: true,
+        ..spec(false)
+    }
+}
+
+/// With spectral normalization the discriminator still learns to tell the two halves apart,
+/// every layer it computes with has a largest singular value of 1 (one power-iteration step per
+/// update keeps up), and a checkpoint resumes it exactly.
+#[test]
+fn a_spectrally_normalized_discriminator_learns_with_unit_norm_layers_and_resumes_exactly() {
+    set_kernel_path(KernelPath::Reproducible);
+    let mut disc =
+        Discriminator::new(normalized_spec(), &mut ChaCha8Rng::seed_from_u64(5)).expect("disc");
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let mut opt = disc.optimizer(AdamConfig::with_lr(1e-2));
+    let labels: Vec<f32> = (0..40).map(|i| if i < 20 { 1.0 } else { 0.0 }).collect();
+    // Policy pairs have states shifted by +1, expert pairs by -1.
+    let shifted = |rng: &mut ChaCha8Rng| {
+        let mut b = batch(40, false, rng);
+        for (i, s) in b.obs.iter_mut().enumerate() {
+            *s = *s / 3.0 + if i < 80 { 1.0 } else { -1.0 };
+        }
+        b
+    };
+    let mut losses = Vec::new();
+    let mut ck = Checkpoint::new();
+    for step in 0..200 {
+        if step == 100 {
+            ck.put("disc", &disc).expect("save");
+            ck.put("disc_opt", &opt).expect("save");
+        }
+        let b = shifted(&mut rng);
+        losses.push(disc.train_step(&mut opt, &b, &labels).expect("step").loss);
+    }
+    assert!(
+        losses[0] > 0.6 && losses[199] < 0.45,
+        "{} -> {}",
+        losses[0],
+        losses[199]
+    );
+    let mut saved = Checkpoint::new();
+    saved.put("disc", &disc).expect("save");
+    for (i, (m, n)) in [(16, 7), (16, 16), (1, 16)].into_iter().enumerate() {
+        let w = flat(&saved.tensors[&format!("disc/disc.l{i}.weight")]);
+        let sigma = largest_singular_value(&w, m, n);
+        assert!((sigma - 1.0).abs() < 0.02, "layer {i}: sigma {sigma}");
+    }
+
+    // From step 100's checkpoint, in a discriminator drawn with another seed.
+    let mut again =
+        Discriminator::new(normalized_spec(), &mut ChaCha8Rng::seed_from_u64(9)).expect("disc");
+    let mut again_opt = again.optimizer(AdamConfig::with_lr(1e-2));
+    let (tensors, state) = ck.into_parts();
+    let reader = imitate::checkpoint::Restore::new(&tensors, &state, Path::new("ck"));
+    reader.take("disc", &mut again).expect("restore");
+    reader.take("disc_opt", &mut again_opt).expect("restore");
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for _ in 0..100 {
+        shifted(&mut rng);
+    }
+    for (step, &straight) in losses.iter().enumerate().skip(100) {
+        let b = shifted(&mut rng);
+        let l = again
+            .train_step(&mut again_opt, &b, &labels)
+            .expect("step")
+            .loss;
+        assert_eq!(l, straight, "step {step}");
+    }
+    let probe = shifted(&mut rng);
+    assert_eq!(
+        flat(&disc.logits(&probe).expect("logits")),
+        flat(&again.logits(&probe).expect("logits"))
+    );
+}
+
+/// Spectral normalization is the MLP discriminator's only: others are refused by name.
+#[test]
+fn spectral_normalization_of_other_discriminators_is_refused() {
+    let attention = DiscriminatorSpec {
+        kind: DiscKind::Attention,
+        history: 2,
+        attn_dim: 4,
+        ..normalized_spec()
+    };
+    let err = Discriminator::new(attention, &mut ChaCha8Rng::seed_from_u64(0))
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("spectral normalization"), "{err}");
+    for disc in [DiscKind::Attention, DiscKind::Airl] {
+        let g = imitate::imitation::gail::GailConfig {
+            disc,
+            history: if disc == DiscKind::Attention { 2 } else { 0 },
+            spectral_norm: true,
+            ..Default::default()
+        };
+        let err = g.validate().expect_err("refused");
+        assert!(
+            err.to_string().contains("--spectral-norm"),
+            "{disc:?}: {err}"
+        );
+    }
 }

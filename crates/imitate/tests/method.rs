@@ -188,6 +188,7 @@ fn attention_disc(activation: Activation, k: usize, seed: u64) -> Discriminator 
         history: k,
         attn_dim: 4,
         airl: None,
+        spectral_norm: false,
     };
     Discriminator::new(spec, &mut ChaCha8Rng::seed_from_u64(seed)).expect("disc")
 }
@@ -469,6 +470,7 @@ fn invalid_method_combinations_are_rejected() {
         history: 0,
         attn_dim: 4,
         airl: None,
+        spectral_norm: false,
     };
     assert!(Discriminator::new(spec, &mut ChaCha8Rng::seed_from_u64(0)).is_err());
     // The registry's names (before it, `GailConfig::variant()` named configurations).

@@ -134,6 +134,12 @@ pub struct MethodArgs {
     ))]
     grad_penalty_target: Option<f64>,
     #[arg(long, help = shared_default(
+        "Spectral normalization of every discriminator layer (`true`/`false`; Miyato et al. \
+         2018; the MLP discriminator)",
+        GailConfig::default().spectral_norm,
+    ))]
+    spectral_norm: Option<bool>,
+    #[arg(long, help = shared_default(
         "Terminal transitions lead to an absorbing state the discriminator scores \
          (`true`/`false`; Kostrikov et al. 2019)",
         GailConfig::default().absorbing,
@@ -174,6 +180,7 @@ impl MethodArgs {
             || self.reward_form.is_some()
             || self.grad_penalty.is_some()
             || self.grad_penalty_target.is_some()
+            || self.spectral_norm.is_some()
             || self.absorbing.is_some()
             || self.airl_state_only.is_some()
     }
@@ -218,6 +225,7 @@ impl MethodArgs {
         d.reward = self.reward_form.unwrap_or(d.reward);
         d.grad_penalty = self.grad_penalty.unwrap_or(d.grad_penalty);
         d.grad_penalty_target = self.grad_penalty_target.unwrap_or(d.grad_penalty_target);
+        d.spectral_norm = self.spectral_norm.unwrap_or(d.spectral_norm);
         d.absorbing = self.absorbing.unwrap_or(d.absorbing);
         Ok(d)
     }
@@ -248,6 +256,7 @@ impl MethodArgs {
         g.reward = self.reward_form.unwrap_or(g.reward);
         g.grad_penalty = self.grad_penalty.unwrap_or(g.grad_penalty);
         g.grad_penalty_target = self.grad_penalty_target.unwrap_or(g.grad_penalty_target);
+        g.spectral_norm = self.spectral_norm.unwrap_or(g.spectral_norm);
         g.absorbing = self.absorbing.unwrap_or(g.absorbing);
         g.airl_state_only = self.airl_state_only.unwrap_or(g.airl_state_only);
         // A discriminator changed by --disc gets the usual window unless --history says.

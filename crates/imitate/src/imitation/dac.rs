@@ -90,6 +90,7 @@ impl Dac {
             history: 0,
             attn_dim: 0,
             airl: None,
+            spectral_norm: config.spectral_norm,
         };
         let disc = Discriminator::new(spec, &mut sac.rng)?;
         let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));

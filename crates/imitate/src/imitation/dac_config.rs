@@ -35,6 +35,9 @@ pub struct DacConfig {
     pub grad_penalty: f64,
     /// The input-gradient norm the penalty pulls towards.
     pub grad_penalty_target: f64,
+    /// Spectral normalization of the discriminator's every layer (off, and in older files).
+    #[serde(default)]
+    pub spectral_norm: bool,
     /// Terminal transitions lead to an absorbing state that the discriminator scores.
     pub absorbing: bool,
 }
@@ -53,6 +56,7 @@ impl Default for DacConfig {
             reward: RewardForm::Logit,
             grad_penalty: 10.0,
             grad_penalty_target: 1.0,
+            spectral_norm: false,
             absorbing: true,
         }
     }

@@ -59,10 +59,18 @@ pub struct DiscriminatorSpec {
     /// AIRL's choices (AIRL only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub airl: Option<AirlSpec>,
+    /// Spectral normalization of every layer's weights (the MLP only;
+    /// [`engine::SpectralNorm`]).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub spectral_norm: bool,
 }
 
 fn yes() -> bool {
     true
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl DiscriminatorSpec {
@@ -189,6 +197,8 @@ pub struct Discriminator {
     /// live in its engine network; [`Checkpointed`] saves either).
     pub params: ParamStore,
     net: Net,
+    /// The MLP's spectral normalization, when its spec asks for it.
+    sn: Option<engine::SpectralNorm>,
     input: Option<InputTransform>,
 }
 
@@ -204,7 +214,12 @@ impl Discriminator {
     /// A freshly initialised discriminator.
     pub fn new(spec: DiscriminatorSpec, rng: &mut ChaCha8Rng) -> Result<Self> {
         let mut params = ParamStore::new();
-        let net = match spec.kind {
+        if spec.spectral_norm && spec.kind != DiscKind::Mlp {
+            return Err(Error::Config(
+                "spectral normalization is implemented for the MLP discriminator only".into(),
+            ));
+        }
+        let mut net = match spec.kind {
             DiscKind::Mlp => {
                 let mlp_spec = MlpSpec {
                     input: spec.obs_dim + spec.n_actions,
@@ -251,10 +266,15 @@ impl Discriminator {
                 Net::Airl(net, Box::default())
             }
         };
+        let sn = match (&mut net, spec.spectral_norm) {
+            (Net::Mlp(mlp, _), true) => Some(engine::SpectralNorm::new(mlp, rng)),
+            _ => None,
+        };
         Ok(Self {
             spec,
             params,
             net,
+            sn,
             input: None,
         })
     }
@@ -270,7 +290,9 @@ impl Discriminator {
     /// The largest magnitude among its trained parameters.
     pub fn max_abs_weight(&self) -> Result<f64> {
         match &self.net {
-            Net::Mlp(net, _) => Ok(net.max_abs()),
+            Net::Mlp(net, _) => Ok(net
+                .max_abs()
+                .max(self.sn.as_ref().map_or(0.0, |s| s.max_abs()))),
             Net::Airl(net, _) => Ok(net.max_abs()),
             Net::Attention(_) => self.params.max_abs(),
         }
@@ -520,7 +542,15 @@ impl Discriminator {
             }
             None => None,
         };
-        let stats = adam.step(net.params_mut(), grads.slices())?;
+        let stats = match &mut self.sn {
+            Some(sn) => {
+                sn.backward(net, grads);
+                let stats = adam.step(sn.params_mut(net), grads.slices())?;
+                sn.iterate(net);
+                stats
+            }
+            None => adam.step(net.params_mut(), grads.slices())?,
+        };
         Ok(DiscStep {
             loss,
             logits,
@@ -604,9 +634,13 @@ fn finite_loss(loss: f32) -> Result<f64> {
 }
 
 /// Parameters: tensors `disc/{parameter}` of either architecture (the MLP's as a candle
-/// network's store wrote them).
+/// network's store wrote them; with spectral normalization the normalized weights, and the raw
+/// ones and singular vectors under `disc_sn/`).
 impl Checkpointed for Discriminator {
     fn save(&self, name: &str, ck: &mut Checkpoint) -> Result<()> {
+        if let Some(sn) = &self.sn {
+            ck.put(&format!("{name}_sn"), sn)?;
+        }
         match &self.net {
             Net::Mlp(net, _) => ck.put(name, net),
             Net::Airl(net, _) => ck.put(name, net),
@@ -614,6 +648,9 @@ impl Checkpointed for Discriminator {
         }
     }
     fn restore(&mut self, name: &str, ck: &Restore<'_>) -> Result<()> {
+        if let Some(sn) = &mut self.sn {
+            ck.take(&format!("{name}_sn"), sn)?;
+        }
         match &mut self.net {
             Net::Mlp(net, _) => ck.take(name, net),
             Net::Airl(net, _) => ck.take(name, net),

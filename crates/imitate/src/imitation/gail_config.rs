@@ -48,6 +48,10 @@ pub struct GailConfig {
     /// zero-centred penalty).
     #[serde(default = "one")]
     pub grad_penalty_target: f64,
+    /// Spectral normalization of the discriminator's every layer (Miyato et al. 2018; the MLP
+    /// discriminator only; off, the paper's and older files', by default).
+    #[serde(default)]
+    pub spectral_norm: bool,
     /// Terminal transitions lead to an absorbing state that the discriminator scores like any
     /// other (Kostrikov et al. 2019), so a reward of one sign no longer pays for ending or
     /// prolonging episodes (off, the paper's and older files', by default).
@@ -85,6 +89,7 @@ impl Default for GailConfig {
             reward: RewardForm::default(),
             grad_penalty: 0.0,
             grad_penalty_target: one(),
+            spectral_norm: false,
             absorbing: false,
             airl_state_only: true,
         }
@@ -146,6 +151,12 @@ impl GailConfig {
                 "an absorbing state's value r / (1 - gamma) needs ppo.gamma below 1",
             );
         }
+        if self.disc == DiscKind::Attention && self.spectral_norm {
+            return bad(
+                "spectral_norm (--spectral-norm)",
+                "spectral normalization is implemented for the MLP discriminator only",
+            );
+        }
         if self.disc == DiscKind::Attention && self.absorbing {
             return bad(
                 "absorbing",
@@ -180,6 +191,9 @@ impl GailConfig {
         }
         if self.grad_penalty > 0.0 {
             return refuse("grad_penalty (--grad-penalty)", "the gradient penalty");
+        }
+        if self.spectral_norm {
+            return refuse("spectral_norm (--spectral-norm)", "spectral normalization");
         }
         Ok(())
     }

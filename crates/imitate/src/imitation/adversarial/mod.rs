@@ -88,6 +88,7 @@ impl<G: Generator> Adversarial<G> {
                 state_only: config.airl_state_only,
                 gamma: generator.gamma(),
             }),
+            spectral_norm: config.spectral_norm,
         };
         let disc = Discriminator::new(spec, generator.rng_mut())?;
         let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));

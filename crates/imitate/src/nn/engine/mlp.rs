@@ -118,6 +118,11 @@ impl Mlp {
         &self.layers
     }
 
+    /// Its layers, to change in place (their shapes are fixed).
+    pub(crate) fn layers_mut(&mut self) -> &mut [Dense] {
+        &mut self.layers
+    }
+
     /// Input width.
     pub fn input(&self) -> usize {
         self.layers[0].fan_in

@@ -18,11 +18,13 @@ mod grad_penalty;
 mod grads;
 mod mlp;
 mod product;
+mod spectral_norm;
 
 pub use adam::Adam;
 pub use grad_penalty::{GradPenalty, PenaltyValue};
 pub use grads::Grads;
 pub use mlp::{Dense, Mlp, Tape};
+pub use spectral_norm::SpectralNorm;
 
 use crate::nn::kernels::{kernel_path, KernelPath};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -199,18 +199,6 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         tmp.path(),
     ));
     assert!(e.contains("--methods: gail-norm"), "{e}");
-    let e = fails(&imitate(
-        &[
-            "reproduce",
-            "fig7",
-            "--tasks",
-            "CartPole-v1",
-            "--out",
-            &out_s,
-        ],
-        tmp.path(),
-    ));
-    assert!(e.contains("are for `reproduce offpolicy`"), "{e}");
     assert!(!tmp.path().join("x").exists(), "nothing written");
     a.extend(["--executor", "ray", "--address", "127.0.0.1:1"]);
     let e = fails(&imitate(&a, tmp.path()));

@@ -69,6 +69,51 @@ pub struct Scope<'a> {
     pub seeds: u64,
     /// The budget.
     pub budget: Budget,
+    /// Only these tasks of the figures (empty: all of them).
+    pub tasks: &'a [String],
+    /// Only these methods of the figures (empty: all of them).
+    pub methods: &'a [Method],
+}
+
+impl Scope<'_> {
+    /// Refuses a task or method of [`Scope::tasks`] and [`Scope::methods`] that none of the
+    /// figures has, naming those they have.
+    pub fn check_selection(&self) -> Result<()> {
+        let names = |v: Vec<String>| {
+            let mut v = v;
+            v.sort();
+            v.dedup();
+            v.join(", ")
+        };
+        let all_tasks: Vec<String> = self
+            .figures
+            .iter()
+            .flat_map(|f| f.tasks().iter().map(|t| t.to_string()))
+            .collect();
+        if let Some(t) = self.tasks.iter().find(|t| !all_tasks.contains(t)) {
+            return Err(Error::Config(format!(
+                "--tasks: {t} is not a task of the figures asked for ({})",
+                names(all_tasks)
+            )));
+        }
+        let all_methods: Vec<Method> = self
+            .figures
+            .iter()
+            .flat_map(|f| f.methods().iter().copied())
+            .collect();
+        if let Some(m) = self.methods.iter().find(|m| !all_methods.contains(m)) {
+            return Err(Error::Config(format!(
+                "--methods: {m} is not a method of the figures asked for ({})",
+                names(all_methods.iter().map(|m| m.to_string()).collect())
+            )));
+        }
+        Ok(())
+    }
+
+    fn selects(&self, task: &str, method: Method) -> bool {
+        (self.tasks.is_empty() || self.tasks.iter().any(|t| t == task))
+            && (self.methods.is_empty() || self.methods.contains(&method))
+    }
 }
 
 /// Runs (or resumes) every run of `scope`, `jobs` (in [`JOBS`]) at a time, into `out`.
@@ -131,6 +176,7 @@ pub fn prepare(
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<Plan> {
     SEEDS.check("--seeds", scope.seeds)?;
+    scope.check_selection()?;
     let budget = scope.budget;
     let keys = plan(scope, budgets, on_event);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
@@ -186,6 +232,9 @@ fn plan(scope: &Scope<'_>, budgets: &Budgets, on_event: &(dyn Fn(Event) + Sync))
         let under = |why: &str| format!("under the {} baseline: {why}", baseline.name());
         for fig in scope.figures {
             for task in fig.tasks() {
+                if !fig.methods().iter().any(|&m| scope.selects(task, m)) {
+                    continue;
+                }
                 if let Some(why) = unavailable(task, budgets) {
                     skip(task, why);
                     continue;
@@ -195,6 +244,9 @@ fn plan(scope: &Scope<'_>, budgets: &Budgets, on_event: &(dyn Fn(Event) + Sync))
                     continue;
                 }
                 for &method in fig.methods() {
+                    if !scope.selects(task, method) {
+                        continue;
+                    }
                     match baseline.skips_method(method) {
                         // BC is the same run under both: not a skip worth reporting.
                         Some(_) if !method.is_adversarial() => continue,

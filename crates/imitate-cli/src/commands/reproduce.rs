@@ -107,12 +107,12 @@ pub struct Args {
     /// Budgets of `reproduce offpolicy`, per task and method.
     #[arg(long, default_value = "experiments/offpolicy.toml")]
     offpolicy_config: PathBuf,
-    /// `reproduce offpolicy`: only these tasks (comma separated; default: every one of the
-    /// budgets file). The report covers every finished run.
+    /// Only these tasks (comma separated; default: every one of the figures, or of the
+    /// off-policy budgets file). The report covers every finished run.
     #[arg(long, value_delimiter = ',')]
     tasks: Vec<String>,
-    /// `reproduce offpolicy`: only these methods (comma separated; default: bc, dagger, gail,
-    /// dac, sqil).
+    /// Only these methods (comma separated; default: every one of the figures; for `offpolicy`
+    /// bc, dagger, gail, dac, sqil). The report covers every finished run.
     #[arg(long, value_delimiter = ',')]
     methods: Vec<imitate::imitation::Method>,
     /// Where the runs execute.
@@ -147,6 +147,19 @@ fn check_executor(a: &Args) -> Result<()> {
     }
 }
 
+/// ` --tasks A,B --methods C` for the selection given (empty without one).
+fn selection_flags(tasks: &[String], methods: &[imitate::imitation::Method]) -> String {
+    let mut s = String::new();
+    if !tasks.is_empty() {
+        s += &format!(" --tasks {}", tasks.join(","));
+    }
+    if !methods.is_empty() {
+        let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+        s += &format!(" --methods {}", names.join(","));
+    }
+    s
+}
+
 /// Runs `imitate reproduce`.
 pub fn run(a: Args) -> Result<()> {
     use imitate_experiments::layout::{Budget, Budgets, Figure};
@@ -154,9 +167,6 @@ pub fn run(a: Args) -> Result<()> {
     check_executor(&a)?;
     if a.figure == FigArg::Offpolicy {
         return offpolicy(&a);
-    }
-    if !a.tasks.is_empty() || !a.methods.is_empty() {
-        anyhow::bail!("--tasks and --methods are for `reproduce offpolicy`");
     }
     let ray = a.executor == ExecutorArg::Ray;
     if let (true, Some(address)) = (ray, &a.address) {
@@ -178,6 +188,15 @@ pub fn run(a: Args) -> Result<()> {
             .unwrap_or(1)
     });
     reproduce::check_counts(a.seeds, jobs)?;
+    let scope = Scope {
+        figures: &figures,
+        baselines: a.baseline.baselines(),
+        seeds: a.seeds,
+        budget,
+        tasks: &a.tasks,
+        methods: &a.methods,
+    };
+    scope.check_selection()?;
     // Held until the report is written: a second reproduce or a report is refused meanwhile.
     let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     let on_event = |e: Event| {
@@ -196,8 +215,9 @@ pub fn run(a: Args) -> Result<()> {
     ),
 }
     };
+    let selection = selection_flags(&a.tasks, &a.methods);
     let command = format!(
-        "imitate reproduce {} --seeds {} --budget {} --baseline {} {} --out {}",
+        "imitate reproduce {} --seeds {} --budget {} --baseline {}{selection} {} --out {}",
         match a.figure {
             FigArg::Fig6 => "fig6",
             FigArg::Fig7 => "fig7",
@@ -217,12 +237,6 @@ pub fn run(a: Args) -> Result<()> {
         a.out.display()
     );
     let into = || format!("reproducing into {}", a.out.display());
-    let scope = Scope {
-        figures: &figures,
-        baselines: a.baseline.baselines(),
-        seeds: a.seeds,
-        budget,
-    };
     if let (true, Some(address)) = (ray, a.address.clone()) {
         // The tasks may run on any node, in any directory.
         let out = std::path::absolute(&a.out).with_context(into)?;

@@ -519,7 +519,7 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
         "tuned",
     ];
     let g = config(&[&lunar[..], &["--disc-lr", "0.0003"]].concat());
-    assert_eq!(g["gail"]["disc_updates"], 32);
+    assert_eq!(g["gail"]["disc_updates"], 64);
     assert_eq!(g["gail"]["reward"], "log-one-minus-d");
     assert_eq!(g["gail"]["disc_lr"], 0.0003);
     let g = config(&[&lunar[..], &["--disc-updates", "8"]].concat());

@@ -101,7 +101,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
     )
     .expect("json");
     assert_eq!(
-        tuned["gail"]["disc_updates"], 32,
+        tuned["gail"]["disc_updates"], 64,
         "LunarLander's tuned settings"
     );
     if cheetah == 1 {

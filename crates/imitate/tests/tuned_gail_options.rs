@@ -96,7 +96,7 @@ fn tuned_presets_come_from_committed_sweeps_and_unswept_tasks_have_none() {
     };
     let g = lunar.apply(base.clone());
     assert_eq!(g.reward, RewardForm::LogOneMinusD);
-    assert_eq!(g.disc_updates, 32);
+    assert_eq!(g.disc_updates, 64);
     assert_eq!((g.grad_penalty, g.absorbing), (0.0, false));
     assert_eq!(g.disc_lr, 3e-4, "other fields are the method's");
     assert_eq!(g.ppo, base.ppo);

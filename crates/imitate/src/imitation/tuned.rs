@@ -42,16 +42,18 @@ pub const TUNED: &[TunedDisc] = &[
         ent_coef: None,
         sweep: "results/sweeps/CartPole-v1/stage1-200k",
     },
-    // Stage 2 (2M steps, seeds 100-101): 0.975 and 0.994 normalized; every 8-update
-    // configuration <= 0.529 and the paper's 1 update 0.085 (stage 1, 1M steps, seed 100).
+    // Stage 2 (2M steps, seeds 100-101) chose 32 updates (0.975 and 0.994; every 8-update
+    // configuration <= 0.529, the paper's 1 update 0.085 in stage 1); stage 3 (2M steps, seeds
+    // 100-104) found 32 failing on two of five seeds (0.752 [0.537, 0.967]) and 64 not (0.980
+    // [0.964, 0.994]), with spectral normalization 0.27-0.29 at either.
     TunedDisc {
         task: "LunarLander-v3",
         reward: RewardForm::LogOneMinusD,
-        disc_updates: 32,
+        disc_updates: 64,
         grad_penalty: 0.0,
         absorbing: false,
         ent_coef: None,
-        sweep: "results/sweeps/LunarLander-v3/stage2-2M",
+        sweep: "results/sweeps/LunarLander-v3/stage3-2M",
     },
     // Stage 1 (1M steps, seed 100): the logit reward with 1 update best; stage 2 (5M steps,
     // seeds 100-101): with the entropy bonus 0.01, 0.762 against 0.351 without it (the

@@ -199,9 +199,15 @@ pub fn evaluate(claim: &Claim, results: &Results) -> Option<(&'static str, Strin
     if !results.has(task) {
         let not_run = match results.baseline {
             crate::layout::Baseline::Paper => format!("inconclusive: {task} was not run here"),
-            crate::layout::Baseline::Tuned => {
-                format!("inconclusive: {task} has no tuned baseline run (no committed sweep)")
-            }
+            crate::layout::Baseline::Tuned => match imitate::imitation::tuned::for_task(task) {
+                Ok(_) => format!(
+                    "inconclusive: {task} has no tuned baseline run yet (its preset exists: \
+                     `imitate reproduce all --baseline tuned --tasks {task}` makes them)"
+                ),
+                Err(_) => {
+                    format!("inconclusive: {task} has no tuned baseline run (no committed sweep)")
+                }
+            },
         };
         return match claim.not_run {
             NotRun::Say => Some((claim.text, not_run)),

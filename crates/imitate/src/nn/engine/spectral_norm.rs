@@ -68,7 +68,7 @@ impl SpectralNorm {
     /// `W / sigma`: after every optimiser step.
     pub fn iterate(&mut self, net: &mut Mlp) {
         for (i, layer) in net.layers_mut().iter_mut().enumerate() {
-            let (m, n) = (layer.fan_out, layer.fan_in);
+            let n = layer.fan_in;
             let w = &self.raw[i];
             let (u, v) = (&mut self.u[i], &mut self.v[i]);
             // v = normalize(Wᵀ u), u = normalize(W v).
@@ -79,7 +79,7 @@ impl SpectralNorm {
                 }
             }
             normalize(v);
-            for (r, ur) in u.iter_mut().enumerate().take(m) {
+            for (r, ur) in u.iter_mut().enumerate() {
                 *ur = dot(&w[r * n..(r + 1) * n], v);
             }
             let norm = normalize(u);

@@ -74,7 +74,7 @@ def test_the_tuned_discriminator_preset_is_applied_before_config(cartpole_demos,
                   disc_preset="tuned", config={"gail": {"disc_lr": 3e-4}}, progress=False)
     gail = json.loads((tmp_path / "t" / "config.json").read_text())["gail"]
     # The sweep's choice for LunarLander-v3, and the config dict over it.
-    assert (gail["disc_updates"], gail["reward"], gail["disc_lr"]) == (32, "log-one-minus-d", 3e-4)
+    assert (gail["disc_updates"], gail["reward"], gail["disc_lr"]) == (64, "log-one-minus-d", 3e-4)
     with pytest.raises(ValueError, match="disc_preset: is for adversarial methods, not bc"):
         imitate.train("bc", "CartPole-v1", cartpole_demos, out=tmp_path / "a", disc_preset="tuned")
     with pytest.raises(ValueError, match="disc_preset: unknown `best`"):

@@ -877,6 +877,55 @@ fn expert_resume_dir_continues_a_run_to_a_larger_budget() {
     );
 }
 
+/// `--normalize-obs false` and `--ent-coef` override the PPO preset (the learner GAIL uses, on
+/// the true reward); a bad coefficient and SAC are refused before anything is written.
+#[test]
+fn expert_ppo_flags_override_the_preset() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let p = |s: &str| tmp.path().join(s).display().to_string();
+    let ppo = |dir: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(tmp.path().join(dir).join("config.json")).expect("r");
+        serde_json::from_str::<serde_json::Value>(&text).expect("json")["ppo"].clone()
+    };
+    let base = ["expert", "--steps", "2048", "--eval-episodes", "1"];
+    let run = |out: &str, extra: &[&str]| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(["--out", out]);
+        args.extend(extra);
+        imitate(&args, &cache)
+    };
+    // The `mujoco` preset normalizes observations and has no entropy bonus.
+    ok(&run(&p("preset"), &["--preset", "mujoco"]));
+    assert_eq!(ppo("preset")["normalize_obs"], true);
+    assert_eq!(ppo("preset")["ent_coef"], 0.0);
+    let flags = [
+        "--preset",
+        "mujoco",
+        "--normalize-obs",
+        "false",
+        "--ent-coef",
+        "0.01",
+    ];
+    ok(&run(&p("gail-learner"), &flags));
+    assert_eq!(ppo("gail-learner")["normalize_obs"], false);
+    assert_eq!(ppo("gail-learner")["ent_coef"], 0.01);
+    // Alone, the flag still means on.
+    ok(&run(&p("on"), &["--normalize-obs"]));
+    assert_eq!(ppo("on")["normalize_obs"], true);
+
+    let err = fails(&run(&p("negative"), &["--ent-coef", "-0.5"]));
+    assert!(err.contains("--ent-coef"), "{err}");
+    let err = fails(&run(&p("sac"), &["--algo", "sac", "--ent-coef", "0.01"]));
+    assert!(err.contains("--ent-coef is a PPO option"), "{err}");
+    for refused in ["negative", "sac"] {
+        assert!(
+            !tmp.path().join(refused).exists(),
+            "{refused}: nothing written"
+        );
+    }
+}
+
 /// `config.json` lists the CPU and kernel path of each segment of a run (a resumed one on
 /// another path gets a second entry), and misspelt kernel paths are refused before any work.
 #[test]

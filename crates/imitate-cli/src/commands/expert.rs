@@ -45,9 +45,13 @@ pub struct Args {
     /// PPO hyperparameters (with --algo ppo).
     #[arg(long, value_enum, default_value = "default")]
     preset: PpoPreset,
-    /// PPO: normalise observations with running statistics (saved with the policy).
+    /// PPO: normalise observations with running statistics (saved with the policy); alone it
+    /// means `true`, `--normalize-obs false` turns off a preset's [default: the --preset's].
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    normalize_obs: Option<bool>,
+    /// PPO: the entropy bonus coefficient, 0 or more [default: the --preset's].
     #[arg(long)]
-    normalize_obs: bool,
+    ent_coef: Option<f64>,
     /// Learn from the reward an AIRL run learned (its directory, with `reward.json`) instead of
     /// the environment's, which is still what is logged and evaluated (PPO only).
     #[arg(long)]
@@ -76,12 +80,16 @@ pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
     let mut config = match a.algo {
         ExpertAlgo::Ppo => {
             let mut ppo = a.preset.config();
-            ppo.normalize_obs |= a.normalize_obs;
+            ppo.normalize_obs = a.normalize_obs.unwrap_or(ppo.normalize_obs);
+            ppo.ent_coef = a.ent_coef.unwrap_or(ppo.ent_coef);
             ExpertConfig::ppo(&a.env, a.seed, steps, ppo)
         }
         ExpertAlgo::Sac => {
-            if a.normalize_obs {
+            if a.normalize_obs.is_some() {
                 bail!("--normalize-obs is a PPO option; SAC learns from raw observations");
+            }
+            if a.ent_coef.is_some() {
+                bail!("--ent-coef is a PPO option; SAC tunes its temperature");
             }
             ExpertConfig::sac(&a.env, a.seed, steps, SacConfig::default())
         }

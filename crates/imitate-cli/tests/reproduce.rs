@@ -169,6 +169,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "## fig6 (tuned baseline)",
         "## The paper's claims (tuned baseline)",
         "no tuned baseline run (no committed sweep)",
+        "| airl | not run under it: AIRL has its own discriminator; the tuned settings are GAIL's |",
     ] {
         assert!(report.contains(needle), "REPORT.md lacks {needle}");
     }

@@ -145,11 +145,11 @@ pub fn figure(md: &mut String, fig: Figure, tasks: &[&str], results: &Results) {
         let _ = write!(md, "| {} |", m.name());
         for (ti, t) in tasks.iter().enumerate() {
             let returns: Vec<f64> = results.runs(t, m).iter().map(|r| r.eval_return).collect();
-            let _ = write!(
-                md,
-                " {} |",
-                fmt_cell(&results.scores(t, m), &returns, cell_seed(mi, ti))
-            );
+            let cell = match (returns.is_empty(), results.baseline.skips_method(m)) {
+                (true, Some(why)) => format!("not run under it: {why}"),
+                _ => fmt_cell(&results.scores(t, m), &returns, cell_seed(mi, ti)),
+            };
+            let _ = write!(md, " {cell} |");
         }
         let _ = writeln!(md);
     }

@@ -1661,6 +1661,48 @@ fn reproduce_and_report_refuse_a_results_directory_in_use() {
     );
 }
 
+/// The paper's figures and the off-policy comparison lock apart: while one is held the other's
+/// `report` still runs (to the paper's "no finished run", to an empty off-policy table), and what
+/// the held one guards is refused.
+#[test]
+fn the_paper_and_offpolicy_reports_lock_apart() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    let out = tmp.path().join("results");
+    let o = out.display().to_string();
+    let offpolicy_config = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experiments/offpolicy.toml")
+        .display()
+        .to_string();
+    let paper = ["report", o.as_str(), "--config", &budgets()];
+    let offpolicy = [
+        "report",
+        o.as_str(),
+        "--offpolicy",
+        "--offpolicy-config",
+        &offpolicy_config,
+    ];
+    let me = format!("pid {}: ", std::process::id());
+    let in_use = |args: &[&str]| {
+        let err = fails(&imitate(args, &cache));
+        (err.contains("is in use") && err.contains(&me), err)
+    };
+    let held = imitate_experiments::layout::lock_offpolicy(&out).expect("lock");
+    assert!(held.dir().ends_with("offpolicy"));
+    let (refused, err) = in_use(&offpolicy);
+    assert!(refused, "{err}");
+    let (refused, err) = in_use(&paper);
+    assert!(!refused && err.contains("no finished run"), "{err}");
+    drop(held);
+    let held = imitate_experiments::layout::lock_results(&out).expect("lock");
+    let (refused, err) = in_use(&paper);
+    assert!(refused, "{err}");
+    let said = ok(&imitate(&offpolicy, &cache));
+    assert!(said.contains("0 finished runs"), "{said}");
+    assert!(out.join("offpolicy/REPORT.md").exists());
+    drop(held);
+}
+
 /// `report` leaves out, and names in its output and in REPORT.md, a run whose `metrics.csv`
 /// holds two runs' rows interleaved.
 #[test]

@@ -26,16 +26,7 @@ impl DirLock {
     /// Locks `dir` (created if missing) for this process, or fails with [`Error::InUse`]
     /// naming the process that holds it.
     pub fn acquire(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let path = dir.join(LOCK_FILE);
-        // Not truncated on open: the holder's name must survive a refused open.
-        let mut file = File::options()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(|e| Error::io(&path, e))?;
+        let (mut file, path) = open(dir)?;
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
@@ -46,7 +37,20 @@ impl DirLock {
             }
             Err(TryLockError::Error(e)) => return Err(Error::io(&path, e)),
         }
-        write_holder(&mut file).map_err(|e| Error::io(&path, e))?;
+        Self::held(file, &path, dir)
+    }
+
+    /// Locks `dir` (created if missing) for this process, waiting while another holds it: for
+    /// short work that two processes may both need, such as recording a task's demonstrations.
+    pub fn wait(dir: &Path) -> Result<Self> {
+        let (file, path) = open(dir)?;
+        file.lock().map_err(|e| Error::io(&path, e))?;
+        Self::held(file, &path, dir)
+    }
+
+    /// The lock on `dir` just taken through `file` (the lock file at `path`), its holder named.
+    fn held(mut file: File, path: &Path, dir: &Path) -> Result<Self> {
+        write_holder(&mut file).map_err(|e| Error::io(path, e))?;
         Ok(Self {
             _file: file,
             dir: dir.to_path_buf(),
@@ -57,6 +61,21 @@ impl DirLock {
     pub fn dir(&self) -> &Path {
         &self.dir
     }
+}
+
+/// Opens (creating `dir` and it if missing) the lock file of `dir`, not locked yet.
+fn open(dir: &Path) -> Result<(File, PathBuf)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let path = dir.join(LOCK_FILE);
+    // Not truncated on open: the holder's name must survive a refused open.
+    let file = File::options()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|e| Error::io(&path, e))?;
+    Ok((file, path))
 }
 
 /// Writes this process's id and command line into the lock file it holds.
@@ -113,6 +132,28 @@ mod tests {
         let pid = format!("pid {}: ", std::process::id());
         assert!(err.contains(&pid) && err.contains("in use"), "{err}");
         drop(first);
+        DirLock::acquire(&dir).map(drop)
+    }
+
+    #[test]
+    fn a_waiting_lock_is_taken_when_the_holder_lets_go() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        let dir = tmp.path().join("demos");
+        let first = DirLock::acquire(&dir)?;
+        let (tx, rx) = std::sync::mpsc::channel();
+        let waiter = {
+            let dir = dir.clone();
+            std::thread::spawn(move || {
+                let got = DirLock::wait(&dir).map(drop).is_ok();
+                let _ = tx.send(got);
+            })
+        };
+        let early = rx.recv_timeout(std::time::Duration::from_millis(300));
+        assert!(early.is_err(), "it waits while the lock is held");
+        drop(first);
+        let got = rx.recv_timeout(std::time::Duration::from_secs(10));
+        assert_eq!(got.ok(), Some(true), "then takes it");
+        let _ = waiter.join();
         DirLock::acquire(&dir).map(drop)
     }
 }

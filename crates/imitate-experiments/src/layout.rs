@@ -111,14 +111,47 @@ pub fn demos_path(out: &Path, task: &str) -> PathBuf {
     out.join("demos").join(format!("{task}.npz"))
 }
 
-/// Locks the results directory `out` (created if missing) for `reproduce` or `report`
-/// ([`DirLock`]: refused while another process holds it), and removes the temporaries that
-/// killed writers left in it and in `out/demos`. Each run directory below has its own lock.
+/// Locks the paper's figures in the results directory `out` (created if missing) for
+/// `reproduce` or `report` ([`DirLock`] on `out`: refused while another process holds it), and
+/// removes the temporaries that killed writers left in it and in `out/demos`. Each run directory
+/// below has its own lock; the off-policy comparison has [`lock_offpolicy`].
 pub fn lock_results(out: &Path) -> Result<DirLock> {
     let lock = DirLock::acquire(out)?;
     imitate::io::remove_stale_temporaries(out)?;
     imitate::io::remove_stale_temporaries(&out.join("demos"))?;
     Ok(lock)
+}
+
+/// The off-policy comparison's directory in the results directory `out`.
+pub fn offpolicy_dir(out: &Path) -> PathBuf {
+    out.join("offpolicy")
+}
+
+/// Locks the off-policy comparison in `out` ([`offpolicy_dir`], created if missing) for
+/// `reproduce offpolicy` or `report --offpolicy`, as [`lock_results`] does the paper's figures:
+/// the two go on side by side in one results directory (a days-long Humanoid run does not hold
+/// up the paper's report), each refused while another process holds its own.
+pub fn lock_offpolicy(out: &Path) -> Result<DirLock> {
+    let dir = offpolicy_dir(out);
+    let lock = DirLock::acquire(&dir)?;
+    imitate::io::remove_stale_temporaries(&dir)?;
+    imitate::io::remove_stale_temporaries(&out.join("demos"))?;
+    Ok(lock)
+}
+
+/// The demonstrations of `task` in `out` ([`demos_path`]), recorded first from `expert` (50
+/// episodes, seed 0) if missing; under a lock on `out/demos` held while it records, so that the
+/// paper's reproduction and the off-policy one starting together record them once.
+pub fn ensure_demos(out: &Path, task: &str, expert: &Path) -> Result<PathBuf> {
+    let path = demos_path(out, task);
+    if path.exists() {
+        return Ok(path);
+    }
+    let _lock = DirLock::wait(&out.join("demos"))?;
+    if !path.exists() {
+        crate::pipeline::record_demos(expert, 50, 0, false, &path, false)?;
+    }
+    Ok(path)
 }
 
 /// The file in a run's directory that names the commit it was made at.

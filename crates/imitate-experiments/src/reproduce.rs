@@ -6,8 +6,8 @@
 //! with a checkpoint is resumed (one whose training had finished only evaluates); so `reproduce` can be re-run until everything is done.
 
 use crate::layout::{
-    commit, demos_path, run_dir, unavailable, Baseline, Budget, Budgets, Figure, RunKey,
-    TaskBudget, RUN_COMMIT,
+    commit, demos_path, ensure_demos, run_dir, unavailable, Baseline, Budget, Budgets, Figure,
+    RunKey, TaskBudget, RUN_COMMIT,
 };
 use crate::pipeline::{self, OutputMode, TrainConfig};
 use crate::{Error, Result};
@@ -276,10 +276,7 @@ fn plan(scope: &Scope<'_>, budgets: &Budgets, on_event: &(dyn Fn(Event) + Sync))
 fn record_missing_demos(keys: &[RunKey], out: &Path, budgets: &Budgets) -> Result<()> {
     let tasks: std::collections::BTreeSet<&String> = keys.iter().map(|k| &k.task).collect();
     for task in tasks {
-        let path = demos_path(out, task);
-        if !path.exists() {
-            pipeline::record_demos(&budgets.tasks[task].expert, 50, 0, false, &path, false)?;
-        }
+        ensure_demos(out, task, &budgets.tasks[task].expert)?;
     }
     Ok(())
 }

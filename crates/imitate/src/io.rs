@@ -29,9 +29,20 @@ fn tmp_owner(name: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// Removes the temporaries of [`write_atomic`] that other processes left in `dir` (directly in
-/// it, not below) when they were killed mid-write, warning about each; returns them. Call it only
-/// where no other live process can be writing into `dir` (under the directory's lock).
+/// Whether the process `pid` that named a temporary may still be writing it. On Linux, whether it
+/// is running (`/proc/PID`; a reused id keeps a leftover, which is harmless); elsewhere, whether it
+/// is this process.
+fn may_be_writing(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    cfg!(target_os = "linux") && Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// Removes the temporaries of [`write_atomic`] that processes killed mid-write left in `dir`
+/// (directly in it, not below), warning about each; returns them. A temporary whose writer is
+/// still running is kept (on Linux; elsewhere call it only where no other process can be writing
+/// into `dir`, under the directory's lock).
 pub fn remove_stale_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = match std::fs::read_dir(dir) {
         Ok(it) => it,
@@ -41,7 +52,7 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut removed = Vec::new();
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let stale = tmp_owner(&name).is_some_and(|pid| pid != std::process::id());
+        let stale = tmp_owner(&name).is_some_and(|pid| !may_be_writing(pid));
         if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
             let p = entry.path();
             std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
@@ -152,6 +163,37 @@ mod tests {
         );
         assert!(dir.join("config.json").exists() && dir.join(".lock").exists());
         assert!(remove_stale_temporaries(&dir.join("missing"))?.is_empty());
+        Ok(())
+    }
+
+    /// A live writer's temporary stays (a second process writing into the same directory); a
+    /// finished one's goes.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_running_writers_temporary_is_kept() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        let dir = tmp.path();
+        let mut live = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .map_err(|e| Error::io("sleep", e))?;
+        let mut done = std::process::Command::new("true")
+            .spawn()
+            .map_err(|e| Error::io("true", e))?;
+        done.wait().map_err(|e| Error::io("true", e))?;
+        let live_tmp = dir.join(format!(".demos.npz.tmp-{}", live.id()));
+        let dead_tmp = dir.join(format!(".demos.npz.tmp-{}", done.id()));
+        for p in [&live_tmp, &dead_tmp] {
+            std::fs::write(p, b"x").map_err(|e| Error::io(p, e))?;
+        }
+        let removed = remove_stale_temporaries(dir);
+        let _ = live.kill();
+        let _ = live.wait();
+        assert_eq!(removed?, vec![dead_tmp]);
+        assert!(
+            live_tmp.exists(),
+            "a running writer's temporary is left alone"
+        );
         Ok(())
     }
 }

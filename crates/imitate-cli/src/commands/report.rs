@@ -31,11 +31,13 @@ pub fn run(a: Args) -> Result<()> {
             a.out.display()
         );
     }
-    // Refused while `imitate reproduce` (or another report) is writing into it.
-    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     if a.offpolicy {
+        // Refused while `imitate reproduce offpolicy` (or another such report) writes into it.
+        let _lock = imitate_experiments::layout::lock_offpolicy(&a.out)?;
         return offpolicy(&a);
     }
+    // Refused while `imitate reproduce` (or another report) is writing into it.
+    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
     let budgets = imitate_experiments::layout::Budgets::load(&a.config)?;
     // The commands that made the runs, as `reproduce` recorded them.
     let command = std::fs::read_to_string(a.out.join("COMMAND"))
@@ -50,8 +52,12 @@ pub fn run(a: Args) -> Result<()> {
 fn offpolicy(a: &Args) -> Result<()> {
     use imitate_experiments::offpolicy::{report, OffPolicyBudgets};
     let budgets = OffPolicyBudgets::load(&a.offpolicy_config)?;
-    let r = report::report(&a.out, &budgets, a.budget.into())
-        .with_context(|| format!("reporting on {}", a.out.join("offpolicy").display()))?;
+    let r = report::report(&a.out, &budgets, a.budget.into()).with_context(|| {
+        format!(
+            "reporting on {}",
+            imitate_experiments::layout::offpolicy_dir(&a.out).display()
+        )
+    })?;
     println!("{} finished runs; report in {}", r.runs, r.report.display());
     Ok(())
 }

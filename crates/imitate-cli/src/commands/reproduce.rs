@@ -294,7 +294,8 @@ fn offpolicy(a: &Args) -> Result<()> {
         methods: a.methods.clone(),
     };
     sel.check(&budgets)?;
-    let _lock = imitate_experiments::layout::lock_results(&a.out)?;
+    // Its own lock: the paper's figures may be reproduced or reported into the same directory.
+    let _lock = imitate_experiments::layout::lock_offpolicy(&a.out)?;
     let on_event = |e: Event| match e {
         Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
         Event::Planned { done, todo } if ray => {

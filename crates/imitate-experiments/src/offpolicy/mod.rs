@@ -15,8 +15,8 @@ pub mod report;
 
 pub use budgets::{OffPolicyBudgets, OffPolicyTask};
 
-use crate::layout::{commit, demos_path, Budget};
-use crate::pipeline::{self, TrainConfig};
+use crate::layout::{commit, demos_path, ensure_demos, offpolicy_dir, Budget};
+use crate::pipeline::TrainConfig;
 use crate::reproduce::{finished_dir, Event};
 use crate::{Error, Result};
 use imitate::imitation::dagger::DaggerConfig;
@@ -92,7 +92,7 @@ pub struct OffPolicyKey {
 
 /// Where `key`'s run lives at `budget`.
 pub fn run_dir(out: &Path, key: &OffPolicyKey, budget: Budget) -> PathBuf {
-    out.join("offpolicy")
+    offpolicy_dir(out)
         .join(&key.task)
         .join(key.method.name())
         .join(format!("{}-seed{}", budget.name(), key.seed))
@@ -165,11 +165,7 @@ pub fn plan(
             on_event(Event::Skipped(task.clone(), why));
             continue;
         }
-        let demos = demos_path(out, task);
-        if !demos.exists() {
-            std::fs::create_dir_all(out.join("demos")).map_err(|e| Error::io(out, e))?;
-            pipeline::record_demos(&t.expert, 50, 0, false, &demos, false)?;
-        }
+        ensure_demos(out, task, &t.expert)?;
         for method in METHODS.into_iter().filter(|&m| sel.has_method(m)) {
             keys.extend((0..sel.seeds).map(|seed| OffPolicyKey {
                 task: task.clone(),

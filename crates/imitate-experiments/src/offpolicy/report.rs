@@ -83,7 +83,9 @@ fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
 
 /// The seeds with a run directory of `method` on `task` at `budget` under `out`, ascending.
 fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<u64> {
-    let dir = out.join("offpolicy").join(task).join(method.name());
+    let dir = crate::layout::offpolicy_dir(out)
+        .join(task)
+        .join(method.name());
     let prefix = format!("{}-seed", budget.name());
     let mut seeds: Vec<u64> = std::fs::read_dir(&dir)
         .into_iter()
@@ -188,7 +190,7 @@ fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> 
 /// file's tasks at `budget` (whichever seeds are on disk); unfinished runs are named with
 /// their progress.
 pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<OffPolicyReport> {
-    let dir = out.join("offpolicy");
+    let dir = crate::layout::offpolicy_dir(out);
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let mut md = String::new();
     let _ = writeln!(

@@ -170,6 +170,7 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "## The paper's claims (tuned baseline)",
         "no tuned baseline run (no committed sweep)",
         "| airl | not run under it: AIRL has its own discriminator; the tuned settings are GAIL's |",
+        "[tuned_fig7_scores.png](tuned_fig7_scores.png)",
     ] {
         assert!(report.contains(needle), "REPORT.md lacks {needle}");
     }
@@ -182,6 +183,8 @@ fn quick_reproduction_writes_the_report_and_resumes_without_recomputing() {
         "fig6_LunarLander-v3_curves",
         "fig7_CartPole-v1_curves",
         "diag_CartPole-v1_grad_norm_actor",
+        "tuned_fig6_scores",
+        "tuned_fig7_CartPole-v1_curves",
     ] {
         for ext in ["png", "svg"] {
             let p = out.join(format!("{plot}.{ext}"));

@@ -47,8 +47,8 @@ pub struct ReportSummary {
 }
 
 /// The figures' tables and the claims again, on the runs of the tuned baseline (`results` its
-/// view): each claim gets a verdict under both.
-fn tuned_sections(md: &mut String, results: &scan::Results) {
+/// view): each claim gets a verdict under both. Returns the figures' plots (`tuned_...`).
+fn tuned_sections(md: &mut String, out: &Path, results: &scan::Results) -> Result<Vec<PathBuf>> {
     md.push_str(
         "\n# The tuned baseline\n\n\
          The same figures and claims with every adversarial method started from the \
@@ -57,10 +57,16 @@ fn tuned_sections(md: &mut String, results: &scan::Results) {
          and GAIL-2 add the paper's normalization and/or attention to it. Tasks without a sweep \
          are not run; BC has no discriminator, so its runs are the paper's.\n",
     );
+    let mut plots = Vec::new();
     for fig in Figure::ALL {
-        tables::figure(md, fig, &results.tasks_of(fig), results);
+        let tasks = results.tasks_of(fig);
+        tables::figure(md, fig, &tasks, results);
+        if !tasks.is_empty() {
+            plots.extend(plots::figure(out, fig, &tasks, results)?);
+        }
     }
     claims::sections(md, results);
+    Ok(plots)
 }
 
 /// Rebuilds `REPORT.md`, `runs.csv` and the plots of `out` from its finished runs whose files
@@ -94,9 +100,16 @@ pub fn report(
     plots.extend(diagnostics);
     claims::sections(&mut md, &results);
     if results.any_under(Baseline::Tuned) {
-        tuned_sections(&mut md, &results.under(Baseline::Tuned));
+        plots.extend(tuned_sections(
+            &mut md,
+            out,
+            &results.under(Baseline::Tuned),
+        )?);
     }
-    md.push_str("\n## Plots\n\n");
+    md.push_str(
+        "\n## Plots\n\nThe paper's settings, then the tuned baseline's (`tuned_...`); the \
+         diagnostics are the paper's settings' runs.\n\n",
+    );
     tables::file_list(&mut md, &plots, &|name| {
         format!("- [{name}]({name}) (and `.svg`)")
     });

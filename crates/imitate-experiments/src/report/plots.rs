@@ -5,7 +5,7 @@ use super::curves::curves;
 use super::scan::Results;
 use super::tables::cell_seed;
 use super::{Method, RESAMPLES};
-use crate::layout::Figure;
+use crate::layout::{Baseline, Figure};
 use crate::plot::{self, Band, Bar};
 use crate::Result;
 use imitate::stats::{bootstrap_ci, mean};
@@ -39,8 +39,13 @@ fn band(label: &str, grid: &[f64], values: &[Vec<f64>]) -> Band {
 }
 
 /// `fig`'s plots on `tasks`: the final scores (`<fig>_scores`), then each task's training
-/// curves (`<fig>_<task>_curves`). Returns the PNGs, each written with an SVG.
+/// curves (`<fig>_<task>_curves`), named `tuned_...` for the tuned baseline's runs. Returns the
+/// PNGs, each written with an SVG.
 pub fn figure(out: &Path, fig: Figure, tasks: &[&str], results: &Results) -> Result<Vec<PathBuf>> {
+    let (name, under) = match results.baseline {
+        Baseline::Paper => (fig.name().to_string(), ""),
+        Baseline::Tuned => (format!("tuned_{}", fig.name()), " (tuned baseline)"),
+    };
     let mut bars = Vec::new();
     for (mi, &m) in fig.methods().iter().enumerate() {
         for (ti, t) in tasks.iter().enumerate() {
@@ -57,10 +62,13 @@ pub fn figure(out: &Path, fig: Figure, tasks: &[&str], results: &Results) -> Res
             }
         }
     }
-    let stem = out.join(format!("{}_scores", fig.name()));
+    let stem = out.join(format!("{name}_scores"));
     plot::bars(
         &stem,
-        &format!("{}: final normalized scores (mean, 95% CI)", fig.name()),
+        &format!(
+            "{}{under}: final normalized scores (mean, 95% CI)",
+            fig.name()
+        ),
         "normalized score",
         &bars,
     )?;
@@ -76,10 +84,10 @@ pub fn figure(out: &Path, fig: Figure, tasks: &[&str], results: &Results) -> Res
             let (grid, vals) = curves(&rs, "ep_return_mean", &|v| s.norm(v));
             bands.push(band(m.name(), &grid, &vals));
         }
-        let stem = out.join(format!("{}_{t}_curves", fig.name()));
+        let stem = out.join(format!("{name}_{t}_curves"));
         plot::band_curves(
             &stem,
-            &format!("{}: {t}", fig.name()),
+            &format!("{}{under}: {t}", fig.name()),
             "environment steps",
             "normalized training return",
             &bands,

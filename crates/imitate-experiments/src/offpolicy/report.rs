@@ -97,12 +97,29 @@ fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<
     seeds
 }
 
-/// An unfinished run (stopped or still training): its seed, the environment steps and the recent training return of its
-/// last metrics row.
+/// An unfinished run (stopped or still training): its seed, the environment steps and the
+/// recent training return of its last metrics row, and its curve so far.
 struct Unfinished {
     seed: u64,
     env_steps: f64,
     recent_return: f64,
+    /// `(env steps, wall seconds, recent training return)` per metrics row.
+    curve: Vec<(f64, f64, f64)>,
+}
+
+impl Unfinished {
+    /// Its curve as a line (no band), normalized by `s`; `x` environment steps (`hours` false)
+    /// or wall-clock hours.
+    fn line(&self, s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> {
+        self.curve
+            .iter()
+            .map(|&(steps, wall, ret)| {
+                let x = if hours { wall / 3600.0 } else { steps };
+                let y = s.norm(ret);
+                (x, y, y, y)
+            })
+            .collect()
+    }
 }
 
 /// The state of `key`'s run: finished, or unfinished (metrics but no final evaluation).
@@ -123,11 +140,13 @@ fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Ru
     if !dir.join(METRICS).exists() {
         return Ok(None);
     }
-    Ok(curve(&dir, column)?.last().map(|&(steps, _, ret)| {
+    let curve = curve(&dir, column)?;
+    Ok(curve.last().copied().map(|(steps, _, ret)| {
         RunState::Unfinished(Unfinished {
             seed: key.seed,
             env_steps: steps,
             recent_return: ret,
+            curve,
         })
     }))
 }
@@ -249,6 +268,15 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
                 points: band(runs, &s, true),
             });
         }
+        for (method, r) in &unfinished {
+            let label = format!("{method} seed {} (unfinished)", r.seed);
+            for (bands, hours) in [(&mut by_steps, false), (&mut by_hours, true)] {
+                bands.push(Band {
+                    label: label.clone(),
+                    points: r.line(&s, hours),
+                });
+            }
+        }
         for bands in [&mut by_steps, &mut by_hours] {
             let end = bands
                 .iter()
@@ -267,7 +295,8 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             let _ = writeln!(
                 md,
                 "Unfinished (it resumes): {method} seed {} at {:.0} env steps, recent training return \
-                 {:.1} ({:.3} normalized; not in the table or the plots).\n",
+                 {:.1} ({:.3} normalized; not in the table; its curve so far is in the plots, \
+                 labelled unfinished).\n",
                 r.seed,
                 r.env_steps,
                 r.recent_return,
@@ -441,5 +470,29 @@ mod tests {
             vec![run(0, 1.0, Some(8585.1)), run(1, 1.0, None)],
         )];
         assert_eq!(demonstration_sets(&one), None);
+    }
+
+    /// An unfinished run's curve is drawn as a line through its normalized returns, by steps
+    /// and by hours.
+    #[test]
+    fn an_unfinished_runs_curve_is_its_normalized_returns() {
+        let s = Scale {
+            expert: 110.0,
+            random: 10.0,
+        };
+        let r = Unfinished {
+            seed: 0,
+            env_steps: 2000.0,
+            recent_return: 110.0,
+            curve: vec![(1000.0, 1800.0, 60.0), (2000.0, 7200.0, 110.0)],
+        };
+        assert_eq!(
+            r.line(&s, false),
+            vec![(1000.0, 0.5, 0.5, 0.5), (2000.0, 1.0, 1.0, 1.0)]
+        );
+        assert_eq!(
+            r.line(&s, true),
+            vec![(0.5, 0.5, 0.5, 0.5), (2.0, 1.0, 1.0, 1.0)]
+        );
     }
 }

@@ -509,6 +509,23 @@ fn print_config_shows_the_methods_configuration_with_the_flags_applied() {
     assert_eq!(g["gail"]["spectral_norm"], true);
     let g = config(&["--algo", "gail", "--ent-coef", "0.01"]);
     assert_eq!(g["gail"]["ppo"]["ent_coef"], 0.01);
+    assert!(
+        g["gail"]["state_norm"].get("source").is_none(),
+        "the paper's"
+    );
+    let g = config(&[
+        "--algo",
+        "gail",
+        "--state-norm",
+        "zscore",
+        "--norm-stats",
+        "expert",
+        "--preset",
+        "imitation",
+    ]);
+    assert_eq!(g["gail"]["state_norm"]["source"], "expert");
+    assert_eq!(g["gail"]["ppo"]["preset"], "imitation");
+    assert_eq!(g["gail"]["ppo"]["n_envs"], 8);
     // The tuned preset of a swept task, with a flag overriding one of its fields.
     let lunar = [
         "--algo",
@@ -1853,6 +1870,8 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
     assert!(err.contains("--algo dac and --algo sqil"), "{err}");
     let err = refused(&["--algo", "airl", "--spectral-norm", "true"]);
     assert!(err.contains("--spectral-norm"), "{err}");
+    let err = refused(&["--algo", "dac", "--norm-stats", "expert"]);
+    assert!(err.contains("--norm-stats"), "{err}");
     let err = refused(&["--algo", "sqil", "--expert-fraction", "1"]);
     assert!(err.contains("sqil.expert_fraction"), "{err}");
 

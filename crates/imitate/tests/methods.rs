@@ -201,6 +201,7 @@ fn presets_are_named_and_start_from_their_values() {
         (PpoPreset::Paper, "paper"),
         (PpoPreset::Lunar, "lunar"),
         (PpoPreset::Mujoco, "mujoco"),
+        (PpoPreset::Imitation, "imitation"),
     ] {
         assert_eq!(p.name(), name);
         assert_eq!(p.config().preset, p);
@@ -228,5 +229,32 @@ fn presets_are_named_and_start_from_their_values() {
         (mujoco.n_steps, mujoco.anneal_lr, mujoco.normalize_obs),
         (2048, true, true)
     );
+    // imitation 1.0's tuned HalfCheetah learner (its tuned_hps file, README "Tuning GAIL").
+    let imitation = PpoPreset::Imitation.config();
+    assert_eq!(
+        (imitation.n_envs, imitation.n_steps, imitation.batch_size()),
+        (8, 512, 4096)
+    );
+    assert_eq!(
+        (
+            imitation.n_epochs,
+            imitation.minibatch_size,
+            imitation.hidden.clone()
+        ),
+        (5, 64, vec![32, 32])
+    );
+    assert_eq!(
+        (imitation.gamma, imitation.clip_range, imitation.ent_coef),
+        (0.95, 0.1, 4e-6)
+    );
+    assert_eq!(
+        (
+            imitation.actor_lr,
+            imitation.anneal_lr,
+            imitation.max_grad_norm
+        ),
+        (2.625e-4, false, Some(0.8))
+    );
+    assert!(imitation.normalize_obs);
     assert!(serde_json::from_str::<PpoPreset>("\"fast\"").is_err());
 }

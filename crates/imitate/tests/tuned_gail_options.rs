@@ -1,6 +1,6 @@
 //! The tuned-GAIL options of `config.json` (`gail.grad_penalty`, `gail.grad_penalty_target`,
-//! `gail.absorbing`): what older files read as, and every bad value or combination refused,
-//! naming the field and its flag.
+//! `gail.absorbing`, `gail.state_norm.source`): what older files read as, and every bad value or
+//! combination refused, naming the field and its flag.
 
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::GailConfig;
@@ -122,4 +122,93 @@ fn tuned_presets_come_from_committed_sweeps_and_unswept_tasks_have_none() {
         err.contains("Humanoid-v5") && err.contains("LunarLander-v3"),
         "{err}"
     );
+}
+
+/// Demonstrations of CartPole-v1 made up for the test: `n` states spread over every feature.
+fn made_up_demos(n: usize) -> imitate::imitation::Demonstrations {
+    use imitate::eval::{Episodes, Transition};
+    let mut eps = Episodes::default();
+    let ep: Vec<Transition> = (0..n)
+        .map(|t| {
+            let x = t as f32 / n as f32;
+            let obs = vec![x - 0.5, 2.0 * x, 0.1 - 0.2 * x, x * x];
+            Transition {
+                next_obs: obs.clone(),
+                obs,
+                action: vec![(t % 2) as f32],
+                reward: 1.0,
+                terminated: false,
+                truncated: t + 1 == n,
+            }
+        })
+        .collect();
+    eps.returns.push(n as f64);
+    eps.lengths.push(n);
+    eps.transitions.push(ep);
+    imitate::imitation::Demonstrations::from_episodes(
+        &eps,
+        "CartPole-v1",
+        4,
+        imitate_envs::Space::Discrete { n: 2 },
+        0,
+        true,
+        None,
+    )
+}
+
+/// `--norm-stats expert`: the statistics are the demonstrations' alone and stay fixed while
+/// the policy's states arrive; the paper's (`replay`) take the policy's in from the first
+/// refresh on. Older files read as `replay`, and `expert` without a normalization is refused.
+#[test]
+fn statistics_from_the_expert_alone_are_fixed_and_the_replays_move() {
+    use imitate::imitation::gail::Gail;
+    use imitate::imitation::residual_state_norm::{compute_stats, NormMode, NormSource};
+    use imitate::trainer::Trainer;
+    let demos = made_up_demos(200);
+    let config = |source| {
+        let mut g = GailConfig::default();
+        g.state_norm.mode = NormMode::Zscore;
+        g.state_norm.source = source;
+        g
+    };
+    let expert_only =
+        compute_stats(&demos.obs, 4, &config(NormSource::Expert).state_norm).expect("stats");
+    let mut fixed = Gail::new(
+        "CartPole-v1",
+        &demos,
+        config(NormSource::Expert),
+        0,
+        100_000,
+    )
+    .expect("gail");
+    let mut moving = Gail::new(
+        "CartPole-v1",
+        &demos,
+        config(NormSource::Replay),
+        0,
+        100_000,
+    )
+    .expect("gail");
+    for _ in 0..2 {
+        fixed.iterate().expect("iterate");
+        moving.iterate().expect("iterate");
+        assert_eq!(fixed.norm.as_ref(), Some(&expert_only));
+        let m = moving.norm.as_ref().expect("stats");
+        assert!(
+            m.n > expert_only.n && m.center != expert_only.center,
+            "{m:?}"
+        );
+    }
+
+    let mut old = serde_json::to_value(config(NormSource::Replay)).expect("json");
+    assert!(
+        old["state_norm"].get("source").is_none(),
+        "left out as before"
+    );
+    old["state_norm"]["source"] = "expert".into();
+    let back: GailConfig = serde_json::from_value(old).expect("read");
+    assert_eq!(back.state_norm.source, NormSource::Expert);
+    let mut none = GailConfig::default();
+    none.state_norm.source = NormSource::Expert;
+    refused(none, &["state_norm.source", "--norm-stats", "--state-norm"]);
 }

@@ -15,7 +15,7 @@ use imitate::imitation::dac::DacConfig;
 use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::gail_config::HISTORY;
-use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode};
+use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, NormSource};
 use imitate::imitation::{tuned, Method};
 use imitate::rl::PpoPreset;
 use imitate::trainer::STEP_BUDGET;
@@ -97,6 +97,11 @@ pub struct MethodArgs {
     #[arg(long, value_enum, value_delimiter = ',', help = shared_default(
         "Networks that get the normalized input (comma separated)", default_inputs()))]
     norm_inputs: Option<Vec<NetArg>>,
+    #[arg(long, value_enum, help = shared_default(
+        "What the normalization's statistics are taken from",
+        flag_value(GailConfig::default().state_norm.source),
+    ))]
+    norm_stats: Option<NormSource>,
     #[arg(long, value_enum, help = method_default("Discriminator"))]
     disc: Option<DiscKind>,
     #[arg(long, help = method_default(&format!(
@@ -169,6 +174,7 @@ impl MethodArgs {
             || self.midrange.is_some()
             || self.norm_eps.is_some()
             || self.norm_inputs.is_some()
+            || self.norm_stats.is_some()
             || self.disc.is_some()
             || self.history.is_some()
             || self.disc_updates.is_some()
@@ -197,6 +203,7 @@ impl MethodArgs {
             (self.midrange.is_some(), "--midrange"),
             (self.norm_eps.is_some(), "--norm-eps"),
             (self.norm_inputs.is_some(), "--norm-inputs"),
+            (self.norm_stats.is_some(), "--norm-stats"),
             (self.disc.is_some(), "--disc"),
             (self.history.is_some(), "--history"),
             (
@@ -239,6 +246,7 @@ impl MethodArgs {
         }
         n.midrange = self.midrange.unwrap_or(n.midrange);
         n.eps = self.norm_eps.unwrap_or(n.eps);
+        n.source = self.norm_stats.unwrap_or(n.source);
         if let Some(nets) = &self.norm_inputs {
             n.inputs = NormInputs {
                 policy: nets.contains(&NetArg::Policy),

@@ -92,6 +92,27 @@ impl Default for NormInputs {
     }
 }
 
+/// What the statistics are taken from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum NormSource {
+    /// The replay buffer R, the expert's states plus the policy's held, refreshed every
+    /// iteration (the paper's Algorithm 1, lines 12-13).
+    #[default]
+    Replay,
+    /// The demonstrations' states alone, fixed for the whole run (the observation
+    /// normalization from expert statistics of Orsini et al. 2021).
+    Expert,
+}
+
+impl NormSource {
+    /// Whether it is the paper's (left out of `config.json`, which older files lack).
+    pub fn is_replay(&self) -> bool {
+        *self == NormSource::Replay
+    }
+}
+
 /// The configuration of residual state normalization.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -106,6 +127,9 @@ pub struct StateNormConfig {
     pub eps: f64,
     /// Which networks get normalized input.
     pub inputs: NormInputs,
+    /// What the statistics are taken from.
+    #[serde(default, skip_serializing_if = "NormSource::is_replay")]
+    pub source: NormSource,
 }
 
 impl Default for StateNormConfig {
@@ -117,6 +141,7 @@ impl Default for StateNormConfig {
             midrange: MidRange::PerFeature,
             eps: 1e-6,
             inputs: NormInputs::default(),
+            source: NormSource::Replay,
         }
     }
 }
@@ -137,6 +162,13 @@ impl StateNormConfig {
 
     /// Checks the values.
     pub fn validate(&self) -> Result<()> {
+        if !self.enabled() && !self.source.is_replay() {
+            return Err(Error::Config(
+                "state_norm.source (--norm-stats) expert: there is no state normalization to \
+                 take statistics for (state_norm.mode none; --state-norm)"
+                    .into(),
+            ));
+        }
         if !(self.eps >= 0.0 && self.eps.is_finite()) {
             return Err(Error::Config(format!(
                 "state_norm.eps (--norm-eps) {}: expected a finite number at least 0",

@@ -26,7 +26,7 @@ use super::airl::{self, AirlSpec};
 use super::discriminator::{Batch, DiscKind, DiscOptimizer, Discriminator, DiscriminatorSpec};
 use super::gail_config::GailConfig;
 use super::replay::PairReplay;
-use super::residual_state_norm::{compute_stats_of, NormStats};
+use super::residual_state_norm::{compute_stats_of, NormSource, NormStats};
 use super::windows::{policy_pairs, ExpertPairs, History};
 use super::Demonstrations;
 use crate::checkpoint::{Checkpoint, Restore};
@@ -53,6 +53,15 @@ pub struct Adversarial<G: Generator> {
     pub norm: Option<NormStats>,
     /// The largest magnitude of the last iteration's rewards (for [`Trainer::vitals`]).
     reward_absmax: f64,
+}
+
+/// The real states of `states` (rows of width `d + 1` when `flagged`: absorbing states carry a
+/// flag, and the statistics are of the real states), borrowed when there is nothing to drop.
+fn unflagged(states: &[f32], d: usize, flagged: bool) -> std::borrow::Cow<'_, [f32]> {
+    match flagged {
+        true => absorbing::real_states(states, d).into(),
+        false => states.into(),
+    }
 }
 
 impl<G: Generator> Adversarial<G> {
@@ -230,19 +239,23 @@ impl<G: Generator> Adversarial<G> {
     }
 
     /// Recomputes the normalization statistics from expert states plus the replay buffer's
-    /// policy states (Algorithm 1, lines 12-13) and gives the networks the new input map.
+    /// policy states (Algorithm 1, lines 12-13), or from the expert's alone once (`source`
+    /// `expert`), and gives the networks the new input map.
     fn refresh_normalization(&mut self) -> Result<()> {
         let cfg = self.config.state_norm;
-        if !cfg.enabled() {
+        let fixed = cfg.source == NormSource::Expert && self.norm.is_some();
+        if !cfg.enabled() || fixed {
             return Ok(());
         }
         let d = self.generator.obs_dim();
-        let stats = if self.config.absorbing {
-            let expert = absorbing::real_states(self.expert.states(), d);
-            let policy = absorbing::real_states(self.replay.states(), d);
-            compute_stats_of(&[&expert, &policy], d, &cfg)?
-        } else {
-            compute_stats_of(&[self.expert.states(), self.replay.states()], d, &cfg)?
+        let flagged = self.config.absorbing;
+        let expert = unflagged(self.expert.states(), d, flagged);
+        let stats = match cfg.source {
+            NormSource::Replay => {
+                let policy = unflagged(self.replay.states(), d, flagged);
+                compute_stats_of(&[&expert, &policy], d, &cfg)?
+            }
+            NormSource::Expert => compute_stats_of(&[&expert], d, &cfg)?,
         };
         self.apply_normalization(stats)
     }

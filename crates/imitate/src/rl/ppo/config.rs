@@ -18,6 +18,8 @@ pub enum PpoPreset {
     Lunar,
     /// CleanRL's MuJoCo settings (`ppo_continuous_action.py`).
     Mujoco,
+    /// `imitation` 1.0's tuned HalfCheetah GAIL learner: 8 environments (MuJoCo).
+    Imitation,
 }
 
 impl PpoPreset {
@@ -28,6 +30,7 @@ impl PpoPreset {
             PpoPreset::Paper => "paper",
             PpoPreset::Lunar => "lunar",
             PpoPreset::Mujoco => "mujoco",
+            PpoPreset::Imitation => "imitation",
         }
     }
 
@@ -38,6 +41,7 @@ impl PpoPreset {
             PpoPreset::Paper => PpoConfig::paper(),
             PpoPreset::Lunar => PpoConfig::lunar(),
             PpoPreset::Mujoco => PpoConfig::mujoco(),
+            PpoPreset::Imitation => PpoConfig::imitation(),
         }
     }
 }
@@ -173,6 +177,33 @@ impl PpoConfig {
             gae_lambda: 0.95,
             actor_lr: 3e-4,
             critic_lr: 3e-4,
+            normalize_obs: true,
+            ..Self::default()
+        }
+    }
+
+    /// `imitation` 1.0's tuned HalfCheetah GAIL learner
+    /// (`tuned_hps/gail_seals_half_cheetah_best_hp_eval.json`): 8 environments x 512 steps, 5
+    /// epochs of minibatches of 64, gamma 0.95, lambda 0.95, clip 0.1, entropy 4e-6, lr 2.625e-4
+    /// (constant, as SB3's), gradient norm 0.8, two tanh layers of 32, running observation
+    /// normalization. Its `vf_coef` 0.115 has no counterpart: the value function has its own
+    /// optimiser here, and Adam is invariant to the loss's scale.
+    pub fn imitation() -> Self {
+        Self {
+            preset: PpoPreset::Imitation,
+            n_envs: 8,
+            n_steps: 512,
+            n_epochs: 5,
+            minibatch_size: 64,
+            gamma: 0.95,
+            gae_lambda: 0.95,
+            clip_range: 0.1,
+            ent_coef: 4e-6,
+            actor_lr: 2.625e-4,
+            critic_lr: 2.625e-4,
+            anneal_lr: false,
+            max_grad_norm: Some(0.8),
+            hidden: vec![32, 32],
             normalize_obs: true,
             ..Self::default()
         }

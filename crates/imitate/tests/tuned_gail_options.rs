@@ -212,3 +212,29 @@ fn statistics_from_the_expert_alone_are_fixed_and_the_replays_move() {
     none.state_norm.source = NormSource::Expert;
     refused(none, &["state_norm.source", "--norm-stats", "--state-norm"]);
 }
+
+/// The learner's own running observation normalization and a normalization of the
+/// discriminator's input alone go together (as in `imitation`'s tuned HalfCheetah GAIL); giving
+/// the learner's inputs a second map is refused.
+#[test]
+fn a_discriminator_only_normalization_goes_with_the_learners_own() {
+    use imitate::imitation::gail::Gail;
+    use imitate::imitation::residual_state_norm::{NormInputs, NormMode, NormSource};
+    use imitate::trainer::Trainer;
+    let demos = made_up_demos(200);
+    let mut g = GailConfig::default();
+    g.ppo.normalize_obs = true;
+    g.state_norm.mode = NormMode::Zscore;
+    g.state_norm.residual = false;
+    g.state_norm.source = NormSource::Expert;
+    g.state_norm.inputs = NormInputs {
+        policy: false,
+        value: false,
+        disc: true,
+    };
+    let mut gail = Gail::new("CartPole-v1", &demos, g.clone(), 0, 100_000).expect("gail");
+    gail.iterate().expect("iterate");
+    assert!(gail.norm.is_some(), "the discriminator's statistics");
+    g.state_norm.inputs.policy = true;
+    refused(g, &["--obs-norm", "--norm-inputs"]);
+}

@@ -208,13 +208,17 @@ impl Ppo {
 
     /// Gives the policy (`policy`) and the value function (`value`) the map `t` of their
     /// observations, replacing any given before. Refused when the learner normalizes its
-    /// observations itself (`normalize_obs`): the slot holds one map.
+    /// observations itself (`normalize_obs`) and either would take it: the slot holds one map
+    /// (a map for the discriminator alone, both false, leaves the learner as it is).
     pub fn set_input_transform(
         &mut self,
         t: InputTransform,
         policy: bool,
         value: bool,
     ) -> Result<()> {
+        if !(policy || value) {
+            return Ok(());
+        }
         if let InputSlot::Running(_) = self.input {
             return Err(Error::Config(
                 "the learner normalizes its observations with running statistics (normalize_obs); \
@@ -228,9 +232,7 @@ impl Ppo {
         if value {
             self.value.set_input_transform(Some(t));
         }
-        if policy || value {
-            self.input = InputSlot::Given;
-        }
+        self.input = InputSlot::Given;
         self.sync_candle()
     }
 

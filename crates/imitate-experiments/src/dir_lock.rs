@@ -63,7 +63,7 @@ impl DirLock {
     }
 }
 
-/// Opens (creating `dir` and it if missing) the lock file of `dir`, not locked yet.
+/// Opens the lock file of `dir` (creating both if missing), not locked yet.
 fn open(dir: &Path) -> Result<(File, PathBuf)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let path = dir.join(LOCK_FILE);

@@ -16,6 +16,24 @@ fn every_command_has_help() {
     }
 }
 
+/// The discriminator flags whose default differs for DAC say both defaults (they once showed the
+/// on-policy methods' alone: `--absorbing [default: false]` where DAC's is `true`).
+#[test]
+fn train_help_names_dacs_own_defaults() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let help = ok(&imitate(&["train", "--help"], tmp.path())).replace('\n', " ");
+    let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+    for (flag, both) in [
+        ("--reward-form", "[default: minus-log-d; --algo dac: logit]"),
+        ("--grad-penalty <", "[default: 0; --algo dac: 10]"),
+        ("--absorbing", "[default: false; --algo dac: true]"),
+    ] {
+        let at = help.find(flag).unwrap_or_else(|| panic!("{flag} missing"));
+        let entry = &help[at..(at + 400).min(help.len())];
+        assert!(entry.contains(both), "{flag}: {entry}");
+    }
+}
+
 #[test]
 fn expert_demos_bc_eval_json_and_bad_input() {
     let tmp = tempfile::tempdir().expect("tmp");

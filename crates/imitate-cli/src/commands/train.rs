@@ -27,6 +27,15 @@ fn shared_default(what: &str, value: impl std::fmt::Display) -> String {
     format!("{what} [default: {value}]")
 }
 
+/// A flag's help with the on-policy methods' default ([`GailConfig::default`]) and DAC's
+/// ([`DacConfig::default`]) where the two differ.
+fn gail_dac_default<T: std::fmt::Display + PartialEq>(what: &str, gail: T, dac: T) -> String {
+    match gail == dac {
+        true => shared_default(what, gail),
+        false => format!("{what} [default: {gail}; --algo dac: {dac}]"),
+    }
+}
+
 /// A value's name on the command line.
 fn flag_value(v: impl clap::ValueEnum) -> String {
     v.to_possible_value()
@@ -122,15 +131,17 @@ pub struct MethodArgs {
     #[arg(long, help = shared_default(
         "Capacity of the replay buffer of policy samples", GailConfig::default().replay_capacity))]
     replay_capacity: Option<usize>,
-    #[arg(long, value_enum, help = shared_default(
+    #[arg(long, value_enum, help = gail_dac_default(
         "How the discriminator's logits become rewards (see the README's table)",
         flag_value(GailConfig::default().reward),
+        flag_value(DacConfig::default().reward),
     ))]
     reward_form: Option<RewardForm>,
-    #[arg(long, help = shared_default(
+    #[arg(long, help = gail_dac_default(
         "Weight of the gradient penalty on the discriminator's input gradient, at points \
-         between policy and expert pairs (0: none; DAC uses 10)",
+         between policy and expert pairs (0: none)",
         GailConfig::default().grad_penalty,
+        DacConfig::default().grad_penalty,
     ))]
     grad_penalty: Option<f64>,
     #[arg(long, help = shared_default(
@@ -144,10 +155,11 @@ pub struct MethodArgs {
         GailConfig::default().spectral_norm,
     ))]
     spectral_norm: Option<bool>,
-    #[arg(long, help = shared_default(
+    #[arg(long, help = gail_dac_default(
         "Terminal transitions lead to an absorbing state the discriminator scores \
          (`true`/`false`; Kostrikov et al. 2019)",
         GailConfig::default().absorbing,
+        DacConfig::default().absorbing,
     ))]
     absorbing: Option<bool>,
     #[arg(long, help = shared_default(

@@ -1220,9 +1220,10 @@ fn bounded_counts_and_bad_numbers_are_refused_naming_the_flag() {
     assert!(json.contains("\"expert_return\":-5"), "{json}");
 }
 
-/// A resumed run takes new evaluation settings (recorded in config.json) and refuses flags that
-/// would change its training; a run whose training finished but whose policy is missing (its
-/// final evaluation failed) writes the policy and evaluates on `--resume`, training no further.
+/// A resumed run takes new evaluation settings and a new budget (recorded in config.json) and
+/// refuses flags that would change its training; a run whose training finished but whose policy
+/// is missing (its final evaluation failed) writes the policy and evaluates on `--resume`,
+/// training no further, and with a larger `--steps` trains on.
 #[test]
 fn resume_changes_evaluation_only_and_saves_a_finished_runs_policy() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -1287,13 +1288,40 @@ fn resume_changes_evaluation_only_and_saves_a_finished_runs_policy() {
             .expect("json");
     assert_eq!(config["eval_episodes"], 3, "the new setting is recorded");
     assert_eq!(config["total_steps"], 512, "the training settings are kept");
-    for (flag, value) in [("--seed", "5"), ("--steps", "1024"), ("--disc-lr", "0.01")] {
+    for (flag, value) in [("--seed", "5"), ("--disc-lr", "0.01")] {
         let err = fails(&imitate(&["train", "--resume", &gs, flag, value], &cache));
         assert!(
             err.contains(flag) && err.contains("--resume") && err.contains("--eval-episodes"),
             "{flag}: {err}"
         );
     }
+    // A new budget: refused as DAgger's rounds, taken as steps, and the finished run trains on.
+    let more = [
+        "train",
+        "--resume",
+        &gs,
+        "--steps",
+        "1024",
+        "--eval-episodes",
+        "1",
+    ];
+    let err = fails(&imitate(&[&more[..], &["--rounds", "2"]].concat(), &cache));
+    assert!(err.contains("--rounds and --steps cannot both"), "{err}");
+    let err = fails(&imitate(
+        &["train", "--resume", &gs, "--rounds", "2"],
+        &cache,
+    ));
+    assert!(err.contains("--rounds is for DAgger runs"), "{err}");
+    ok(&imitate(&more, &cache));
+    let longer = std::fs::read_to_string(g.join("metrics.csv")).expect("metrics");
+    assert!(
+        longer.starts_with(&metrics) && longer.len() > metrics.len(),
+        "{longer}"
+    );
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(g.join("config.json")).expect("config"))
+            .expect("json");
+    assert_eq!(config["total_steps"], 1024, "the new budget is recorded");
     let err = fails(&imitate(
         &["train", "--resume", &gs, "--eval-episodes", "1000000000000"],
         &cache,

@@ -140,7 +140,13 @@ fn a_run_resumed_after_a_round_equals_an_uninterrupted_one() {
     assert!(err.to_string().contains("--resume"), "{err}");
     // Resuming takes the saved configuration, with the new number of rounds.
     let overrides = pipeline::ResumeOverrides::default();
-    let out = pipeline::resume_imitation(&split, Some(3), overrides, &mut |_| {}).expect("resumed");
+    let out = pipeline::resume_imitation(
+        &split,
+        pipeline::NewBudget::Rounds(3),
+        overrides,
+        &mut |_| {},
+    )
+    .expect("resumed");
     assert_eq!(out.env_steps, 900);
     let (a, b) = (
         metrics_without_wall(&straight),

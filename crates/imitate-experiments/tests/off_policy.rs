@@ -194,6 +194,54 @@ mod resume {
         resumes_exactly(|| Dac::new(env, &d, small_dac(), 4).expect("dac"));
     }
 
+    /// `imitate train --resume --steps N`: a finished 500-step SQIL run on HalfCheetah-v5
+    /// trained on to 900 equals one run straight to 900 (SAC's training does not depend on the
+    /// budget), and records its new budget; DAgger's `--rounds` is refused for it.
+    #[test]
+    fn a_finished_run_resumed_to_a_larger_budget_equals_one_straight_through() {
+        use pipeline::NewBudget;
+        let tmp = tempfile::tempdir().expect("tmp");
+        let env = "HalfCheetah-v5";
+        let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../experts")
+            .join(env);
+        let p = tmp.path().join("demos.npz");
+        pipeline::record_demos(&expert, 1, 0, false, &p, false).expect("demos");
+        let config = |steps: u64| TrainConfig {
+            sqil: Some(SqilConfig {
+                sac: small_sac(),
+                ..SqilConfig::default()
+            }),
+            eval_episodes: 1,
+            checkpoint_every: 2,
+            ..TrainConfig::for_method(Method::Sqil, env, p.clone(), 3, steps, Default::default())
+        };
+        let train = |steps: u64, dir: &Path| {
+            pipeline::train_imitation(config(steps), dir, OutputMode::default(), &mut |_| {})
+                .expect("train")
+        };
+        let (straight, extended) = (tmp.path().join("a"), tmp.path().join("b"));
+        let a = train(900, &straight);
+        assert_eq!(train(500, &extended).env_steps, 500);
+        let resume = |b| pipeline::resume_imitation(&extended, b, Default::default(), &mut |_| {});
+        let err = resume(NewBudget::Rounds(3))
+            .expect_err("rounds")
+            .to_string();
+        assert!(err.contains("--rounds is for DAgger runs"), "{err}");
+        let b = resume(NewBudget::Steps(900)).expect("resumed");
+        assert_eq!(b.env_steps, 900);
+        assert_eq!(a.eval.mean_return, b.eval.mean_return);
+        assert_eq!(
+            metrics_without_time(&straight),
+            metrics_without_time(&extended)
+        );
+        let saved: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(extended.join(run::CONFIG)).expect("config"),
+        )
+        .expect("json");
+        assert_eq!(saved["total_steps"], 900);
+    }
+
     /// SQIL keeps nothing but SAC's state; on HalfCheetah-v5 from one episode of its
     /// committed expert.
     #[test]

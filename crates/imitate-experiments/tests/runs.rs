@@ -384,7 +384,14 @@ fn a_run_is_bound_to_the_demonstrations_it_began_with() {
     // Other demonstrations under the same name: refused, naming the file, nothing written.
     let before = std::fs::read(out.join(run::CONFIG)).expect("config");
     pipeline::record_demos(&tmp.path().join("expert"), 4, 1, false, &demos, true).expect("other");
-    let resume = || pipeline::resume_imitation(&out, None, Default::default(), &mut |_| {});
+    let resume = || {
+        pipeline::resume_imitation(
+            &out,
+            pipeline::NewBudget::Saved,
+            Default::default(),
+            &mut |_| {},
+        )
+    };
     let err = resume().expect_err("other demonstrations");
     let msg = err.to_string();
     assert!(

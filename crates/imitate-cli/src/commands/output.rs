@@ -14,9 +14,9 @@ pub struct OutputArgs {
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
     /// Continue the run in DIR (default: --out) from its last checkpoint, with its saved
-    /// configuration; only --eval-episodes and --checkpoint-every may be given with it (and an
-    /// expert's --steps, which becomes its budget). A run whose training finished only saves
-    /// and evaluates its policy.
+    /// configuration; only --eval-episodes and --checkpoint-every may be given with it, and a new
+    /// budget (--steps; DAgger's --rounds), which a finished run trains on to. A run whose
+    /// training finished, with no larger budget, only saves and evaluates its policy.
     #[arg(long, value_name = "DIR", num_args = 0..=1)]
     pub resume: Option<Option<PathBuf>>,
     /// Iterations between checkpoints (one is also written before the first iteration and at

@@ -19,7 +19,7 @@ use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, No
 use imitate::imitation::{tuned, Method};
 use imitate::rl::PpoPreset;
 use imitate::trainer::STEP_BUDGET;
-use imitate_experiments::pipeline::{self, TrainConfig, IMITATION_STEPS};
+use imitate_experiments::pipeline::{self, NewBudget, TrainConfig, IMITATION_STEPS};
 use std::path::PathBuf;
 
 /// A flag's help with the default of every method, read from [`GailConfig::default`].
@@ -406,15 +406,22 @@ pub fn run(a: Args, m: &ArgMatches) -> Result<()> {
     Ok(())
 }
 
-/// `imitate train --resume`: the saved run continues, with the evaluation settings given.
+/// `imitate train --resume`: the saved run continues, with the evaluation settings and the
+/// budget given.
 fn resume(a: &Args, m: &ArgMatches) -> Result<()> {
     let dir = out_dir(&a.out, &a.output)?;
     let given = given_flags::<Args>(m);
-    // DAgger's rounds are its budget, as an expert's steps are (refused for other methods).
-    let overrides = resume_overrides(&given, &["rounds"], a.eval_episodes, &a.output, &dir)?;
+    // A new budget: DAgger's rounds, the other methods' steps (each refused for the rest).
+    let extra = ["rounds", "steps"];
+    let overrides = resume_overrides(&given, &extra, a.eval_episodes, &a.output, &dir)?;
+    let budget = match (a.dagger.rounds(), given.iter().any(|f| f == "steps")) {
+        (Some(_), true) => bail!("--rounds and --steps cannot both be given"),
+        (Some(n), false) => NewBudget::Rounds(n),
+        (None, true) => NewBudget::Steps(a.steps),
+        (None, false) => NewBudget::Saved,
+    };
     let pb = bar("resumed");
-    let rounds = a.dagger.rounds();
-    let out = pipeline::resume_imitation(&dir, rounds, overrides, &mut ticker(&pb, "return"))
+    let out = pipeline::resume_imitation(&dir, budget, overrides, &mut ticker(&pb, "return"))
         .with_context(|| format!("resuming the run in {}", dir.display()))?;
     pb.finish_and_clear();
     print_outcome("policy", &out);

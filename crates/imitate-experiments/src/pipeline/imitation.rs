@@ -187,7 +187,7 @@ pub fn train_imitation(
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     if mode.resume {
-        return resume_imitation(out, None, ResumeOverrides::default(), on_tick);
+        return resume_imitation(out, NewBudget::Saved, ResumeOverrides::default(), on_tick);
     }
     if config.method == Method::Dagger {
         return super::dagger::train_dagger(config, out, mode.force, on_tick);
@@ -199,29 +199,67 @@ pub fn train_imitation(
     run_imitation(config, learner, &demos, &run, false, on_tick)
 }
 
+/// The budget a resumed run trains to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NewBudget {
+    /// The one saved in its `config.json`.
+    #[default]
+    Saved,
+    /// DAgger: this many rounds after round 0 (`--rounds`).
+    Rounds(usize),
+    /// An adversarial or off-policy method: this many environment steps (`--steps`).
+    Steps(u64),
+}
+
 /// Continues the run in `out` from its checkpoint with the configuration saved in its
 /// `config.json` (read under the directory's lock), the evaluation settings of `overrides`
-/// replacing the saved ones (and recorded there), and for DAgger `rounds`, if given, as its new
-/// budget (`--rounds`; refused for other methods). A run whose training had finished trains no
-/// further: it writes its policy and evaluates it.
+/// replacing the saved ones (and recorded there), and `budget` as its new budget (recorded
+/// too): rounds for DAgger, environment steps for the other methods but BC, each refused for
+/// the rest. A run whose training had finished trains on to a larger budget; at one no larger
+/// than what is done it trains no further: it writes its policy and evaluates it. SAC's and
+/// DAgger's training does not depend on the budget, so DAC, SQIL and DAgger resumed to `N`
+/// equal one run straight to `N`; PPO's learning-rate annealing (GAIL's family) follows the
+/// new budget from then on.
 pub fn resume_imitation(
     out: &Path,
-    rounds: Option<usize>,
+    budget: NewBudget,
     overrides: ResumeOverrides,
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     let run = RunDir::open(out, false, true)?;
     let mut config: TrainConfig = run.read_config()?;
     overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
-    match (config.method, rounds) {
-        (Method::Dagger, _) => return super::dagger::resume_dagger(config, rounds, &run, on_tick),
-        (m, Some(_)) => {
-            return Err(Error::Config(format!(
-                "--rounds is for DAgger runs; the run in {} is `{m}`",
-                out.display()
-            )))
+    let refused = |flag: &str, what: &str, m: Method| {
+        Error::Config(format!(
+            "--{flag} is for {what}; the run in {} is `{m}`",
+            out.display()
+        ))
+    };
+    match (config.method, budget) {
+        (Method::Dagger, NewBudget::Steps(_)) => {
+            return Err(refused(
+                "steps",
+                "other methods than DAgger (its budget is --rounds)",
+                Method::Dagger,
+            ))
         }
-        _ => {}
+        (Method::Dagger, b) => {
+            let rounds = match b {
+                NewBudget::Rounds(n) => Some(n),
+                _ => None,
+            };
+            return super::dagger::resume_dagger(config, rounds, &run, on_tick);
+        }
+        (m, NewBudget::Rounds(_)) => return Err(refused("rounds", "DAgger runs", m)),
+        (Method::Bc, NewBudget::Steps(_)) => {
+            return Err(refused(
+                "steps",
+                "methods that take environment steps (BC takes none)",
+                Method::Bc,
+            ))
+        }
+        (_, NewBudget::Steps(n)) => config.total_steps = n,
+        (_, NewBudget::Saved) => {}
     }
     config.validate()?;
     let demos = load_demos_for(&config.demos, &config.env_id)?;

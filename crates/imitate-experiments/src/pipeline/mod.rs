@@ -16,7 +16,7 @@ pub use demos::{load_demos_for, record_demos};
 pub use evaluate::{evaluate_policy, EvalReport};
 pub use expert::{resume_expert, train_expert, ExpertConfig, RewardSource, EXPERT_STEPS};
 pub use imitation::{
-    resume_imitation, train_imitation, TrainConfig, ATTENTION_FILE, CHECKPOINT_EVERY,
+    resume_imitation, train_imitation, NewBudget, TrainConfig, ATTENTION_FILE, CHECKPOINT_EVERY,
     EVAL_EPISODES, IMITATION_STEPS,
 };
 pub use quickstart::{run_pipeline, PipelineConfig, PipelineSummary};

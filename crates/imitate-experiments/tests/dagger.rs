@@ -138,15 +138,12 @@ fn a_run_resumed_after_a_round_equals_an_uninterrupted_one() {
     train(config(&demos, small(1)), &split, false).expect("first segment");
     let err = train(config(&demos, small(3)), &split, false).expect_err("exists");
     assert!(err.to_string().contains("--resume"), "{err}");
-    // Resuming takes the saved configuration, with the new number of rounds.
-    let overrides = pipeline::ResumeOverrides::default();
-    let out = pipeline::resume_imitation(
-        &split,
-        pipeline::NewBudget::Rounds(3),
-        overrides,
-        &mut |_| {},
-    )
-    .expect("resumed");
+    // Resuming takes the saved configuration, with the new number of rounds (its budget is
+    // rounds, not steps).
+    let resume = |b| pipeline::resume_imitation(&split, b, Default::default(), &mut |_| {});
+    let err = resume(pipeline::NewBudget::Steps(900)).expect_err("steps");
+    assert!(err.to_string().contains("its budget is --rounds"), "{err}");
+    let out = resume(pipeline::NewBudget::Rounds(3)).expect("resumed");
     assert_eq!(out.env_steps, 900);
     let (a, b) = (
         metrics_without_wall(&straight),

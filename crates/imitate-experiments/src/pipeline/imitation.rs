@@ -229,35 +229,33 @@ pub fn resume_imitation(
     let run = RunDir::open(out, false, true)?;
     let mut config: TrainConfig = run.read_config()?;
     overrides.apply(&mut config.eval_episodes, &mut config.checkpoint_every);
-    let refused = |flag: &str, what: &str, m: Method| {
-        Error::Config(format!(
-            "--{flag} is for {what}; the run in {} is `{m}`",
-            out.display()
-        ))
+    let m = config.method;
+    let refuse = |flag: &str, what: &str| {
+        let at = out.display();
+        Err(Error::Config(format!(
+            "--{flag} is for {what}; the run in {at} is `{m}`"
+        )))
     };
-    match (config.method, budget) {
+    match (m, budget) {
         (Method::Dagger, NewBudget::Steps(_)) => {
-            return Err(refused(
+            return refuse(
                 "steps",
-                "other methods than DAgger (its budget is --rounds)",
-                Method::Dagger,
-            ))
+                "methods other than DAgger (its budget is --rounds)",
+            )
         }
-        (Method::Dagger, b) => {
-            let rounds = match b {
-                NewBudget::Rounds(n) => Some(n),
-                _ => None,
-            };
-            return super::dagger::resume_dagger(config, rounds, &run, on_tick);
-        }
-        (m, NewBudget::Rounds(_)) => return Err(refused("rounds", "DAgger runs", m)),
         (Method::Bc, NewBudget::Steps(_)) => {
-            return Err(refused(
+            return refuse(
                 "steps",
                 "methods that take environment steps (BC takes none)",
-                Method::Bc,
-            ))
+            )
         }
+        (Method::Dagger, NewBudget::Rounds(n)) => {
+            return super::dagger::resume_dagger(config, Some(n), &run, on_tick)
+        }
+        (Method::Dagger, NewBudget::Saved) => {
+            return super::dagger::resume_dagger(config, None, &run, on_tick)
+        }
+        (_, NewBudget::Rounds(_)) => return refuse("rounds", "DAgger runs"),
         (_, NewBudget::Steps(n)) => config.total_steps = n,
         (_, NewBudget::Saved) => {}
     }

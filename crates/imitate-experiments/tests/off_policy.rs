@@ -13,14 +13,19 @@ use std::path::{Path, PathBuf};
 
 const ENV: &str = "LunarLanderContinuous-v3";
 
-/// Two greedy episodes of the committed expert.
-fn demos(dir: &Path) -> (PathBuf, Demonstrations) {
+/// `episodes` greedy episodes of `env`'s committed expert, recorded in `dir`.
+fn expert_episodes(env: &str, episodes: usize, dir: &Path) -> (PathBuf, Demonstrations) {
     let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../experts")
-        .join(ENV);
+        .join(env);
     let p = dir.join("demos.npz");
-    let d = pipeline::record_demos(&expert, 2, 0, false, &p, false).expect("demos");
+    let d = pipeline::record_demos(&expert, episodes, 0, false, &p, false).expect("demos");
     (p, d)
+}
+
+/// Two greedy episodes of the committed expert.
+fn demos(dir: &Path) -> (PathBuf, Demonstrations) {
+    expert_episodes(ENV, 2, dir)
 }
 
 fn small_sac() -> SacConfig {
@@ -171,16 +176,6 @@ mod resume {
         }
     }
 
-    /// One greedy episode of `env`'s committed expert, recorded in `dir`.
-    fn one_episode(env: &str, dir: &Path) -> (PathBuf, Demonstrations) {
-        let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../experts")
-            .join(env);
-        let p = dir.join("demos.npz");
-        let d = pipeline::record_demos(&expert, 1, 0, false, &p, false).expect("demos");
-        (p, d)
-    }
-
     /// DAC's discriminator, its optimiser and its pacing come back with SAC's state, on
     /// Humanoid-v5 (whose falls under random actions end episodes in terminal states: absorbing
     /// pairs are drawn) from one episode of its committed expert.
@@ -188,7 +183,7 @@ mod resume {
     fn dac_stopped_and_resumed_equals_straight_through() {
         let tmp = tempfile::tempdir().expect("tmp");
         let env = "Humanoid-v5";
-        let (_, d) = one_episode(env, tmp.path());
+        let (_, d) = expert_episodes(env, 1, tmp.path());
         let mut probe = Dac::new(env, &d, small_dac(), 4).expect("dac");
         for _ in 0..5 {
             probe.iterate().expect("iterate");
@@ -208,7 +203,7 @@ mod resume {
         use pipeline::NewBudget;
         let tmp = tempfile::tempdir().expect("tmp");
         let env = "HalfCheetah-v5";
-        let (p, _) = one_episode(env, tmp.path());
+        let (p, _) = expert_episodes(env, 1, tmp.path());
         let config = |steps: u64| TrainConfig {
             sqil: Some(SqilConfig {
                 sac: small_sac(),
@@ -250,7 +245,7 @@ mod resume {
     fn sqil_stopped_and_resumed_equals_straight_through() {
         let tmp = tempfile::tempdir().expect("tmp");
         let env = "HalfCheetah-v5";
-        let (_, d) = one_episode(env, tmp.path());
+        let (_, d) = expert_episodes(env, 1, tmp.path());
         let config = SqilConfig {
             sac: small_sac(),
             ..SqilConfig::default()

@@ -107,7 +107,7 @@ def train(
     demos: Union[Demonstrations, PathArg, None] = None,
     *,
     steps: Optional[int] = None,
-    seed: int = 0,
+    seed: Optional[int] = None,
     config: Optional[dict] = None,
     out: Optional[PathArg] = None,
     expert: Union[Policy, PathArg, None] = None,

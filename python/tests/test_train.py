@@ -138,6 +138,57 @@ def test_an_interrupt_keeps_the_checkpoint_and_resume_finishes_exactly(cartpole_
     assert a == b, "the resumed run ends with the same weights as the uninterrupted one"
 
 
+def test_resume_trains_on_to_a_new_budget_and_refuses_what_would_change_the_run(
+        cartpole_demos, tmp_path):
+    sac = {"learning_starts": 200, "hidden": [16], "batch_size": 16, "steps_per_iteration": 100}
+    args = dict(eval_episodes=2, config={"sqil": {"sac": sac}}, progress=False)
+    straight = imitate.train("sqil", "CartPole-v1", cartpole_demos, steps=500,
+                             out=tmp_path / "straight", **args)
+    run = tmp_path / "longer"
+    imitate.train("sqil", "CartPole-v1", cartpole_demos, steps=300, out=run, **args)
+    longer = imitate.train("sqil", "CartPole-v1", out=run, resume=True, steps=500, progress=False)
+    # SAC's training does not depend on the budget: 300 steps taken on to 500 are 500 steps.
+    assert longer.meta["env_steps"] == 500
+    assert json.loads((run / "config.json").read_text())["total_steps"] == 500
+    assert longer.eval_return == straight.eval_return
+    assert (run / "policy.safetensors").read_bytes() == \
+        (tmp_path / "straight" / "policy.safetensors").read_bytes()
+    for kwargs, match in [
+        ({"demos": cartpole_demos}, "demos: resume=True continues the run in .* with its saved demos"),
+        ({"seed": 1}, "seed: resume=True continues"),
+        ({"force": True}, "force: resume=True continues"),
+        ({"disc_preset": "paper"}, "disc_preset: resume=True continues"),
+        ({"config": {"sqil": {"sac": {"batch_size": 8}}}},
+         r"config: resume=True continues the saved configuration; the one change it takes is DAgger's rounds"),
+        ({"config": {"dagger": {"rounds": 3}}}, "config: resume=True continues the saved configuration"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            imitate.train("sqil", "CartPole-v1", out=run, resume=True, progress=False, **kwargs)
+    with pytest.raises(ValueError, match=r"algo: the run in .* is `sqil`, not `dac`"):
+        imitate.train("dac", "CartPole-v1", out=run, resume=True, progress=False)
+    with pytest.raises(ValueError, match=r"env: the run in .* is on `CartPole-v1`, not `LunarLander-v3`"):
+        imitate.train("sqil", "LunarLander-v3", out=run, resume=True, progress=False)
+    bc = tmp_path / "bc"
+    imitate.train("bc", "CartPole-v1", cartpole_demos, out=bc, eval_episodes=1, progress=False)
+    with pytest.raises(ValueError, match="steps: BC takes no environment steps"):
+        imitate.train("bc", "CartPole-v1", out=bc, resume=True, steps=1000, progress=False)
+
+
+def test_a_resumed_expert_keeps_its_own_budget_unless_given_one(tmp_path):
+    run = tmp_path / "ppo"
+    imitate.train("ppo", "CartPole-v1", steps=2048, out=run, eval_episodes=1, progress=False)
+    # A resumed expert once took the default budget (150,000 steps) for its own.
+    again = imitate.train("ppo", "CartPole-v1", out=run, resume=True, eval_episodes=2,
+                          progress=False)
+    config = json.loads((run / "config.json").read_text())
+    assert again.meta["env_steps"] == 2048 and config["total_steps"] == 2048
+    assert config["eval_episodes"] == 2
+    more = imitate.train("ppo", "CartPole-v1", out=run, resume=True, steps=4096, progress=False)
+    assert more.meta["env_steps"] == 4096
+    with pytest.raises(ValueError, match=r"algo: the run in .* is `ppo`, not `sac`"):
+        imitate.train("sac", "CartPole-v1", out=run, resume=True, progress=False)
+
+
 def test_ctrl_c_stops_a_run_with_its_checkpoint(cartpole_demos, tmp_path):
     demos = tmp_path / "demos.npz"
     cartpole_demos.save(demos)
@@ -205,6 +256,13 @@ def test_dagger_labels_with_an_expert(cartpole_demos, tmp_path):
     assert policy.algo == "dagger" and policy.eval_return >= 475
     config = json.loads((tmp_path / "d" / "config.json").read_text())
     assert config["total_steps"] == 1000
+    # Resumed, a finished run takes one more round: its budget is rounds, not steps.
+    with pytest.raises(ValueError, match=r"steps: DAgger's budget is its rounds"):
+        imitate.train("dagger", "CartPole-v1", out=tmp_path / "d", resume=True, steps=2000)
+    imitate.train("dagger", "CartPole-v1", out=tmp_path / "d", resume=True,
+                  config={"dagger": {"rounds": 3}}, progress=False)
+    config = json.loads((tmp_path / "d" / "config.json").read_text())
+    assert config["dagger"]["rounds"] == 3 and config["total_steps"] == 1500
 
 
 def test_dac_and_sqil_train_on_sac(cartpole_demos, tmp_path):

@@ -13,6 +13,7 @@ mod gym_env;
 mod overrides;
 mod policy;
 mod progress;
+mod resume;
 mod spaces;
 mod training;
 

@@ -13,10 +13,20 @@ pub fn apply<T: Serialize + DeserializeOwned>(
     base: &T,
     overrides: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<T> {
-    let Some(overrides) = overrides.filter(|o| !o.is_none()) else {
+    let Some(over) = to_json(overrides)? else {
         return serde_json::to_value(base)
             .and_then(serde_json::from_value)
             .map_err(|e| bad_arg("config", e));
+    };
+    let mut value = serde_json::to_value(base).map_err(|e| bad_arg("config", e))?;
+    merge(&mut value, over, "").map_err(|e| bad_arg("config", e))?;
+    serde_json::from_value(value).map_err(|e| bad_arg("config", e))
+}
+
+/// `overrides` (a Python dict, or `None`) as JSON.
+pub fn to_json(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Value>> {
+    let Some(overrides) = overrides.filter(|o| !o.is_none()) else {
+        return Ok(None);
     };
     let text: String = overrides
         .py()
@@ -24,10 +34,9 @@ pub fn apply<T: Serialize + DeserializeOwned>(
         .call_method1("dumps", (overrides,))
         .and_then(|t| t.extract())
         .map_err(|e| bad_arg("config", format!("must be a dict of JSON values: {e}")))?;
-    let over: Value = serde_json::from_str(&text).map_err(|e| bad_arg("config", e))?;
-    let mut value = serde_json::to_value(base).map_err(|e| bad_arg("config", e))?;
-    merge(&mut value, over, "").map_err(|e| bad_arg("config", e))?;
-    serde_json::from_value(value).map_err(|e| bad_arg("config", e))
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| bad_arg("config", e))
 }
 
 /// Replaces the fields of `base` named in `over`; `at` is the dotted path so far.

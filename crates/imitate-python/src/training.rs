@@ -9,6 +9,7 @@ use crate::evaluation::policy_arg;
 use crate::overrides;
 use crate::policy::Policy;
 use crate::progress::{Progress, Show};
+use crate::resume::{Plan, Resume};
 use imitate::eval;
 use imitate::imitation::{tuned, Demonstrations as Demos, Method};
 use imitate::rl::{PpoConfig, SacConfig};
@@ -67,6 +68,7 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 /// * `env`: a native id, any Gymnasium id, a `gymnasium.Env`, a function returning one, or a
 ///   Gymnasium vector environment.
 /// * `demos`: a `Demonstrations` or the path of a `.npz` file (imitation methods).
+/// * `seed`: the seed of everything random (default 0; a resumed run keeps its own).
 /// * `steps`: the environment-step budget (default 150,000 for experts, 200,000 for the
 ///   adversarial methods; BC takes none; DAgger's is its rounds x round steps).
 /// * `disc_preset`: `"paper"` (the method's discriminator settings, the default) or `"tuned"`
@@ -74,7 +76,11 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 ///   before `config`.
 /// * `config`: a dict replacing fields of the saved configuration (`config.json`), nested
 ///   dicts for nested fields, e.g. `{"gail": {"disc_lr": 1e-4}}`.
-/// * `resume`: continue the run in `out` from its checkpoint (its saved configuration).
+/// * `resume`: continue the run in `out` from its checkpoint with its saved configuration.
+///   `algo` and `env` must be the saved run's; `steps` is its new budget (DAgger's is
+///   `config={"dagger": {"rounds": n}}`, the only `config` taken) and `eval_episodes` its new
+///   evaluation; `demos`, `expert`, `seed`, `disc_preset` and `force` are refused. A finished
+///   run trains on to a larger budget.
 /// * `progress`: show a progress line (`True`), nothing (`False`), or call
 ///   `progress(done, total, latest)`.
 ///
@@ -82,7 +88,7 @@ fn out_dir(py: Python<'_>, out: Option<PathBuf>, algo: &str) -> PyResult<PathBuf
 /// `KeyboardInterrupt`.
 #[pyfunction]
 #[pyo3(signature = (
-    algo, env, demos = None, *, steps = None, seed = 0, config = None, out = None,
+    algo, env, demos = None, *, steps = None, seed = None, config = None, out = None,
     expert = None, eval_episodes = None, resume = false, force = false, progress = None,
     disc_preset = None
 ))]
@@ -93,7 +99,7 @@ pub fn train(
     env: &Bound<'_, PyAny>,
     demos: Option<&Bound<'_, PyAny>>,
     steps: Option<u64>,
-    seed: u64,
+    seed: Option<u64>,
     config: Option<&Bound<'_, PyAny>>,
     out: Option<PathBuf>,
     expert: Option<&Bound<'_, PyAny>>,
@@ -135,20 +141,45 @@ pub fn train(
         ));
     }
     let out = out_dir(py, out, algo)?;
-    let mode = OutputMode { force, resume };
     let show = match progress {
         Some(p) => Show::from_arg(p, algo)?,
         None => Show::Line(algo.to_string()),
     };
+    let mut progress = Progress::new(show);
+    if resume {
+        let r = Resume {
+            algo,
+            env_id: &arg.id,
+            out: &out,
+            steps,
+            eval_episodes,
+        };
+        r.refuse_given(&[
+            ("demos", demos.is_some()),
+            ("expert", expert.is_some()),
+            ("seed", seed.is_some()),
+            ("disc_preset", disc_preset.is_some()),
+            ("force", force),
+        ])?;
+        let (plan, saved_seed) = r.plan(config)?;
+        let result = run(py, &mut progress, |tick| match plan {
+            Plan::Expert(steps) => pipeline::resume_expert(&out, steps, r.overrides(), tick),
+            Plan::Imitation(b) => pipeline::resume_imitation(&out, b, r.overrides(), tick),
+        });
+        return finish(py, progress, result, saved_seed.unwrap_or(0));
+    }
+    let seed = seed.unwrap_or(0);
+    let mode = OutputMode {
+        force,
+        resume: false,
+    };
     let job = Job {
         arg: &arg,
         out: &out,
-        mode,
         steps,
         seed,
         eval_episodes,
     };
-    let mut progress = Progress::new(show);
     let result = match parsed {
         Algo::Ppo | Algo::Sac => {
             let sac = matches!(parsed, Algo::Sac);
@@ -158,12 +189,23 @@ pub fn train(
             })
         }
         Algo::Imitation(method) => {
-            let c = job.imitation_config(py, (method, tuned), demos, expert, config)?;
+            let c = job.imitation_config((method, tuned), demos, expert, config)?;
             run(py, &mut progress, |tick| {
                 pipeline::train_imitation(c, &out, mode, tick)
             })
         }
     };
+    finish(py, progress, result, seed)
+}
+
+/// The trained policy of `result` (the progress callback's error first, if it raised one);
+/// its stochastic actions drawn from a generator seeded `seed`.
+fn finish(
+    py: Python<'_>,
+    mut progress: Progress,
+    result: imitate::Result<TrainOutcome>,
+    seed: u64,
+) -> PyResult<Policy> {
     progress.finish(py);
     if let Some(e) = progress.error.take() {
         return Err(e);
@@ -188,7 +230,6 @@ fn run(
 struct Job<'a> {
     arg: &'a EnvArg,
     out: &'a Path,
-    mode: OutputMode,
     steps: Option<u64>,
     seed: u64,
     eval_episodes: Option<usize>,
@@ -209,27 +250,21 @@ impl Job<'_> {
         };
         c.eval_episodes = self.eval_episodes.unwrap_or(c.eval_episodes);
         let c: ExpertConfig = overrides::apply(&c, config)?;
-        if !self.mode.resume {
-            c.validate().py()?;
-        }
+        c.validate().py()?;
         Ok(c)
     }
 
     /// An imitation method's configuration, as `imitate train` makes it, with `config` applied.
     fn imitation_config(
         &self,
-        py: Python<'_>,
         (method, tuned): (Method, bool),
         demos: Option<&Bound<'_, PyAny>>,
         expert: Option<&Bound<'_, PyAny>>,
         config: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<TrainConfig> {
-        let demos = match (demos, self.mode.resume) {
-            (Some(d), false) => self.demos_path(d)?,
-            (None, false) => {
-                return Err(bad_arg("demos", "an imitation method needs demonstrations"))
-            }
-            (_, true) => PathBuf::new(),
+        let demos = match demos {
+            Some(d) => self.demos_path(d)?,
+            None => return Err(bad_arg("demos", "an imitation method needs demonstrations")),
         };
         let steps = self.steps.unwrap_or(IMITATION_STEPS);
         let ppo = PpoConfig::default();
@@ -240,7 +275,7 @@ impl Job<'_> {
         }
         c.expert = match (expert, method) {
             (Some(e), Method::Dagger) => Some(policy_arg(e)?.get().dir.clone()),
-            (None, Method::Dagger) if !self.mode.resume => {
+            (None, Method::Dagger) => {
                 return Err(bad_arg(
                     "expert",
                     "dagger needs the expert that labels its states",
@@ -253,10 +288,7 @@ impl Job<'_> {
         if let Some(d) = &c.dagger {
             c.total_steps = d.total_steps();
         }
-        if !self.mode.resume {
-            c.validate().py()?;
-        }
-        let _ = py;
+        c.validate().py()?;
         Ok(c)
     }
 

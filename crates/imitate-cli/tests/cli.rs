@@ -1872,9 +1872,12 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         "minus-log-d",
         "--spectral-norm",
         "true",
+        "--state-norm",
+        "zscore",
     ]);
     let d = &dac["dac"];
     assert_eq!(d["spectral_norm"], true);
+    assert_eq!(d["state_norm"], "zscore");
     assert_eq!(d["sac"]["hidden"], serde_json::json!([64, 32]));
     assert_eq!(d["sac"]["learning_starts"], 700);
     assert_eq!(d["disc_every"], 4);
@@ -1903,9 +1906,9 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         a.extend(args);
         fails(&imitate(&a, tmp.path()))
     };
-    let err = refused(&["--algo", "dac", "--state-norm", "paper"]);
+    let err = refused(&["--algo", "dac", "--no-residual"]);
     assert!(
-        err.contains("--state-norm") && err.contains("--algo dac"),
+        err.contains("--residual/--no-residual") && err.contains("--algo dac"),
         "{err}"
     );
     let err = refused(&["--algo", "sqil", "--disc-every", "2"]);

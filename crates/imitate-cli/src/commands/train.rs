@@ -85,7 +85,10 @@ enum DiscPreset {
 /// leaves the method's value.
 #[derive(clap::Args)]
 pub struct MethodArgs {
-    #[arg(long, value_enum, help = method_default("State normalization"))]
+    #[arg(long, value_enum, help = method_default(
+        "State normalization (--algo dac: of the discriminator's states alone, with the \
+         demonstrations' statistics, no residual)"
+    ))]
     state_norm: Option<NormMode>,
     /// Feed norm(s) + s to the networks (the paper's residual connection; the default).
     #[arg(long, overrides_with = "no_residual")]
@@ -203,11 +206,11 @@ impl MethodArgs {
             || self.airl_state_only.is_some()
     }
 
-    /// The first flag given that DAC does not take (it has no state normalization, other
+    /// The first flag given that DAC does not take (its state normalization is the
+    /// discriminator's, from the demonstrations, with no residual; it has no other
     /// discriminator, window, replay of its own, PPO learner or AIRL reward).
     fn not_for_dac(&self) -> Option<&'static str> {
         [
-            (self.state_norm.is_some(), "--state-norm"),
             (
                 self.residual || self.no_residual,
                 "--residual/--no-residual",
@@ -246,6 +249,7 @@ impl MethodArgs {
         d.grad_penalty_target = self.grad_penalty_target.unwrap_or(d.grad_penalty_target);
         d.spectral_norm = self.spectral_norm.unwrap_or(d.spectral_norm);
         d.absorbing = self.absorbing.unwrap_or(d.absorbing);
+        d.state_norm = self.state_norm.unwrap_or(d.state_norm);
         Ok(d)
     }
 

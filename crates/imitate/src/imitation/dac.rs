@@ -14,18 +14,22 @@
 //! target is its reward plus the absorbing state's value `gamma r_a / (1 - gamma)`, with no
 //! bootstrap (DAC steps through the absorbing state instead; the value is the same but for
 //! the entropy bonus, which SAC would also pay there). The environment's rewards are logged
-//! (`ep_return_mean`), never learned from.
+//! (`ep_return_mean`), never learned from. With `state_norm`, the discriminator's states are
+//! normalized with the demonstrations' statistics (fixed; the absorbing flag passes through),
+//! so that the gradient penalty, taken in the network's input space, weighs every feature on
+//! its own scale (Humanoid's contact forces span thousands, its joint angles tenths).
 
 pub use super::dac_config::DacConfig;
 
 use super::adversarial::absorbing;
 use super::adversarial::discriminator_step::{balanced_labels, disc_step, penalty_of, DiscSums};
 use super::discriminator::{Batch, DiscKind, DiscOptimizer, Discriminator, DiscriminatorSpec};
+use super::residual_state_norm::{compute_stats, NormMode, NormSource, StateNormConfig};
 use super::windows::ExpertPairs;
 use super::Demonstrations;
 use crate::checkpoint::{Checkpoint, Restore};
 use crate::nn::engine::GradPenalty;
-use crate::nn::AdamConfig;
+use crate::nn::{AdamConfig, InputTransform};
 use crate::policy::Actor;
 use crate::rl::sac::LearnHook;
 use crate::rl::{self, ReplayBuffer, Sac};
@@ -92,7 +96,8 @@ impl Dac {
             airl: None,
             spectral_norm: config.spectral_norm,
         };
-        let disc = Discriminator::new(spec, &mut sac.rng)?;
+        let mut disc = Discriminator::new(spec, &mut sac.rng)?;
+        disc.set_input_transform(expert_normalization(&config, demos, d)?);
         let disc_opt = disc.optimizer(AdamConfig::with_lr(config.disc_lr));
         let penalty = penalty_of(config.grad_penalty, config.grad_penalty_target);
         let sums = DiscSums::with_columns(disc.layer_names(), penalty.is_some());
@@ -136,6 +141,29 @@ impl Dac {
     /// The discriminator's logits of `pairs` (flagged states with absorbing states).
     pub fn logits(&self, pairs: &Batch) -> Result<Vec<f32>> {
         Ok(self.critic.disc.logits(pairs)?.to_vec1::<f32>()?)
+    }
+}
+
+/// The discriminator's input map of `config.state_norm` from the states of `demos` (`d`
+/// wide), widened to pass the absorbing flag through; none without normalization.
+fn expert_normalization(
+    config: &DacConfig,
+    demos: &Demonstrations,
+    d: usize,
+) -> Result<Option<InputTransform>> {
+    if config.state_norm == NormMode::None {
+        return Ok(None);
+    }
+    let norm = StateNormConfig {
+        mode: config.state_norm,
+        residual: false,
+        source: NormSource::Expert,
+        ..StateNormConfig::default()
+    };
+    let t = compute_stats(&demos.obs, d, &norm)?.transform(false)?;
+    match config.absorbing {
+        true => absorbing::widen(&t).map(Some),
+        false => Ok(Some(t)),
     }
 }
 
@@ -312,6 +340,10 @@ mod tests {
     }
 
     fn dac(absorbing: bool) -> Dac {
+        dac_with(absorbing, NormMode::None)
+    }
+
+    fn dac_with(absorbing: bool, state_norm: NormMode) -> Dac {
         let config = DacConfig {
             sac: SacConfig {
                 hidden: vec![8],
@@ -321,6 +353,7 @@ mod tests {
             },
             disc_hidden: vec![6],
             absorbing,
+            state_norm,
             ..DacConfig::default()
         };
         Dac::new(ENV, &demos(), config, 3).expect("dac")
@@ -379,6 +412,46 @@ mod tests {
             "the absorbing value should matter here: {v}"
         );
         assert_eq!(dac.critic.absorbing_reward, Some(-x_a));
+    }
+
+    /// With `state_norm` zscore the discriminator sees `(s - mean) / std` of the
+    /// demonstrations' three states (feature j: 0.1 j, 0.8 + 0.1 j, 1.6 + 0.1 j, so mean
+    /// 0.8 + 0.1 j and population std 0.8 sqrt(2/3)); the absorbing flag passes as it is.
+    #[test]
+    fn state_norm_feeds_the_discriminator_states_in_the_demonstrations_units() {
+        let (plain, normed) = (dac(true), dac_with(true, NormMode::Zscore));
+        let b = minibatch();
+        let std = 0.8 * (2.0f64 / 3.0).sqrt();
+        let (mut raw, mut z) = (Vec::new(), Vec::new());
+        for s in b.obs.chunks(8) {
+            raw.extend_from_slice(s);
+            raw.push(0.0);
+            z.extend(
+                s.iter()
+                    .enumerate()
+                    .map(|(j, &x)| ((x as f64 - (0.8 + 0.1 * j as f64)) / std) as f32),
+            );
+            z.push(0.0);
+        }
+        raw.extend([0.0; 8].iter().chain(&[1.0]));
+        z.extend(
+            (0..8)
+                .map(|j| (-(0.8 + 0.1 * j as f64) / std) as f32)
+                .chain([1.0]),
+        );
+        let actions: Vec<f32> = b.actions.iter().copied().chain([0.0, 0.0]).collect();
+        let got = normed.logits(&pairs(&raw, &actions)).expect("normalized");
+        let want = plain.logits(&pairs(&z, &actions)).expect("by hand");
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-5, "{got:?} vs {want:?}");
+        }
+        let unnormalized = plain.logits(&pairs(&raw, &actions)).expect("raw");
+        assert!(
+            got.iter()
+                .zip(&unnormalized)
+                .any(|(g, u)| (g - u).abs() > 1e-3),
+            "normalization should change the logits: {got:?} vs {unnormalized:?}"
+        );
     }
 
     /// Without absorbing states the states go in unflagged and a terminal transition gets

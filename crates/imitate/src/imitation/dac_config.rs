@@ -3,6 +3,7 @@
 
 use super::adversarial::RewardForm;
 use super::gail_config::{DISC_BATCH_SIZE, DISC_UPDATES};
+use super::residual_state_norm::NormMode;
 use crate::limits::{self, Count};
 use crate::nn::{check_hidden, Activation};
 use crate::rl::SacConfig;
@@ -40,6 +41,16 @@ pub struct DacConfig {
     pub spectral_norm: bool,
     /// Terminal transitions lead to an absorbing state that the discriminator scores.
     pub absorbing: bool,
+    /// Normalization of the discriminator's states with the demonstrations' statistics, fixed
+    /// for the run and without the residual connection (the observation normalization of
+    /// Orsini et al. 2021); `none` (the default, and in older files) feeds raw states. SAC's
+    /// networks see raw states either way.
+    #[serde(default = "no_state_norm")]
+    pub state_norm: NormMode,
+}
+
+fn no_state_norm() -> NormMode {
+    NormMode::None
 }
 
 impl Default for DacConfig {
@@ -58,6 +69,7 @@ impl Default for DacConfig {
             grad_penalty_target: 1.0,
             spectral_norm: false,
             absorbing: true,
+            state_norm: NormMode::None,
         }
     }
 }

@@ -142,6 +142,7 @@ mod resume {
     use super::*;
     use crate::common::metrics_without_time;
     use imitate::divergence::DivergenceGuard;
+    use imitate::imitation::residual_state_norm::NormMode;
     use imitate::trainer::Trainer;
     use imitate_experiments::run::RunDir;
 
@@ -178,13 +179,18 @@ mod resume {
 
     /// DAC's discriminator, its optimiser and its pacing come back with SAC's state, on
     /// Humanoid-v5 (whose falls under random actions end episodes in terminal states: absorbing
-    /// pairs are drawn) from one episode of its committed expert.
+    /// pairs are drawn) from one episode of its committed expert, the discriminator's states
+    /// normalized with that episode's statistics (recomputed, not saved, on resume).
     #[test]
     fn dac_stopped_and_resumed_equals_straight_through() {
         let tmp = tempfile::tempdir().expect("tmp");
         let env = "Humanoid-v5";
         let (_, d) = expert_episodes(env, 1, tmp.path());
-        let mut probe = Dac::new(env, &d, small_dac(), 4).expect("dac");
+        let config = || DacConfig {
+            state_norm: NormMode::Zscore,
+            ..small_dac()
+        };
+        let mut probe = Dac::new(env, &d, config(), 4).expect("dac");
         for _ in 0..5 {
             probe.iterate().expect("iterate");
         }
@@ -192,7 +198,7 @@ mod resume {
             probe.sac.replay.terminals() > 0,
             "no terminal transition to test"
         );
-        resumes_exactly(|| Dac::new(env, &d, small_dac(), 4).expect("dac"));
+        resumes_exactly(|| Dac::new(env, &d, config(), 4).expect("dac"));
     }
 
     /// `imitate train --resume --steps N`: a finished 500-step SQIL run on HalfCheetah-v5

@@ -377,13 +377,72 @@ pub fn run_one(
 
 /// Trains `cfg` into `dir`: resumed from its checkpoint if it has one (BC keeps none), else
 /// afresh; then records the commit that made the run (for `runs.csv`; a resumed run: the
-/// commit that finished it).
+/// commit that finished it). A run to resume must have been started with `cfg`'s settings
+/// (all but its evaluation, checkpoint pace, divergence bounds and version): a resumed run
+/// keeps its saved configuration, so one begun under other settings would otherwise be
+/// finished under them and reported beside runs of the planned ones.
 pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()> {
     let resume = dir.join(crate::run::CHECKPOINT).exists() && cfg.method != Method::Bc;
+    if resume {
+        let saved: TrainConfig = crate::run::RunDir::open(dir, false, true)?.read_config()?;
+        if let Some(d) = first_difference(&settings(&saved)?, &settings(&cfg)?, "") {
+            return Err(Error::Config(format!(
+                "the run in {} was begun with other settings than planned ({d}); move it \
+                 away to run it afresh, or finish it as it is with `imitate train --resume`",
+                dir.display()
+            )));
+        }
+    }
     let mode = OutputMode {
         force: !resume,
         resume,
     };
     pipeline::train_imitation(cfg, dir, mode, &mut |_| {})?;
     imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())
+}
+
+/// What a run's training depends on, as JSON: `cfg` without its evaluation, checkpoint pace,
+/// divergence bounds and version.
+fn settings(cfg: &TrainConfig) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(cfg).map_err(|e| Error::Config(e.to_string()))?;
+    if let Some(m) = v.as_object_mut() {
+        for key in [
+            "eval_episodes",
+            "checkpoint_every",
+            "divergence",
+            "imitate_version",
+        ] {
+            m.remove(key);
+        }
+    }
+    Ok(v)
+}
+
+/// The first field (dotted path below `at`) where `saved` and `planned` differ, with both
+/// values.
+fn first_difference(
+    saved: &serde_json::Value,
+    planned: &serde_json::Value,
+    at: &str,
+) -> Option<String> {
+    use serde_json::Value;
+    match (saved, planned) {
+        (Value::Object(a), Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            keys.into_iter().find_map(|k| {
+                let path = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                let (x, y) = (
+                    a.get(k).unwrap_or(&Value::Null),
+                    b.get(k).unwrap_or(&Value::Null),
+                );
+                first_difference(x, y, &path)
+            })
+        }
+        (a, b) if a == b => None,
+        (a, b) => Some(format!("{at}: {a} in the run, {b} planned")),
+    }
 }

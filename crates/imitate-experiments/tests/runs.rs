@@ -552,3 +552,61 @@ fn checkpoint_layout_is_the_one_earlier_versions_wrote() {
     assert!(tensors.keys().any(|k| k.starts_with("disc_opt/m.disc.")));
     assert_eq!(tensors["replay/obs"].dims(), &[256, 4]);
 }
+
+/// A reproduction resumes a run only if it was begun with the planned settings: a saved
+/// run under another discriminator learning rate or budget is refused, naming the field and
+/// both values, with nothing trained; other evaluation settings are not a difference.
+#[test]
+fn a_reproduction_refuses_to_resume_a_run_begun_with_other_settings() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let out = tmp.path().join("run");
+    let planned = TrainConfig {
+        eval_episodes: 1,
+        ..TrainConfig::for_method(
+            Method::Gail,
+            "CartPole-v1",
+            demos,
+            0,
+            1024,
+            PpoConfig::default(),
+        )
+    };
+    pipeline::train_imitation(planned.clone(), &out, OutputMode::default(), &mut |_| {})
+        .expect("train");
+    let before = std::fs::read(out.join(run::METRICS)).expect("metrics");
+    let resume = |cfg: TrainConfig| imitate_experiments::reproduce::train_resumably(cfg, &out, "c");
+
+    let mut other = planned.clone();
+    if let Some(g) = other.gail.as_mut() {
+        g.disc_lr = 0.25;
+    }
+    let msg = resume(other).expect_err("other disc_lr").to_string();
+    assert!(
+        msg.contains("other settings than planned")
+            && msg.contains("gail.disc_lr: ")
+            && msg.contains("0.25 planned"),
+        "{msg}"
+    );
+    let longer = TrainConfig {
+        total_steps: 2048,
+        ..planned.clone()
+    };
+    let msg = resume(longer).expect_err("other budget").to_string();
+    assert!(
+        msg.contains("total_steps: 1024 in the run, 2048 planned"),
+        "{msg}"
+    );
+    assert_eq!(
+        std::fs::read(out.join(run::METRICS)).expect("metrics"),
+        before
+    );
+
+    let evaluation = TrainConfig {
+        eval_episodes: 2,
+        ..planned
+    };
+    resume(evaluation).expect("the same settings resume");
+    let commit = out.join(imitate_experiments::layout::RUN_COMMIT);
+    assert_eq!(std::fs::read_to_string(commit).expect("commit"), "c\n");
+}

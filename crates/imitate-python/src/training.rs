@@ -110,22 +110,7 @@ pub fn train(
     disc_preset: Option<&str>,
 ) -> PyResult<Policy> {
     let parsed = parse_algo(algo)?;
-    let tuned = match (disc_preset, &parsed) {
-        (None | Some("paper"), _) => false,
-        (Some("tuned"), Algo::Imitation(m)) if m.is_adversarial() => true,
-        (Some("tuned"), _) => {
-            return Err(bad_arg(
-                "disc_preset",
-                format!("is for adversarial methods, not {algo}"),
-            ))
-        }
-        (Some(other), _) => {
-            return Err(bad_arg(
-                "disc_preset",
-                format!("unknown `{other}`; expected paper or tuned"),
-            ))
-        }
-    };
+    let tuned = parse_disc_preset(disc_preset, &parsed, algo)?;
     let expert_algo = matches!(parsed, Algo::Ppo | Algo::Sac);
     if expert_algo && (demos.is_some() || expert.is_some()) {
         return Err(bad_arg(
@@ -161,18 +146,9 @@ pub fn train(
             ("disc_preset", disc_preset.is_some()),
             ("force", force),
         ])?;
-        let (plan, saved_seed) = r.plan(config)?;
-        let result = run(py, &mut progress, |tick| match plan {
-            Plan::Expert(steps) => pipeline::resume_expert(&out, steps, r.overrides(), tick),
-            Plan::Imitation(b) => pipeline::resume_imitation(&out, b, r.overrides(), tick),
-        });
-        return finish(py, progress, result, saved_seed.unwrap_or(0));
+        return resume_run(py, progress, &r, config);
     }
     let seed = seed.unwrap_or(0);
-    let mode = OutputMode {
-        force,
-        resume: false,
-    };
     let job = Job {
         arg: &arg,
         out: &out,
@@ -180,10 +156,13 @@ pub fn train(
         seed,
         eval_episodes,
     };
+    let mode = OutputMode {
+        force,
+        resume: false,
+    };
     let result = match parsed {
         Algo::Ppo | Algo::Sac => {
-            let sac = matches!(parsed, Algo::Sac);
-            let c = job.expert_config(sac, config)?;
+            let c = job.expert_config(matches!(parsed, Algo::Sac), config)?;
             run(py, &mut progress, |tick| {
                 pipeline::train_expert(c, &out, mode, tick)
             })
@@ -196,6 +175,39 @@ pub fn train(
         }
     };
     finish(py, progress, result, seed)
+}
+
+/// Whether `disc_preset` asks for the tuned discriminator settings (`"tuned"`, adversarial
+/// methods only) or the method's own (`"paper"`, or none).
+fn parse_disc_preset(disc_preset: Option<&str>, parsed: &Algo, algo: &str) -> PyResult<bool> {
+    match (disc_preset, parsed) {
+        (None | Some("paper"), _) => Ok(false),
+        (Some("tuned"), Algo::Imitation(m)) if m.is_adversarial() => Ok(true),
+        (Some("tuned"), _) => Err(bad_arg(
+            "disc_preset",
+            format!("is for adversarial methods, not {algo}"),
+        )),
+        (Some(other), _) => Err(bad_arg(
+            "disc_preset",
+            format!("unknown `{other}`; expected paper or tuned"),
+        )),
+    }
+}
+
+/// Continues the run `r` names from its checkpoint, with its saved configuration.
+fn resume_run(
+    py: Python<'_>,
+    mut progress: Progress,
+    r: &Resume<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Policy> {
+    let (plan, saved_seed) = r.plan(config)?;
+    let out = r.out;
+    let result = run(py, &mut progress, |tick| match plan {
+        Plan::Expert(steps) => pipeline::resume_expert(out, steps, r.overrides(), tick),
+        Plan::Imitation(b) => pipeline::resume_imitation(out, b, r.overrides(), tick),
+    });
+    finish(py, progress, result, saved_seed.unwrap_or(0))
 }
 
 /// The trained policy of `result` (the progress callback's error first, if it raised one);

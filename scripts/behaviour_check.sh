@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Behaviour check for refactors: records short seeded runs with one build of `imitate` and
-# compares the `metrics.csv` of two recordings, every column but `wall_seconds`, exactly.
+# compares the `metrics.csv` of two recordings, every column but the clocks (`wall_seconds`,
+# `cpu_seconds`), exactly.
 #
 #   scripts/behaviour_check.sh record IMITATE_BIN DIR   # run the short runs with that binary into DIR
 #   scripts/behaviour_check.sh compare DIR_A DIR_B      # exit 1 and name the run if any row differs
@@ -50,14 +51,14 @@ record() {
   echo "recorded $(ls -d "$out"/*/ | grep -vc cache) runs in $out"
 }
 
-# metrics.csv without the wall_seconds column.
+# metrics.csv without its clock columns (a recording before cpu_seconds was logged has none).
 strip_wall() {
   python3 -c '
 import csv, sys
 rows = list(csv.reader(open(sys.argv[1])))
-i = rows[0].index("wall_seconds") if "wall_seconds" in rows[0] else None
+drop = {j for j, h in enumerate(rows[0]) if h in ("wall_seconds", "cpu_seconds")}
 for r in rows:
-    print(",".join(c for j, c in enumerate(r) if j != i))
+    print(",".join(c for j, c in enumerate(r) if j not in drop))
 ' "$1"
 }
 

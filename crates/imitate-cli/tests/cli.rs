@@ -1069,14 +1069,8 @@ fn threads_are_checked_and_change_no_numbers() {
             String::from_utf8_lossy(&out.stderr)
         );
         let text = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics");
-        // Every column but the wall time (the third).
-        text.lines()
-            .map(|l| {
-                let c: Vec<&str> = l.split(',').collect();
-                [&c[..2], &c[3..]].concat().join(",")
-            })
-            .collect::<Vec<_>>()
-            .join("\n")
+        // Every column but the clocks.
+        imitate_experiments::clocks::without_clocks(&text).join("\n")
     };
     assert_eq!(metrics("1"), metrics("2"));
 }

@@ -165,22 +165,11 @@ fn run_dir(out: &Path, method: &str, seed: u64) -> PathBuf {
     out.join(format!("runs/CartPole-v1/{method}/quick-seed{seed}"))
 }
 
-/// A CSV without its `wall_seconds` column if it has one (the only one that depends on the
-/// clock; BC's epochs have none).
-fn without_wall_seconds(path: &Path) -> Vec<String> {
+/// A CSV without its clock columns (wall and CPU seconds), those it has: the only ones that
+/// depend on the clock (BC's epochs have none).
+fn without_clock_columns(path: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = header.iter().position(|h| *h == "wall_seconds");
-    std::iter::once(header)
-        .chain(lines.map(|l| l.split(',').collect()))
-        .map(|mut cells: Vec<&str>| {
-            if let Some(c) = col {
-                cells.remove(c);
-            }
-            cells.join(",")
-        })
-        .collect()
+    imitate_experiments::clocks::without_clocks(&text)
 }
 
 /// Everything of a run that the seed fixes: its metrics but the clock, its final policy's
@@ -194,7 +183,7 @@ fn deterministic(out: &Path, method: &str, seed: u64) -> (Vec<String>, Vec<u8>, 
 /// absolute path (where an expert was found) dropped too.
 fn deterministic_in(dir: &Path, out: &Path) -> (Vec<String>, Vec<u8>, String, String) {
     let repo = format!("{}/", root().canonicalize().expect("root").display());
-    let metrics = without_wall_seconds(&dir.join("metrics.csv"));
+    let metrics = without_clock_columns(&dir.join("metrics.csv"));
     let weights = std::fs::read(dir.join("policy.safetensors")).expect("policy.safetensors");
     let json = |f: &str| {
         let text = std::fs::read_to_string(dir.join(f)).expect("json");
@@ -344,8 +333,8 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
         );
     }
     assert_eq!(
-        without_wall_seconds(&local.join("runs.csv")),
-        without_wall_seconds(&ray_out.join("runs.csv"))
+        without_clock_columns(&local.join("runs.csv")),
+        without_clock_columns(&ray_out.join("runs.csv"))
     );
     let report = std::fs::read_to_string(ray_out.join("REPORT.md")).expect("REPORT.md");
     assert!(report.contains("## fig7"), "{report}");

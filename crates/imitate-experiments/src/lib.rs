@@ -1,6 +1,7 @@
 //! `imitate-experiments`: the experiments layer over the `imitate` core.
 //!
 //! * [`dir_lock`]: the exclusive lock a run directory or a results directory is held by.
+//! * [`clocks`]: a run's wall-clock and CPU time, carried across resumes.
 //! * [`run`]: run directories (`config.json`, `metrics.csv`, atomic checkpoints) and the loop
 //!   that drives any [`imitate::trainer::Trainer`] through them, resumably.
 //! * [`pipeline`]: the `expert`, `demos`, `train` and `eval` jobs, end to end.
@@ -12,6 +13,7 @@
 
 #![warn(missing_docs)]
 
+pub mod clocks;
 pub mod dir_lock;
 pub mod layout;
 pub mod offpolicy;

@@ -11,6 +11,7 @@
 //! RUN/.lock                  held by the process running it (see [`crate::dir_lock`])
 //! ```
 
+use crate::clocks::{Clocks, CPU_SECONDS, WALL_SECONDS};
 use crate::dir_lock::DirLock;
 use candle_core::Tensor;
 use imitate::checkpoint::{Checkpoint, Restore};
@@ -20,7 +21,6 @@ use imitate::{Error, Result};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// A run directory, locked ([`DirLock`]) for as long as this value lives.
 pub struct RunDir {
@@ -399,7 +399,8 @@ pub struct Progress<'a> {
 }
 
 /// Runs `trainer` until it has taken `total_steps` environment steps, appending a metrics row
-/// per iteration and checkpointing before the first iteration, every `checkpoint_every`
+/// per iteration (led by `iteration`, `env_steps`, `wall_seconds` and, for runs that log it,
+/// `cpu_seconds`: [`crate::clocks`]) and checkpointing before the first iteration, every `checkpoint_every`
 /// iterations and at the end.
 /// With `resume`, it first restores the run's checkpoint (and drops metrics rows after it).
 /// Every iteration's row and [`Trainer::vitals`] go through `guard` after the row is written
@@ -418,39 +419,44 @@ pub fn train(
     progress: &mut dyn FnMut(&Progress<'_>),
 ) -> Result<(Vec<Row>, f64)> {
     let mut iteration = 0u64;
-    let mut wall_before = 0.0;
+    let mut saved_state = None;
     if resume {
         let file = run.load_checkpoint()?;
         trainer.restore(&file.reader().nested("trainer")?)?;
-        let state = &file.state;
-        iteration = state.get("iteration").and_then(|v| v.as_u64()).unwrap_or(0);
-        wall_before = state
-            .get("wall_seconds")
-            .and_then(|v| v.as_f64())
-            .unwrap_or(0.0);
+        iteration = file
+            .state
+            .get("iteration")
+            .and_then(|v| v.as_u64())
+            .unwrap_or(0);
+        saved_state = Some(file.state);
         run.truncate_metrics(iteration as usize)?;
     }
-    let start = Instant::now();
-    let save = |it: u64, wall: f64, trainer: &dyn Trainer| -> Result<()> {
+    let clocks = Clocks::start(saved_state.as_ref());
+    let save = |it: u64, trainer: &dyn Trainer| -> Result<()> {
         let mut ck = Checkpoint::new();
         ck.set("iteration", it)?;
-        ck.set("wall_seconds", wall)?;
+        ck.set(WALL_SECONDS, clocks.wall())?;
+        if let Some(cpu) = clocks.cpu() {
+            ck.set(CPU_SECONDS, cpu)?;
+        }
         ck.nest("trainer", trainer.checkpoint()?);
         run.save_checkpoint(ck)
     };
     if !resume {
         // The initial state: the checkpoint a run that diverges in its first iterations keeps.
-        save(0, 0.0, trainer)?;
+        save(0, trainer)?;
     }
     let mut rows = Vec::new();
     while trainer.env_steps() < total_steps {
         let mut row = trainer.iterate()?;
         iteration += 1;
-        let wall = wall_before + start.elapsed().as_secs_f64();
         row.0.insert(0, ("iteration".into(), iteration as f64));
         row.0
             .insert(1, ("env_steps".into(), trainer.env_steps() as f64));
-        row.0.insert(2, ("wall_seconds".into(), wall));
+        row.0.insert(2, (WALL_SECONDS.into(), clocks.wall()));
+        if let Some(cpu) = clocks.cpu() {
+            row.0.insert(3, (CPU_SECONDS.into(), cpu));
+        }
         run.append_metrics(&row)?;
         let at = At {
             unit: "iteration",
@@ -467,7 +473,7 @@ pub fn train(
         rows.push(row);
         let stop = imitate::interrupt::take();
         if stop || (checkpoint_every > 0 && iteration.is_multiple_of(checkpoint_every)) {
-            save(iteration, wall, trainer)?;
+            save(iteration, trainer)?;
         }
         if stop {
             return Err(Error::Interrupted {
@@ -475,9 +481,8 @@ pub fn train(
             });
         }
     }
-    let wall = wall_before + start.elapsed().as_secs_f64();
-    save(iteration, wall, trainer)?;
-    Ok((rows, wall))
+    save(iteration, trainer)?;
+    Ok((rows, clocks.wall()))
 }
 
 /// Deletes the files of the run in `path` (those there are).

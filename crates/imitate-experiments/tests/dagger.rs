@@ -112,21 +112,10 @@ fn dagger_learns_cartpole_from_two_demonstrations() {
     assert_eq!(metrics.lines().count(), 1 + 4, "rounds 0 to 3");
 }
 
-/// The rows of `metrics.csv` without the wall-clock column.
+/// The rows of `metrics.csv` without the clock columns.
 fn metrics_without_wall(run: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics");
-    let wall = text
-        .lines()
-        .next()
-        .and_then(|h| h.split(',').position(|c| c == "wall_seconds"))
-        .expect("wall_seconds column");
-    text.lines()
-        .map(|l| {
-            let mut cells: Vec<&str> = l.split(',').collect();
-            cells.remove(wall);
-            cells.join(",")
-        })
-        .collect()
+    imitate_experiments::clocks::without_clocks(&text)
 }
 
 #[test]

@@ -28,13 +28,7 @@ fn gail(demos: &Path) -> Gail {
 
 fn metrics(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
-    // Without the wall-clock column.
-    text.lines()
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            [&c[..2], &c[3..]].concat().join(",")
-        })
-        .collect()
+    imitate_experiments::clocks::without_clocks(&text)
 }
 
 #[test]

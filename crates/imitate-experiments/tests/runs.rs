@@ -129,6 +129,99 @@ fn a_stopped_and_resumed_run_equals_one_run_straight_through() {
     );
 }
 
+/// The `cpu_seconds` column of `dir`'s metrics (the fourth), with `wall_seconds` beside it.
+fn clocks_of(dir: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(dir.join(run::METRICS)).expect("metrics");
+    let mut lines = text.lines();
+    assert!(lines
+        .next()
+        .expect("header")
+        .starts_with("iteration,env_steps,wall_seconds,cpu_seconds,"));
+    lines
+        .map(|l| {
+            let c: Vec<f64> = l
+                .split(',')
+                .take(4)
+                .map(|x| x.parse().expect("a number"))
+                .collect();
+            (c[2], c[3])
+        })
+        .collect()
+}
+
+/// Trains `path`'s GAIL run (seed 5) on to `steps`, resuming it if `resume`.
+fn train_to(demos: &Path, path: &Path, steps: u64, resume: bool) {
+    let dir = RunDir::open(path, false, resume).expect("open");
+    let guard = &DivergenceGuard::DEFAULT;
+    run::train(
+        &mut gail(demos, 5, 3072),
+        &dir,
+        steps,
+        4,
+        resume,
+        guard,
+        &mut |_| {},
+    )
+    .expect("train");
+}
+
+/// Every row logs the training thread's CPU seconds, which grow, never pass the wall clock, and
+/// carry on across a resume. A run begun before CPU time was logged (no column, no checkpoint
+/// field) resumes without one instead of failing on its header.
+#[test]
+fn cpu_time_is_logged_carried_across_a_resume_and_left_out_of_a_run_begun_without_it() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = small_demos(tmp.path());
+    let path = tmp.path().join("run");
+    train_to(&demos, &path, 2048, false);
+    train_to(&demos, &path, 3072, true);
+    let clocks = clocks_of(&path);
+    assert_eq!(clocks.len(), 12);
+    assert!(clocks[0].1 > 0.0, "{clocks:?}");
+    for w in clocks.windows(2) {
+        assert!(w[1].1 >= w[0].1 && w[1].0 >= w[0].0, "{clocks:?}");
+    }
+    for (wall, cpu) in &clocks {
+        assert!(cpu <= &(wall + 0.01), "{clocks:?}");
+    }
+
+    let old = tmp.path().join("old");
+    train_to(&demos, &old, 2048, false);
+    let metrics = old.join(run::METRICS);
+    let text = std::fs::read_to_string(&metrics).expect("metrics");
+    let without: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let mut c: Vec<&str> = l.split(',').collect();
+            c.remove(3);
+            c.join(",")
+        })
+        .collect();
+    std::fs::write(&metrics, without.join("\n") + "\n").expect("write");
+    let dir = RunDir::open(&old, false, true).expect("open");
+    let ck = dir.load_checkpoint().expect("checkpoint");
+    let mut state = ck.state.as_object().expect("object").clone();
+    assert!(state.remove("cpu_seconds").is_some());
+    dir.save_checkpoint(imitate::checkpoint::Checkpoint {
+        tensors: ck.tensors,
+        state,
+    })
+    .expect("save");
+    drop(dir);
+    train_to(&demos, &old, 3072, true);
+    let text = std::fs::read_to_string(&metrics).expect("metrics");
+    assert_eq!(text.lines().count(), 13);
+    assert!(
+        text.starts_with("iteration,env_steps,wall_seconds,ep_return_mean,"),
+        "{text}"
+    );
+    let ck = RunDir::open(&old, false, true)
+        .expect("open")
+        .load_checkpoint()
+        .expect("ck");
+    assert!(ck.state.get("cpu_seconds").is_none(), "{}", ck.state);
+}
+
 /// Trains `cfg` for 4,096 steps straight through and in two parts (stopped at 1,536 steps,
 /// checkpoint every 3 iterations), and asserts the metrics agree; the header must name
 /// `columns`.

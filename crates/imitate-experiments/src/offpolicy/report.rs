@@ -1,9 +1,12 @@
 //! The report of `imitate reproduce offpolicy`: per task, each method's final normalized score
 //! (mean over seeds, 95% bootstrap interval), raw return, environment steps and hours, and its
-//! training curve against environment steps and against wall-clock hours (single-threaded
-//! runs, so hours on one core), as `OUT/offpolicy/REPORT.md` and plots beside it.
+//! training curve against environment steps and against hours on one core, as
+//! `OUT/offpolicy/REPORT.md` and plots beside it. Hours are the run's CPU time
+//! ([`crate::clocks`]; the runs are single-threaded), or its wall time for a run begun before
+//! CPU time was logged, which the table marks.
 
 use super::{run_dir, OffPolicyBudgets, OffPolicyKey, METHODS};
+use crate::clocks::{CPU_SECONDS, WALL_SECONDS};
 use crate::layout::Budget;
 use crate::plot::{band_curves, Band};
 use crate::report::scan::scale;
@@ -29,11 +32,15 @@ struct Finished {
     seed: u64,
     eval_return: f64,
     env_steps: u64,
-    wall_seconds: f64,
+    /// Its training time in seconds: CPU time, or wall time where `wall`.
+    seconds: f64,
+    /// Whether `seconds` (and its curve's) are wall-clock: a run begun before CPU time was
+    /// logged, or one without metrics (BC).
+    wall: bool,
     /// The mean return of the demonstrations it trained on (`policy.json`'s), which it is
     /// normalized against; the task's where not recorded.
     expert_return: Option<f64>,
-    /// `(env_steps, wall_seconds, return)` per metrics row that logged a return.
+    /// `(env_steps, seconds, return)` per metrics row that logged a return.
     curve: Vec<(f64, f64, f64)>,
 }
 
@@ -57,28 +64,47 @@ fn return_column(method: Method) -> Option<&'static str> {
     }
 }
 
-/// The rows of `metrics.csv` in `dir` that logged `column`, as `(env_steps, wall, value)`.
-fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
+/// What the report reads of a run's `metrics.csv`.
+struct Metrics {
+    /// Whether its seconds are wall-clock (it has no CPU-time column).
+    wall: bool,
+    /// The seconds of its last row.
+    seconds: Option<f64>,
+    /// `(env_steps, seconds, value)` per row that logged the column asked for.
+    curve: Vec<(f64, f64, f64)>,
+}
+
+/// The rows of `metrics.csv` in `dir` that logged `column`, with their CPU seconds (their
+/// wall seconds where the run logged no CPU time).
+fn metrics(dir: &Path, column: &str) -> Result<Metrics> {
     let path = dir.join(METRICS);
     let bad = |e: csv::Error| Error::bad_file(&path, e.to_string());
     let mut r = csv::Reader::from_path(&path).map_err(bad)?;
     let header = r.headers().map_err(bad)?.clone();
+    let find = |name: &str| header.iter().position(|h| h == name);
     let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| Error::bad_file(&path, format!("no column `{name}`")))
+        find(name).ok_or_else(|| Error::bad_file(&path, format!("no column `{name}`")))
     };
-    let (s, w, v) = (col("env_steps")?, col("wall_seconds")?, col(column)?);
-    let mut out = Vec::new();
+    let cpu = find(CPU_SECONDS);
+    let (s, t, v) = (
+        col("env_steps")?,
+        cpu.map_or_else(|| col(WALL_SECONDS), Ok)?,
+        col(column)?,
+    );
+    let mut m = Metrics {
+        wall: cpu.is_none(),
+        seconds: None,
+        curve: Vec::new(),
+    };
     for rec in r.records() {
         let rec = rec.map_err(bad)?;
         let num = |i: usize| rec.get(i).and_then(|c| c.parse::<f64>().ok());
-        if let (Some(s), Some(w), Some(v)) = (num(s), num(w), num(v)) {
-            out.push((s, w, v));
+        m.seconds = num(t).or(m.seconds);
+        if let (Some(s), Some(t), Some(v)) = (num(s), num(t), num(v)) {
+            m.curve.push((s, t, v));
         }
     }
-    Ok(out)
+    Ok(m)
 }
 
 /// The seeds with a run directory of `method` on `task` at `budget` under `out`, ascending.
@@ -103,13 +129,13 @@ struct Unfinished {
     seed: u64,
     env_steps: f64,
     recent_return: f64,
-    /// `(env steps, wall seconds, recent training return)` per metrics row.
+    /// `(env steps, seconds, recent training return)` per metrics row.
     curve: Vec<(f64, f64, f64)>,
 }
 
 impl Unfinished {
     /// Its curve as a line (no band), normalized by `s`; `x` environment steps (`hours` false)
-    /// or wall-clock hours.
+    /// or hours.
     fn line(&self, s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> {
         self.curve
             .iter()
@@ -140,7 +166,7 @@ fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Ru
     if !dir.join(METRICS).exists() {
         return Ok(None);
     }
-    let curve = curve(&dir, column)?;
+    let curve = metrics(&dir, column)?.curve;
     Ok(curve.last().copied().map(|(steps, _, ret)| {
         RunState::Unfinished(Unfinished {
             seed: key.seed,
@@ -159,17 +185,22 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
     let Some(eval_return) = meta.eval_return else {
         return Ok(None);
     };
-    let curve = match return_column(key.method) {
-        Some(c) => curve(dir, c)?,
-        None => Vec::new(),
+    let m = match return_column(key.method) {
+        Some(c) => metrics(dir, c)?,
+        None => Metrics {
+            wall: true,
+            seconds: None,
+            curve: Vec::new(),
+        },
     };
     Ok(Some(Finished {
         seed: key.seed,
         eval_return,
         env_steps: meta.env_steps,
-        wall_seconds: meta.wall_seconds,
+        seconds: m.seconds.filter(|_| !m.wall).unwrap_or(meta.wall_seconds),
+        wall: m.wall,
         expert_return: meta.expert_return,
-        curve,
+        curve: m.curve,
     }))
 }
 
@@ -182,7 +213,7 @@ fn interval(xs: &[f64]) -> (f64, f64, f64) {
 
 /// The band of `runs`' curves row by row (as many rows as the shortest run), normalized: the
 /// mean at each row, between the seeds' minimum and maximum; `x` the mean over seeds of the
-/// row's environment steps (`hours` false) or wall-clock hours.
+/// row's environment steps (`hours` false) or hours.
 fn band(runs: &[Finished], s: &Scale, hours: bool) -> Vec<(f64, f64, f64, f64)> {
     let rows = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
     (0..rows)
@@ -217,8 +248,10 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
         "# What imitates best per environment step and per hour (not the paper's)\n\n\
          Budget `{}`; 50 demonstrations of each committed expert; normalized so that the \
          demonstrations' return is 1 and a uniform random policy 0; 95% percentile-bootstrap \
-         intervals over seeds. Hours are each run's wall time on one core (runs are \
-         single-threaded). Curves: DAgger's learner after each round (greedy), the \
+         intervals over seeds. Hours are each run's CPU time, its cost on one core (runs are \
+         single-threaded); a row marked `wall` has runs begun before CPU time was logged, \
+         whose hours are wall time, longer than their CPU time by however much they shared \
+         the machine's cores with other runs. Curves: DAgger's learner after each round (greedy), the \
          reinforcement learners' recent training episodes; the band spans the seeds.\n",
         budget.name()
     );
@@ -401,7 +434,12 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
         |f: fn(&Finished) -> f64| imitate::stats::mean(&runs.iter().map(f).collect::<Vec<_>>());
     let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
     let steps = mean(|r| r.env_steps as f64);
-    let secs = mean(|r| r.wall_seconds);
+    let secs = mean(|r| r.seconds);
+    let wall = if runs.iter().any(|r| r.wall) {
+        " wall"
+    } else {
+        ""
+    };
     let rate = if steps > 0.0 {
         format!("{:.0}", steps / secs)
     } else {
@@ -409,7 +447,7 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
     };
     let _ = writeln!(
         md,
-        "| {method} | {} | {m:.3} | [{lo:.3}, {hi:.3}] | {:.1} | {steps:.0} | {:.3} | {rate} |",
+        "| {method} | {} | {m:.3} | [{lo:.3}, {hi:.3}] | {:.1} | {steps:.0} | {:.3}{wall} | {rate} |",
         seeds.join(","),
         mean(|r| r.eval_return),
         secs / 3600.0
@@ -426,7 +464,8 @@ mod tests {
             seed,
             eval_return,
             env_steps: 1000,
-            wall_seconds: 10.0,
+            seconds: 10.0,
+            wall: false,
             expert_return,
             curve: vec![(1000.0, 10.0, eval_return)],
         }
@@ -470,6 +509,52 @@ mod tests {
             vec![run(0, 1.0, Some(8585.1)), run(1, 1.0, None)],
         )];
         assert_eq!(demonstration_sets(&one), None);
+    }
+
+    /// A run's hours are its CPU time where its metrics log it; a run begun before they did
+    /// gives its wall time, and its table row says so.
+    #[test]
+    fn hours_are_cpu_time_where_logged_and_marked_wall_time_where_not() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let dir = |name: &str, text: &str| {
+            let d = tmp.path().join(name);
+            std::fs::create_dir_all(&d).expect("dir");
+            std::fs::write(d.join(METRICS), text).expect("write");
+            d
+        };
+        let new = dir(
+            "new",
+            "iteration,env_steps,wall_seconds,cpu_seconds,ep_return_mean\n\
+             1,100,20,8,\n2,200,40,16,5\n3,300,60,24,\n",
+        );
+        let m = metrics(&new, "ep_return_mean").expect("metrics");
+        assert!(!m.wall);
+        assert_eq!(m.seconds, Some(24.0));
+        assert_eq!(m.curve, vec![(200.0, 16.0, 5.0)]);
+        let old = dir(
+            "old",
+            "iteration,env_steps,wall_seconds,ep_return_mean\n1,100,20,5\n",
+        );
+        let m = metrics(&old, "ep_return_mean").expect("metrics");
+        assert!(m.wall);
+        assert_eq!((m.seconds, m.curve), (Some(20.0), vec![(100.0, 20.0, 5.0)]));
+
+        let s = Scale {
+            expert: 110.0,
+            random: 10.0,
+        };
+        let timed = |seed: u64, seconds: f64, wall: bool| Finished {
+            seconds,
+            wall,
+            ..run(seed, 60.0, None)
+        };
+        let mut md = String::new();
+        table_row(&mut md, Method::Dac, &[timed(0, 3600.0, false)], &s);
+        assert!(md.ends_with("| 1000 | 1.000 | 0 |\n"), "{md}");
+        let mut md = String::new();
+        let runs = [timed(0, 3600.0, false), timed(1, 7200.0, true)];
+        table_row(&mut md, Method::Dac, &runs, &s);
+        assert!(md.ends_with("| 1000 | 1.500 wall | 0 |\n"), "{md}");
     }
 
     /// An unfinished run's curve is drawn as a line through its normalized returns, by steps

@@ -7,6 +7,22 @@ use std::process::Command;
 mod common;
 use common::{fails, imitate, ok};
 
+/// A run's `policy.json`.
+fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).expect("json")
+}
+
+/// `policy.json` records the training thread's CPU seconds: some, and no more than the wall
+/// clock's.
+fn took_cpu_time(meta: &serde_json::Value) {
+    let (wall, cpu) = (meta["wall_seconds"].as_f64(), meta["cpu_seconds"].as_f64());
+    let (Some(wall), Some(cpu)) = (wall, cpu) else {
+        panic!("wall and CPU seconds in {meta}");
+    };
+    assert!(cpu > 0.0 && cpu <= wall + 0.01, "{meta}");
+}
+
 #[test]
 fn every_command_has_help() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -73,11 +89,13 @@ fn expert_demos_bc_eval_json_and_bad_input() {
         "seed",
         "env_steps",
         "wall_seconds",
+        "cpu_seconds",
         "eval_return",
         "imitate_version",
     ] {
         assert!(meta.get(k).is_some(), "expert metadata has `{k}`");
     }
+    took_cpu_time(&meta);
     ok(&imitate(
         &[
             "demos",
@@ -116,6 +134,7 @@ fn expert_demos_bc_eval_json_and_bad_input() {
         ],
         &cache,
     ));
+    took_cpu_time(&read_json(&tmp.path().join("bc/policy.json")));
     let json = ok(&imitate(
         &[
             "eval",

@@ -36,6 +36,16 @@ pub fn without_clocks(csv: &str) -> Vec<String> {
         .collect()
 }
 
+/// What a run took: its wall-clock seconds and its training thread's CPU seconds (`None` for a
+/// run that does not log them, or where the clock could not be read).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spent {
+    /// Wall-clock seconds.
+    pub wall_seconds: f64,
+    /// CPU seconds.
+    pub cpu_seconds: Option<f64>,
+}
+
 /// The clocks of one invocation of a run: started now, on the thread that trains it, from the
 /// totals its checkpoint saved.
 pub struct Clocks {
@@ -66,6 +76,14 @@ impl Clocks {
     /// Wall-clock seconds of the run so far.
     pub fn wall(&self) -> f64 {
         self.wall_before + self.start.elapsed().as_secs_f64()
+    }
+
+    /// What the run has taken so far.
+    pub fn spent(&self) -> Spent {
+        Spent {
+            wall_seconds: self.wall(),
+            cpu_seconds: self.cpu().filter(|c| !c.is_nan()),
+        }
     }
 
     /// CPU seconds of the run so far: `None` if it does not log them, NaN if this thread's

@@ -11,7 +11,7 @@
 //! RUN/.lock                  held by the process running it (see [`crate::dir_lock`])
 //! ```
 
-use crate::clocks::{Clocks, CPU_SECONDS, WALL_SECONDS};
+use crate::clocks::{Clocks, Spent, CPU_SECONDS, WALL_SECONDS};
 use crate::dir_lock::DirLock;
 use candle_core::Tensor;
 use imitate::checkpoint::{Checkpoint, Restore};
@@ -408,7 +408,7 @@ pub struct Progress<'a> {
 /// [`Error::Diverged`], its row in `metrics.csv` and the checkpoint before it kept.
 /// A stop requested through [`imitate::interrupt`] ends training after the current iteration,
 /// with its checkpoint saved, as [`Error::Interrupted`].
-/// Returns the rows of this invocation and the total wall time in seconds.
+/// Returns the rows of this invocation and what the whole run took.
 pub fn train(
     trainer: &mut dyn Trainer,
     run: &RunDir,
@@ -417,7 +417,7 @@ pub fn train(
     resume: bool,
     guard: &DivergenceGuard,
     progress: &mut dyn FnMut(&Progress<'_>),
-) -> Result<(Vec<Row>, f64)> {
+) -> Result<(Vec<Row>, Spent)> {
     let mut iteration = 0u64;
     let mut saved_state = None;
     if resume {
@@ -482,7 +482,7 @@ pub fn train(
         }
     }
     save(iteration, trainer)?;
-    Ok((rows, clocks.wall()))
+    Ok((rows, clocks.spent()))
 }
 
 /// Deletes the files of the run in `path` (those there are).

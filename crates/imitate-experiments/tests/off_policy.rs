@@ -96,6 +96,11 @@ fn a_dac_run_records_its_discriminator_and_saves_a_policy() {
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("policy.json")).unwrap()).unwrap();
     assert_eq!(meta["algo"], "dac");
+    let (wall, cpu) = (meta["wall_seconds"].as_f64(), meta["cpu_seconds"].as_f64());
+    assert!(
+        cpu.zip(wall).is_some_and(|(c, w)| c > 0.0 && c <= w + 0.01),
+        "{meta}"
+    );
     assert_eq!(o.eval.episodes, 2);
     assert!(o.eval.mean_return.is_finite());
 }

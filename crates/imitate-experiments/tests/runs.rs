@@ -322,6 +322,7 @@ fn normalization_statistics_of_the_wrong_size_are_rejected() {
         seed: 0,
         env_steps: 0,
         wall_seconds: 0.0,
+        cpu_seconds: None,
         expert_return: Some(500.0),
         eval_return: None,
         imitate_version: imitate::VERSION.into(),

@@ -465,6 +465,10 @@ pub struct PolicyMeta {
     pub env_steps: u64,
     /// Wall-clock seconds of training.
     pub wall_seconds: f64,
+    /// CPU seconds of the thread that trained it, where they were logged (not by runs begun
+    /// before they were).
+    #[serde(default)]
+    pub cpu_seconds: Option<f64>,
     /// Mean return of the expert this policy imitates (for experts: their own evaluation).
     pub expert_return: Option<f64>,
     /// Mean evaluation return measured at the end of training, if measured.

@@ -35,7 +35,7 @@ struct Finished {
     /// Its training time in seconds: CPU time, or wall time where `wall`.
     seconds: f64,
     /// Whether `seconds` (and its curve's) are wall-clock: a run begun before CPU time was
-    /// logged, or one without metrics (BC).
+    /// logged.
     wall: bool,
     /// The mean return of the demonstrations it trained on (`policy.json`'s), which it is
     /// normalized against; the task's where not recorded.
@@ -64,19 +64,9 @@ fn return_column(method: Method) -> Option<&'static str> {
     }
 }
 
-/// What the report reads of a run's `metrics.csv`.
-struct Metrics {
-    /// Whether its seconds are wall-clock (it has no CPU-time column).
-    wall: bool,
-    /// The seconds of its last row.
-    seconds: Option<f64>,
-    /// `(env_steps, seconds, value)` per row that logged the column asked for.
-    curve: Vec<(f64, f64, f64)>,
-}
-
-/// The rows of `metrics.csv` in `dir` that logged `column`, with their CPU seconds (their
-/// wall seconds where the run logged no CPU time).
-fn metrics(dir: &Path, column: &str) -> Result<Metrics> {
+/// The rows of `metrics.csv` in `dir` that logged `column`, as `(env_steps, seconds, value)`:
+/// CPU seconds, or wall seconds where the run logged no CPU time.
+fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
     let path = dir.join(METRICS);
     let bad = |e: csv::Error| Error::bad_file(&path, e.to_string());
     let mut r = csv::Reader::from_path(&path).map_err(bad)?;
@@ -85,26 +75,17 @@ fn metrics(dir: &Path, column: &str) -> Result<Metrics> {
     let col = |name: &str| {
         find(name).ok_or_else(|| Error::bad_file(&path, format!("no column `{name}`")))
     };
-    let cpu = find(CPU_SECONDS);
-    let (s, t, v) = (
-        col("env_steps")?,
-        cpu.map_or_else(|| col(WALL_SECONDS), Ok)?,
-        col(column)?,
-    );
-    let mut m = Metrics {
-        wall: cpu.is_none(),
-        seconds: None,
-        curve: Vec::new(),
-    };
+    let seconds = find(CPU_SECONDS).map_or_else(|| col(WALL_SECONDS), Ok)?;
+    let (s, t, v) = (col("env_steps")?, seconds, col(column)?);
+    let mut out = Vec::new();
     for rec in r.records() {
         let rec = rec.map_err(bad)?;
         let num = |i: usize| rec.get(i).and_then(|c| c.parse::<f64>().ok());
-        m.seconds = num(t).or(m.seconds);
         if let (Some(s), Some(t), Some(v)) = (num(s), num(t), num(v)) {
-            m.curve.push((s, t, v));
+            out.push((s, t, v));
         }
     }
-    Ok(m)
+    Ok(out)
 }
 
 /// The seeds with a run directory of `method` on `task` at `budget` under `out`, ascending.
@@ -166,7 +147,7 @@ fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<Ru
     if !dir.join(METRICS).exists() {
         return Ok(None);
     }
-    let curve = metrics(&dir, column)?.curve;
+    let curve = curve(&dir, column)?;
     Ok(curve.last().copied().map(|(steps, _, ret)| {
         RunState::Unfinished(Unfinished {
             seed: key.seed,
@@ -185,22 +166,18 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
     let Some(eval_return) = meta.eval_return else {
         return Ok(None);
     };
-    let m = match return_column(key.method) {
-        Some(c) => metrics(dir, c)?,
-        None => Metrics {
-            wall: true,
-            seconds: None,
-            curve: Vec::new(),
-        },
+    let curve = match return_column(key.method) {
+        Some(c) => curve(dir, c)?,
+        None => Vec::new(),
     };
     Ok(Some(Finished {
         seed: key.seed,
         eval_return,
         env_steps: meta.env_steps,
-        seconds: m.seconds.filter(|_| !m.wall).unwrap_or(meta.wall_seconds),
-        wall: m.wall,
+        seconds: meta.cpu_seconds.unwrap_or(meta.wall_seconds),
+        wall: meta.cpu_seconds.is_none(),
         expert_return: meta.expert_return,
-        curve: m.curve,
+        curve,
     }))
 }
 
@@ -511,8 +488,8 @@ mod tests {
         assert_eq!(demonstration_sets(&one), None);
     }
 
-    /// A run's hours are its CPU time where its metrics log it; a run begun before they did
-    /// gives its wall time, and its table row says so.
+    /// A run's curve is against its CPU time where its metrics log it, else its wall time; a
+    /// table row with a run of wall time says so.
     #[test]
     fn hours_are_cpu_time_where_logged_and_marked_wall_time_where_not() {
         let tmp = tempfile::tempdir().expect("tmp");
@@ -527,17 +504,14 @@ mod tests {
             "iteration,env_steps,wall_seconds,cpu_seconds,ep_return_mean\n\
              1,100,20,8,\n2,200,40,16,5\n3,300,60,24,\n",
         );
-        let m = metrics(&new, "ep_return_mean").expect("metrics");
-        assert!(!m.wall);
-        assert_eq!(m.seconds, Some(24.0));
-        assert_eq!(m.curve, vec![(200.0, 16.0, 5.0)]);
+        let c = curve(&new, "ep_return_mean").expect("metrics");
+        assert_eq!(c, vec![(200.0, 16.0, 5.0)]);
         let old = dir(
             "old",
             "iteration,env_steps,wall_seconds,ep_return_mean\n1,100,20,5\n",
         );
-        let m = metrics(&old, "ep_return_mean").expect("metrics");
-        assert!(m.wall);
-        assert_eq!((m.seconds, m.curve), (Some(20.0), vec![(100.0, 20.0, 5.0)]));
+        let c = curve(&old, "ep_return_mean").expect("metrics");
+        assert_eq!(c, vec![(100.0, 20.0, 5.0)]);
 
         let s = Scale {
             expert: 110.0,

@@ -89,7 +89,7 @@ fn run_dagger(
     run.record_warnings(&warnings)?;
     let (total, every) = (config.total_steps, config.checkpoint_every);
     let guard = &config.divergence;
-    let (_, wall) = run::train(&mut dagger, run, total, every, resume, guard, &mut |p| {
+    let (_, spent) = run::train(&mut dagger, run, total, every, resume, guard, &mut |p| {
         on_tick(Tick {
             done: p.env_steps,
             total: p.total_steps,
@@ -98,6 +98,6 @@ fn run_dagger(
     })?;
     let env_steps = dagger.env_steps();
     let actor = dagger.into_learner()?;
-    let meta = super::imitation::policy_meta(&config, &actor, demos, env_steps, wall);
+    let meta = super::imitation::policy_meta(&config, &actor, demos, env_steps, spent);
     finish(&actor, meta, config.eval_episodes, run.path())
 }

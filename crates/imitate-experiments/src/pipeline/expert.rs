@@ -241,7 +241,7 @@ fn run_expert(
     on_tick: OnTick<'_>,
 ) -> Result<TrainOutcome> {
     run.write_config(&config)?;
-    let (_, wall) = run::train(
+    let (_, spent) = run::train(
         learner.trainer(),
         run,
         config.total_steps,
@@ -259,7 +259,8 @@ fn run_expert(
         preset: Some(preset),
         seed: config.seed,
         env_steps,
-        wall_seconds: wall,
+        wall_seconds: spent.wall_seconds,
+        cpu_seconds: spent.cpu_seconds,
         expert_return: None,
         eval_return: None,
         imitate_version: imitate::VERSION.into(),

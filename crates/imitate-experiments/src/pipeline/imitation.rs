@@ -4,6 +4,7 @@ use super::warnings::imitation_warnings;
 use super::{
     env_steps_tick, finish, load_demos_for, OnTick, OutputMode, ResumeOverrides, Tick, TrainOutcome,
 };
+use crate::clocks::{Clocks, Spent};
 use crate::run::{self, RunDir};
 use crate::{Error, Result};
 use imitate::divergence::DivergenceGuard;
@@ -20,7 +21,6 @@ use imitate::rl::PpoConfig;
 use imitate::trainer::{Row, Trainer, STEP_BUDGET};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// The resolved configuration of `imitate train`, saved as the run's `config.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -280,30 +280,30 @@ fn run_imitation(
     let mut warnings = imitation_warnings(&config, demos)?;
     warnings.extend(unbound);
     run.record_warnings(&warnings)?;
-    let (actor, env_steps, wall) = match learner {
+    let (actor, env_steps, spent) = match learner {
         Learner::Bc(bc) => train_bc_run(&config, &bc, demos, run, on_tick)?,
         Learner::Adversarial(gail) => train_adversarial_run(*gail, &config, run, resume, on_tick)?,
         Learner::Dac(mut dac) => {
-            let wall = train_run(dac.as_mut(), &config, run, resume, on_tick)?;
-            (dac.actor()?, dac.sac.env_steps, wall)
+            let spent = train_run(dac.as_mut(), &config, run, resume, on_tick)?;
+            (dac.actor()?, dac.sac.env_steps, spent)
         }
         Learner::Sqil(mut sqil) => {
-            let wall = train_run(sqil.as_mut(), &config, run, resume, on_tick)?;
-            (sqil.actor()?, sqil.sac.env_steps, wall)
+            let spent = train_run(sqil.as_mut(), &config, run, resume, on_tick)?;
+            (sqil.actor()?, sqil.sac.env_steps, spent)
         }
     };
-    let meta = policy_meta(&config, &actor, demos, env_steps, wall);
+    let meta = policy_meta(&config, &actor, demos, env_steps, spent);
     finish(&actor, meta, config.eval_episodes, run.path())
 }
 
 /// What `policy.json` says of `actor`, trained by `config`'s method on `demos` in `env_steps`
-/// environment steps and `wall` seconds (its evaluation is added by [`finish`]).
+/// environment steps, taking `spent` (its evaluation is added by [`finish`]).
 pub(super) fn policy_meta(
     config: &TrainConfig,
     actor: &Actor,
     demos: &Demonstrations,
     env_steps: u64,
-    wall: f64,
+    spent: Spent,
 ) -> PolicyMeta {
     PolicyMeta {
         env_id: config.env_id.clone(),
@@ -317,7 +317,8 @@ pub(super) fn policy_meta(
         },
         seed: config.seed,
         env_steps,
-        wall_seconds: wall,
+        wall_seconds: spent.wall_seconds,
+        cpu_seconds: spent.cpu_seconds,
         expert_return: Some(demos.meta.expert_return),
         eval_return: None,
         imitate_version: imitate::VERSION.into(),
@@ -363,15 +364,15 @@ impl Learner {
 }
 
 /// Behaviour cloning with `bc` into `run`: a metrics row per epoch and [`run::BC_REPORT`].
-/// Returns the policy, the environment steps (none) and the wall time.
+/// Returns the policy, the environment steps (none) and what it took.
 fn train_bc_run(
     config: &TrainConfig,
     bc: &BcConfig,
     demos: &Demonstrations,
     run: &RunDir,
     on_tick: OnTick<'_>,
-) -> Result<(Actor, u64, f64)> {
-    let start = Instant::now();
+) -> Result<(Actor, u64, Spent)> {
+    let clocks = Clocks::start(None);
     let max = bc.max_epochs as u64;
     let guard = &config.divergence;
     let (actor, report) = train_bc(demos, bc, guard, config.seed, &mut |row: &Row| {
@@ -391,19 +392,19 @@ fn train_bc_run(
         Ok(())
     })?;
     imitate::io::write_json_atomic(&run.path().join(run::BC_REPORT), &report)?;
-    Ok((actor, 0, start.elapsed().as_secs_f64()))
+    Ok((actor, 0, clocks.spent()))
 }
 
 /// `trainer` into `run` for the configuration's budget, resuming its checkpoint with `resume`;
-/// returns the wall time.
+/// returns what the run took.
 fn train_run(
     trainer: &mut dyn Trainer,
     config: &TrainConfig,
     run: &RunDir,
     resume: bool,
     on_tick: OnTick<'_>,
-) -> Result<f64> {
-    let (_, wall) = run::train(
+) -> Result<Spent> {
+    let (_, spent) = run::train(
         trainer,
         run,
         config.total_steps,
@@ -412,21 +413,21 @@ fn train_run(
         &config.divergence,
         &mut env_steps_tick(on_tick),
     )?;
-    Ok(wall)
+    Ok(spent)
 }
 
 /// `gail` (an adversarial method) into `run` (resuming its checkpoint with `resume`), with the
 /// attention weights of the first 256 expert pairs where the discriminator attends, and AIRL's
 /// learned reward ([`LearnedReward::save`]) where it is AIRL's. Returns the
-/// policy, the environment steps and the wall time.
+/// policy, the environment steps and what it took.
 fn train_adversarial_run(
     mut gail: Gail,
     config: &TrainConfig,
     run: &RunDir,
     resume: bool,
     on_tick: OnTick<'_>,
-) -> Result<(Actor, u64, f64)> {
-    let wall = train_run(&mut gail, config, run, resume, on_tick)?;
+) -> Result<(Actor, u64, Spent)> {
+    let spent = train_run(&mut gail, config, run, resume, on_tick)?;
     let expert = gail.expert_batch(256);
     if let Some(w) = gail.disc.attention_weights(&expert)? {
         save_attention(&run.path().join(ATTENTION_FILE), &w, &expert.hist_len)?;
@@ -441,7 +442,7 @@ fn train_adversarial_run(
         LearnedReward::new(net, &config.env_id, space, layers, absorbing).save(run.path())?;
     }
     let env_steps = gail.env_steps();
-    Ok((gail.generator.into_actor(), env_steps, wall))
+    Ok((gail.generator.into_actor(), env_steps, spent))
 }
 
 /// Where a GAIL run with the attention discriminator writes its attention weights.

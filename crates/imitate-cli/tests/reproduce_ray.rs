@@ -172,8 +172,8 @@ fn without_clock_columns(path: &Path) -> Vec<String> {
     imitate_experiments::clocks::without_clocks(&text)
 }
 
-/// Everything of a run that the seed fixes: its metrics but the clock, its final policy's
-/// weights, its `policy.json` (evaluation, steps) but its wall time, its `config.json`; the
+/// Everything of a run that the seed fixes: its metrics but the clocks, its final policy's
+/// weights, its `policy.json` (evaluation, steps) but its wall and CPU time, its `config.json`; the
 /// results directory's path in them (where the demonstrations are) written `OUT`.
 fn deterministic(out: &Path, method: &str, seed: u64) -> (Vec<String>, Vec<u8>, String, String) {
     deterministic_in(&run_dir(out, method, seed), out)
@@ -191,7 +191,10 @@ fn deterministic_in(dir: &Path, out: &Path) -> (Vec<String>, Vec<u8>, String, St
             .replace(&out.display().to_string(), "OUT")
             .replace(&repo, "");
         let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
-        v.as_object_mut().expect("object").remove("wall_seconds");
+        let fields = v.as_object_mut().expect("object");
+        for clock in ["wall_seconds", "cpu_seconds"] {
+            fields.remove(clock);
+        }
         v.to_string()
     };
     (metrics, weights, json("policy.json"), json("config.json"))

@@ -1,6 +1,8 @@
 """Policy.load / predict (Stable-Baselines3's signature) / evaluate, against native runs and
 real Gymnasium."""
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -32,7 +34,13 @@ def test_continuous_actions_are_clipped_to_the_box():
     assert actions.min() >= -1.0 and actions.max() <= 1.0
     one, _ = p.predict(obs[0])
     assert one.shape == (2,)
-    np.testing.assert_array_equal(one, actions[0])
+    if os.environ.get("IMITATE_KERNELS") == "reproducible":
+        np.testing.assert_array_equal(one, actions[0])
+    else:
+        # Native kernels (gemm) pick their summation order by the product's shape, so one row
+        # alone and the same row in a batch of 64 can round apart in the last bit (seen on an
+        # AMD EPYC with AVX-512: -0.6116055 against -0.6116054).
+        np.testing.assert_allclose(one, actions[0], rtol=1e-6, atol=1e-7)
 
 
 def test_the_expert_scores_the_same_in_gymnasium_as_natively(cartpole_expert):

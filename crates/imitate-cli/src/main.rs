@@ -3,6 +3,7 @@
 
 mod bench;
 mod commands;
+mod signals;
 
 use anyhow::Result;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
@@ -106,7 +107,12 @@ fn main() {
         .unwrap_or_default();
     if let Err(e) = run(cli, &sub) {
         eprintln!("error: {}", message(&e));
-        std::process::exit(1);
+        let interrupted = signals::is_interrupted(&e);
+        std::process::exit(if interrupted {
+            signals::INTERRUPTED_EXIT
+        } else {
+            1
+        });
     }
 }
 
@@ -137,9 +143,15 @@ fn run(cli: Cli, sub: &ArgMatches) -> Result<()> {
     }
     set_threads(cli.threads)?;
     match cli.command {
-        Command::Expert(a) => expert::run(a, sub),
+        Command::Expert(a) => {
+            signals::stop_training_on_signals()?;
+            expert::run(a, sub)
+        }
         Command::Demos(a) => demos::run(a),
-        Command::Train(a) => train::run(a, sub),
+        Command::Train(a) => {
+            signals::stop_training_on_signals()?;
+            train::run(a, sub)
+        }
         Command::Eval(a) => eval::run(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),

@@ -1633,6 +1633,93 @@ fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
     );
 }
 
+/// The `iteration` a run's `checkpoint.safetensors` was saved at (from its header's state).
+fn checkpoint_iteration(run: &Path) -> u64 {
+    let bytes = std::fs::read(run.join("checkpoint.safetensors")).expect("checkpoint");
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("header");
+    let state = header["__metadata__"]["state"].as_str().expect("state");
+    let state: serde_json::Value = serde_json::from_str(state).expect("state json");
+    state["iteration"].as_u64().expect("iteration")
+}
+
+/// Ctrl-C (SIGINT), SIGTERM or SIGHUP stops a training command after its current iteration:
+/// it saves its checkpoint there (the run has no other after its initial one), ends with status
+/// 130 saying how to go on, and `--resume` continues from that iteration.
+#[test]
+fn a_signal_stops_training_after_its_iteration_with_a_checkpoint_there() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cache = tmp.path().join("cache");
+    for signal in ["INT", "TERM", "HUP"] {
+        let run = tmp.path().join(signal);
+        let d = run.display().to_string();
+        let child = Command::new(env!("CARGO_BIN_EXE_imitate"))
+            .args(["expert", "--out", &d, "--steps", "100000000"])
+            .args(["--checkpoint-every", "0", "--eval-episodes", "1"])
+            .env("IMITATE_CACHE_DIR", &cache)
+            .env("IMITATE_NO_PROGRESS", "1")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let metrics = run.join("metrics.csv");
+        for _ in 0..600 {
+            let text = std::fs::read_to_string(&metrics).unwrap_or_default();
+            if text.lines().count() >= 3 {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let pid = child.id().to_string();
+        let sent = Command::new("kill").args(["-s", signal, &pid]).status();
+        assert!(sent.expect("kill").success(), "{signal}");
+        let out = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "{signal}: {err}");
+        assert!(err.contains("continues with --resume"), "{signal}: {err}");
+        let at: u64 = err
+            .split("interrupted at iteration ")
+            .nth(1)
+            .and_then(|r| r.split(';').next())
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{signal}: {err}"));
+        let rows = std::fs::read_to_string(&metrics).expect("metrics");
+        assert!(at >= 2, "{signal}: stopped at {at}");
+        assert_eq!(rows.lines().count() as u64, 1 + at, "{signal}: {rows}");
+        assert_eq!(checkpoint_iteration(&run), at, "{signal}");
+        assert!(!run.join("policy.json").exists(), "{signal}: not finished");
+
+        let per_iteration: u64 = rows
+            .lines()
+            .nth(1)
+            .expect("row 1")
+            .split(',')
+            .nth(1)
+            .and_then(|s| s.parse::<f64>().ok())
+            .expect("env_steps") as u64;
+        let steps = (per_iteration * (at + 1)).to_string();
+        let resumed = [
+            "expert",
+            "--resume",
+            &d,
+            "--steps",
+            &steps,
+            "--eval-episodes",
+            "1",
+        ];
+        ok(&imitate(&resumed, &cache));
+        let after = std::fs::read_to_string(&metrics).expect("metrics");
+        assert_eq!(after.lines().count() as u64, 2 + at, "{signal}: {after}");
+        let kept: Vec<&str> = after.lines().take(1 + at as usize).collect();
+        assert_eq!(
+            kept,
+            rows.lines().collect::<Vec<_>>(),
+            "{signal}: rows kept as written"
+        );
+        assert!(run.join("policy.json").exists(), "{signal}");
+    }
+}
+
 /// Every command that opens a run directory refuses a bad configuration before writing a file.
 #[test]
 fn a_refused_run_leaves_nothing_behind() {

@@ -1540,6 +1540,22 @@ fn wait_for_file(path: &Path) {
     panic!("{} never appeared", path.display());
 }
 
+/// `imitate expert --out RUN` started with a budget it will not finish (CartPole-v1), no
+/// checkpoint after its initial one, and its standard error to `stderr`.
+fn endless_expert(run: &Path, cache: &Path, stderr: std::process::Stdio) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_imitate"))
+        .args(["expert", "--out"])
+        .arg(run)
+        .args(["--steps", "100000000", "--checkpoint-every", "0"])
+        .args(["--eval-episodes", "1"])
+        .env("IMITATE_CACHE_DIR", cache)
+        .env("IMITATE_NO_PROGRESS", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .expect("spawn")
+}
+
 /// A second process on a run directory is refused naming the first (`--force` too, deleting
 /// nothing); `kill -9` of the first frees it, and its initial checkpoint (written before the first
 /// iteration) resumes to a new budget, without the temporary a killed write left. A run killed
@@ -1550,15 +1566,7 @@ fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
     let cache = tmp.path().join("cache");
     let run = tmp.path().join("run");
     let d = run.display().to_string();
-    let mut first = Command::new(env!("CARGO_BIN_EXE_imitate"))
-        .args(["expert", "--out", &d, "--steps", "100000000"])
-        .args(["--checkpoint-every", "0", "--eval-episodes", "1"])
-        .env("IMITATE_CACHE_DIR", &cache)
-        .env("IMITATE_NO_PROGRESS", "1")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawn");
+    let mut first = endless_expert(&run, &cache, std::process::Stdio::null());
     wait_for_lock(&run, first.id());
     let holder = format!("pid {}: imitate expert --out {d}", first.id());
     for extra in [&[][..], &["--force"][..]] {
@@ -1653,15 +1661,7 @@ fn a_signal_stops_training_after_its_iteration_with_a_checkpoint_there() {
     for signal in ["INT", "TERM", "HUP"] {
         let run = tmp.path().join(signal);
         let d = run.display().to_string();
-        let child = Command::new(env!("CARGO_BIN_EXE_imitate"))
-            .args(["expert", "--out", &d, "--steps", "100000000"])
-            .args(["--checkpoint-every", "0", "--eval-episodes", "1"])
-            .env("IMITATE_CACHE_DIR", &cache)
-            .env("IMITATE_NO_PROGRESS", "1")
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("spawn");
+        let child = endless_expert(&run, &cache, std::process::Stdio::piped());
         let metrics = run.join("metrics.csv");
         for _ in 0..600 {
             let text = std::fs::read_to_string(&metrics).unwrap_or_default();

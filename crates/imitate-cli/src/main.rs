@@ -156,8 +156,14 @@ fn run(cli: Cli, sub: &ArgMatches) -> Result<()> {
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Reproduce(a) => reproduce::run(a),
-        Command::ReproduceRun(a) => reproduce_run::run(a),
-        Command::ReproduceOffpolicyRun(a) => reproduce_run::run_offpolicy(a),
+        Command::ReproduceRun(a) => {
+            signals::stop_training_on_signals()?;
+            reproduce_run::run(a)
+        }
+        Command::ReproduceOffpolicyRun(a) => {
+            signals::stop_training_on_signals()?;
+            reproduce_run::run_offpolicy(a)
+        }
         Command::Report(a) => report::run(a),
     }
 }

@@ -4,8 +4,9 @@
 //! iterations since the last checkpoint. A scheduler's preemption (SIGTERM) or a closed terminal
 //! (SIGHUP) thus costs no training.
 //!
-//! Only the commands that train one run at a time take it (`expert`, `train`): a reproduction
-//! trains several side by side, where one request would stop only one of them.
+//! The commands that train take it: `expert`, `train`, `reproduce` with its local executor
+//! (the request stands, so every run it has going stops, and it starts no other; the same
+//! command continues them all) and the one-run commands each Ray task runs.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 
 mod common;
-use common::{fails, imitate, ok};
+use common::{checkpoint_iteration, fails, imitate, ok, wait_for_rows};
 
 /// A run's `policy.json`.
 fn read_json(path: &Path) -> serde_json::Value {
@@ -1641,16 +1641,6 @@ fn a_run_directory_is_locked_by_its_process_until_it_ends_even_by_kill_9() {
     );
 }
 
-/// The `iteration` a run's `checkpoint.safetensors` was saved at (from its header's state).
-fn checkpoint_iteration(run: &Path) -> u64 {
-    let bytes = std::fs::read(run.join("checkpoint.safetensors")).expect("checkpoint");
-    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
-    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("header");
-    let state = header["__metadata__"]["state"].as_str().expect("state");
-    let state: serde_json::Value = serde_json::from_str(state).expect("state json");
-    state["iteration"].as_u64().expect("iteration")
-}
-
 /// Ctrl-C (SIGINT), SIGTERM or SIGHUP stops a training command after its current iteration:
 /// it saves its checkpoint there (the run has no other after its initial one), ends with status
 /// 130 saying how to go on, and `--resume` continues from that iteration.
@@ -1663,16 +1653,8 @@ fn a_signal_stops_training_after_its_iteration_with_a_checkpoint_there() {
         let d = run.display().to_string();
         let child = endless_expert(&run, &cache, std::process::Stdio::piped());
         let metrics = run.join("metrics.csv");
-        for _ in 0..600 {
-            let text = std::fs::read_to_string(&metrics).unwrap_or_default();
-            if text.lines().count() >= 3 {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(50));
-        }
-        let pid = child.id().to_string();
-        let sent = Command::new("kill").args(["-s", signal, &pid]).status();
-        assert!(sent.expect("kill").success(), "{signal}");
+        wait_for_rows(&run, 2);
+        common::signal(child.id(), signal);
         let out = child.wait_with_output().expect("wait");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(130), "{signal}: {err}");

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{fails, imitate, ok};
+use common::{checkpoint_iteration, fails, imitate, ok, signal, wait_for_rows};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -26,27 +26,25 @@ fn budgets(dir: &Path, name: &str, quick: &str) -> PathBuf {
     p
 }
 
-/// `imitate reproduce offpolicy --budget quick --seeds 1 EXTRA` into `out` with the budgets
-/// `config`; asserts it succeeded.
-fn reproduce_with(out: &Path, config: &Path, extra: &[&str]) -> (String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_imitate"))
-        .current_dir(root())
-        .args([
-            "reproduce",
-            "offpolicy",
-            "--budget",
-            "quick",
-            "--seeds",
-            "1",
-        ])
+/// `imitate reproduce offpolicy --budget quick EXTRA` into `out` with the budgets `config`, not
+/// started yet.
+fn reproduction(out: &Path, config: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_imitate"));
+    c.current_dir(root())
+        .args(["reproduce", "offpolicy", "--budget", "quick"])
         .args(extra)
         .arg("--out")
         .arg(out)
         .arg("--offpolicy-config")
         .arg(config)
-        .env("IMITATE_NO_PROGRESS", "1")
-        .output()
-        .expect("run");
+        .env("IMITATE_NO_PROGRESS", "1");
+    c
+}
+
+/// [`reproduction`] with `--seeds 1 EXTRA` run to its end; asserts it succeeded.
+fn reproduce_with(out: &Path, config: &Path, extra: &[&str]) -> (String, String) {
+    let args = [&["--seeds", "1"][..], extra].concat();
+    let o = reproduction(out, config, &args).output().expect("run");
     let (so, se) = (
         String::from_utf8_lossy(&o.stdout).into_owned(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -207,4 +205,63 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         "{e}"
     );
     assert!(!tmp.path().join("x").exists(), "nothing written");
+}
+
+/// SIGTERM (a scheduler's preemption) to `reproduce offpolicy` stops every run it has going after
+/// its current iteration, each with its checkpoint saved there, and exits 130 naming one; the
+/// same command again continues them all, keeping the rows they had.
+#[test]
+fn a_signal_stops_every_run_of_a_reproduction_with_its_checkpoint_and_rerunning_continues() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // A budget nothing finishes here: only the signal ends these runs.
+    let quick = "{ off_policy = 100_000_000, learning_starts = 200, gail = 2_048, \
+                 dagger_rounds = 1, dagger_round_steps = 300 }";
+    let config = budgets(tmp.path(), "offpolicy.toml", quick);
+    let out = tmp.path().join("results");
+    let runs: Vec<PathBuf> = (0..2)
+        .map(|s| {
+            out.join(format!(
+                "offpolicy/LunarLanderContinuous-v3/dac/quick-seed{s}"
+            ))
+        })
+        .collect();
+    let rows = |run: &Path| -> Vec<String> {
+        let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap_or_default();
+        text.lines().map(str::to_string).collect()
+    };
+    let mut before: Vec<Vec<String>> = vec![Vec::new(); runs.len()];
+    for round in 0..2 {
+        let args = ["--methods", "dac", "--seeds", "2", "--jobs", "2"];
+        let child = reproduction(&out, &config, &args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        for (run, had) in runs.iter().zip(&before) {
+            // Header and one row more than it had: both runs are going.
+            wait_for_rows(run, had.len().max(1));
+        }
+        signal(child.id(), "TERM");
+        let o = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(130), "round {round}: {err}");
+        assert!(
+            err.contains("interrupted at LunarLanderContinuous-v3 dac seed ")
+                && err.contains("a reproduction: the same command again"),
+            "round {round}: {err}"
+        );
+        for (run, had) in runs.iter().zip(before.iter_mut()) {
+            let now = rows(run);
+            assert!(now.len() > had.len().max(1), "round {round}: {now:?}");
+            assert_eq!(now[..had.len()], had[..], "round {round}: rows kept");
+            let at = checkpoint_iteration(run);
+            assert_eq!(
+                at as usize,
+                now.len() - 1,
+                "round {round}: saved at the stop"
+            );
+            assert!(!run.join("policy.json").exists(), "round {round}");
+            *had = now;
+        }
+    }
 }

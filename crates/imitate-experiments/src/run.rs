@@ -471,7 +471,7 @@ pub fn train(
             row: &row,
         });
         rows.push(row);
-        let stop = imitate::interrupt::take();
+        let stop = imitate::interrupt::requested();
         if stop || (checkpoint_every > 0 && iteration.is_multiple_of(checkpoint_every)) {
             save(iteration, trainer)?;
         }

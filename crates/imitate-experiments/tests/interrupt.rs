@@ -1,6 +1,7 @@
 //! A stop requested from outside the loop (`imitate::interrupt`, Ctrl-C from Python): training
-//! ends after the current iteration with its checkpoint saved and `Error::Interrupted`, and the
-//! resumed run equals one run straight through. (Its own test binary: the request is
+//! ends after the current iteration with its checkpoint saved and `Error::Interrupted`, the
+//! request stands for any other run until cleared, and the resumed run equals one run straight
+//! through. (Its own test binary: the request is
 //! process-wide, and would stop other tests' runs.)
 
 use imitate::divergence::DivergenceGuard;
@@ -55,7 +56,26 @@ fn a_requested_stop_saves_the_checkpoint_and_resumes_exactly() {
         "{err}"
     );
     assert!(err.to_string().contains("--resume"), "{err}");
-    assert!(!imitate::interrupt::take(), "the request is consumed");
+    // The request stands until cleared: a run begun meanwhile stops after its first iteration
+    // (a reproduction's other runs stop on the same request).
+    assert!(imitate::interrupt::requested(), "the request stands");
+    let other = RunDir::open(&tmp.path().join("other"), false, false).expect("open");
+    let err = run::train(
+        &mut gail(&demos),
+        &other,
+        4096,
+        0,
+        false,
+        &guard,
+        &mut |_| {},
+    )
+    .expect_err("stopped too");
+    assert!(
+        matches!(&err, Error::Interrupted { at } if at == "iteration 1"),
+        "{err}"
+    );
+    imitate::interrupt::clear();
+    assert!(!imitate::interrupt::requested(), "cleared");
     // checkpoint_every 0 would save only at the end: the stop saved iteration 3 itself.
     let state = run.load_checkpoint().expect("checkpoint").state;
     assert_eq!(state["iteration"], 3);

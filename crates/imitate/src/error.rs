@@ -53,14 +53,16 @@ pub enum Error {
         /// (`divergence.max_loss, flag --max-loss`).
         field: String,
     },
-    /// Training stopped on request ([`crate::interrupt`], Ctrl-C from Python) after saving its
-    /// checkpoint.
+    /// Training stopped on request ([`crate::interrupt`]: a signal to the CLI, Ctrl-C from
+    /// Python) after saving its checkpoint.
     #[error(
         "interrupted at {at}; the checkpoint saved then continues with --resume (Python: \
-         resume=True); BC keeps no checkpoint and starts again"
+         resume=True; a reproduction: the same command again); BC keeps no checkpoint and \
+         starts again"
     )]
     Interrupted {
-        /// Where in training (`iteration 7`).
+        /// Where in training (`iteration 7`; in a reproduction, the run too:
+        /// `HalfCheetah-v5 dac seed 1, iteration 7`).
         at: String,
     },
     /// The output directory already holds a run.

@@ -1,7 +1,8 @@
 //! A request to stop training at the next iteration boundary, made from outside the training
-//! loop (the Python package turns Ctrl-C into one). The loop that honours it saves its
-//! checkpoint first and then returns [`crate::Error::Interrupted`], so the run resumes exactly
-//! where it stopped.
+//! loop (the CLI turns Ctrl-C, SIGTERM and SIGHUP into one, the Python package Ctrl-C). Each
+//! loop that sees it saves its checkpoint first and then returns [`crate::Error::Interrupted`],
+//! so the run resumes exactly where it stopped. The request stands until [`clear`]ed: every run
+//! a reproduction has going stops on one request, not only the first to see it.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -12,12 +13,13 @@ pub fn request() {
     REQUESTED.store(true, Ordering::SeqCst);
 }
 
-/// Whether a stop was requested; the request is consumed, so the next run starts clean.
-pub fn take() -> bool {
-    REQUESTED.swap(false, Ordering::SeqCst)
+/// Whether a stop was requested (and not cleared since).
+pub fn requested() -> bool {
+    REQUESTED.load(Ordering::SeqCst)
 }
 
-/// Drops a pending request (one made after the last loop ended).
+/// Drops the request, so the next run starts clean (the Python package clears it around each
+/// call; a CLI command ends with its process).
 pub fn clear() {
     REQUESTED.store(false, Ordering::SeqCst);
 }

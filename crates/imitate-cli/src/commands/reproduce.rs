@@ -165,6 +165,11 @@ pub fn run(a: Args) -> Result<()> {
     use imitate_experiments::layout::{Budget, Budgets, Figure};
     use imitate_experiments::reproduce::{self, Event, Scope};
     check_executor(&a)?;
+    if a.executor == ExecutorArg::Local {
+        // Every run going stops after its iteration with its checkpoint; rerunning continues.
+        // (With Ray, the driver and its tasks take the signal themselves.)
+        crate::signals::stop_training_on_signals()?;
+    }
     if a.figure == FigArg::Offpolicy {
         return offpolicy(&a);
     }

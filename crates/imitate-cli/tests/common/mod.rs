@@ -39,3 +39,32 @@ pub fn fails(out: &Output) -> String {
     assert!(!err.contains("panicked"), "{err}");
     err
 }
+
+/// The `iteration` a run's `checkpoint.safetensors` was saved at (from its header's state).
+pub fn checkpoint_iteration(run: &Path) -> u64 {
+    let bytes = std::fs::read(run.join("checkpoint.safetensors")).expect("checkpoint");
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("header");
+    let state = header["__metadata__"]["state"].as_str().expect("state");
+    let state: serde_json::Value = serde_json::from_str(state).expect("state json");
+    state["iteration"].as_u64().expect("iteration")
+}
+
+/// Waits (up to 2 minutes) until the run in `run` has logged `rows` metrics rows.
+pub fn wait_for_rows(run: &Path, rows: usize) {
+    for _ in 0..2400 {
+        let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap_or_default();
+        if text.lines().count() > rows {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+/// Sends `signal` (`TERM`, `INT`, ...) to process `pid`.
+pub fn signal(pid: u32, signal: &str) {
+    let sent = Command::new("kill")
+        .args(["-s", signal, &pid.to_string()])
+        .status();
+    assert!(sent.expect("kill").success(), "{signal}");
+}

@@ -213,6 +213,18 @@ pub fn run_one(
     crate::reproduce::train_resumably(cfg, &run_dir(out, key, budget), commit)
 }
 
+/// `e`, the failure of `key`'s run, naming the run; a stop on request stays one (the CLI exits
+/// with its status, and the request stops the other runs going as well).
+fn of_run(key: &OffPolicyKey, e: Error) -> Error {
+    let run = format!("{} {} seed {}", key.task, key.method, key.seed);
+    match e {
+        Error::Interrupted { at } => Error::Interrupted {
+            at: format!("{run}, {at}"),
+        },
+        e => Error::Config(format!("{run}: {e}")),
+    }
+}
+
 /// Every unfinished run of `sel`, `jobs` at a time (each single-threaded), then the report of
 /// every run of the whole comparison on disk (all tasks, methods and seeds, [`report::report`]).
 pub fn reproduce(
@@ -239,10 +251,7 @@ pub fn reproduce(
                     tracing::info!("finished {} {} seed {}", key.task, key.method, key.seed);
                 }
                 if let Err(e) = done {
-                    let err = Error::Config(format!(
-                        "{} {} seed {}: {e}",
-                        key.task, key.method, key.seed
-                    ));
+                    let err = of_run(&key, e);
                     if let Ok(mut f) = first_error.lock() {
                         f.get_or_insert(err);
                     }

@@ -383,7 +383,7 @@ fn train_bc_run(
             latest: row.get("val_loss"),
         });
         // BC keeps no checkpoint: a stop requested (Ctrl-C from Python) just ends it.
-        if imitate::interrupt::take() {
+        if imitate::interrupt::requested() {
             let epoch = row.get("epoch").unwrap_or(0.0);
             return Err(Error::Interrupted {
                 at: format!("epoch {epoch}"),

@@ -61,7 +61,7 @@ pub enum Error {
          starts again"
     )]
     Interrupted {
-        /// Where in training (`iteration 7`; in a reproduction, the run too:
+        /// Where in training (`iteration 7`; in the off-policy reproduction, the run too:
         /// `HalfCheetah-v5 dac seed 1, iteration 7`).
         at: String,
     },

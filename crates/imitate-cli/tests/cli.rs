@@ -1921,8 +1921,8 @@ fn report_flags_a_run_with_interleaved_metrics() {
     assert_eq!(csv.lines().count(), 2, "seed 0 left out: {csv}");
 }
 
-/// `train --algo dac|sqil`: the SAC and discriminator flags land in their configuration, the
-/// flags of other methods are refused naming them, and a discrete environment is refused
+/// `train --algo dac|sqil`: the SAC and discriminator flags land in their configuration (SQIL
+/// takes `--absorbing` alone of the latter), the flags of other methods are refused naming them, and a discrete environment is refused
 /// before anything is written.
 #[test]
 fn dac_and_sqil_take_their_flags_and_refuse_others() {
@@ -1974,9 +1974,14 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         "0.25",
         "--sac-batch",
         "64",
+        "--absorbing",
+        "false",
     ]);
     assert_eq!(sqil["sqil"]["expert_fraction"], 0.25);
     assert_eq!(sqil["sqil"]["sac"]["batch_size"], 64);
+    assert_eq!(sqil["sqil"]["absorbing"], false);
+    let sqil = print(&["--algo", "sqil"]);
+    assert_eq!(sqil["sqil"]["absorbing"], true, "SQIL's default");
 
     let refused = |args: &[&str]| {
         let mut a = vec![

@@ -151,8 +151,9 @@ mod resume {
     use imitate::trainer::Trainer;
     use imitate_experiments::run::RunDir;
 
-    /// Trains `make()` to 900 steps straight, and to 500 then (a fresh learner, from the
-    /// checkpoint) to 900: the metrics and every checkpoint tensor and field agree.
+    /// Trains `make()` to 900 steps straight, and to 500, then (a fresh learner, from the
+    /// checkpoint) to 700, then (another) to 900: the metrics and every checkpoint tensor and
+    /// field agree. Two stops, since each resume replays the history the one before left.
     fn resumes_exactly<T: Trainer>(make: impl Fn() -> T) {
         let tmp = tempfile::tempdir().expect("tmp");
         let guard = DivergenceGuard::DEFAULT;
@@ -164,9 +165,14 @@ mod resume {
         let mut b = make();
         run::train(&mut b, &first, 500, 2, false, &guard, &mut |_| {}).expect("to 500");
         drop(first);
-        let cont = RunDir::open(&path, false, true).expect("resume");
-        let mut c = make();
-        run::train(&mut c, &cont, 900, 2, true, &guard, &mut |_| {}).expect("rest");
+        let resume_to = |to: u64| {
+            let cont = RunDir::open(&path, false, true).expect("resume");
+            let mut c = make();
+            run::train(&mut c, &cont, to, 2, true, &guard, &mut |_| {}).expect("resumed");
+            c
+        };
+        resume_to(700);
+        let c = resume_to(900);
         assert_eq!(
             metrics_without_time(&tmp.path().join("a")),
             metrics_without_time(&path)
@@ -250,17 +256,30 @@ mod resume {
         assert_eq!(saved["total_steps"], 900);
     }
 
-    /// SQIL keeps nothing but SAC's state; on HalfCheetah-v5 from one episode of its
-    /// committed expert.
+    /// SQIL keeps nothing but SAC's state (its absorbing reward comes from the replay
+    /// buffer's counts); on LunarLanderContinuous-v3 from one episode of its committed expert,
+    /// which lands (a terminal transition), beside the random actions' crashes, so the
+    /// absorbing reward is strictly between 0 and 1.
     #[test]
     fn sqil_stopped_and_resumed_equals_straight_through() {
         let tmp = tempfile::tempdir().expect("tmp");
-        let env = "HalfCheetah-v5";
+        let env = "LunarLanderContinuous-v3";
         let (_, d) = expert_episodes(env, 1, tmp.path());
+        assert!(
+            d.terminated.iter().any(|&t| t),
+            "the expert's episode ends terminal"
+        );
         let config = SqilConfig {
             sac: small_sac(),
             ..SqilConfig::default()
         };
+        let mut probe = Sqil::new(env, &d, config.clone(), 4).expect("sqil");
+        let mut row = probe.iterate().expect("iterate");
+        for _ in 0..4 {
+            row = probe.iterate().expect("iterate");
+        }
+        let r_a = row.get("absorbing_reward").expect("column");
+        assert!(r_a > 0.0 && r_a < 1.0, "{r_a}");
         resumes_exactly(|| Sqil::new(env, &d, config.clone(), 4).expect("sqil"));
     }
 }

@@ -16,6 +16,7 @@ use imitate::imitation::discriminator::DiscKind;
 use imitate::imitation::gail::{GailConfig, DEFAULT_HISTORY};
 use imitate::imitation::gail_config::HISTORY;
 use imitate::imitation::residual_state_norm::{MidRange, NormInputs, NormMode, NormSource};
+use imitate::imitation::sqil::SqilConfig;
 use imitate::imitation::{tuned, Method};
 use imitate::rl::PpoPreset;
 use imitate::trainer::STEP_BUDGET;
@@ -158,11 +159,13 @@ pub struct MethodArgs {
         GailConfig::default().spectral_norm,
     ))]
     spectral_norm: Option<bool>,
-    #[arg(long, help = gail_dac_default(
-        "Terminal transitions lead to an absorbing state the discriminator scores \
-         (`true`/`false`; Kostrikov et al. 2019)",
+    #[arg(long, help = format!(
+        "Terminal transitions lead to an absorbing state (`true`/`false`; Kostrikov et al. \
+         2019) that the discriminator scores, or that SQIL rewards by the expert's share of \
+         terminal transitions [default: {}; --algo dac: {}; --algo sqil: {}]",
         GailConfig::default().absorbing,
         DacConfig::default().absorbing,
+        SqilConfig::default().absorbing,
     ))]
     absorbing: Option<bool>,
     #[arg(long, help = shared_default(
@@ -183,6 +186,11 @@ pub struct MethodArgs {
 impl MethodArgs {
     /// Whether any flag was given (BC takes none).
     fn any(&self) -> bool {
+        self.any_but_absorbing() || self.absorbing.is_some()
+    }
+
+    /// Whether any flag but `--absorbing` (the one SQIL takes) was given.
+    fn any_but_absorbing(&self) -> bool {
         self.state_norm.is_some()
             || self.residual
             || self.no_residual
@@ -202,8 +210,19 @@ impl MethodArgs {
             || self.grad_penalty.is_some()
             || self.grad_penalty_target.is_some()
             || self.spectral_norm.is_some()
-            || self.absorbing.is_some()
             || self.airl_state_only.is_some()
+    }
+
+    /// SQIL's `q` with `--absorbing` applied; the discriminator's flags are refused.
+    fn apply_sqil(&self, q: &mut SqilConfig) -> Result<()> {
+        if self.any_but_absorbing() {
+            bail!(
+                "the discriminator and normalization flags are for adversarial methods, not \
+                 sqil (it takes --absorbing)"
+            );
+        }
+        q.absorbing = self.absorbing.unwrap_or(q.absorbing);
+        Ok(())
     }
 
     /// The first flag given that DAC does not take (its state normalization is the
@@ -360,13 +379,16 @@ fn config(a: &Args) -> Result<TrainConfig> {
         None if a.disc_preset == DiscPreset::Tuned => {
             bail!("--disc-preset is for adversarial methods, not {algo}")
         }
-        None if a.method.any() && algo != Method::Dac => bail!(
+        None if a.method.any() && !matches!(algo, Method::Dac | Method::Sqil) => bail!(
             "the discriminator and normalization flags are for adversarial methods, not {algo}"
         ),
         None => None,
     };
     if let Some(d) = config.dac.take() {
         config.dac = Some(a.method.apply_dac(d)?);
+    }
+    if let Some(q) = config.sqil.as_mut() {
+        a.method.apply_sqil(q)?;
     }
     a.off_policy
         .apply(config.dac.as_mut(), config.sqil.as_mut())?;

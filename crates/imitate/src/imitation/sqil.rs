@@ -2,9 +2,21 @@
 //! Reinforcement Learning with Sparse Rewards") on SAC: every minibatch is part the learner's
 //! own transitions, rewarded 0, and part the expert's, rewarded 1, drawn from the
 //! demonstrations kept in their own buffer (never overwritten); the rest is SAC. The expert's
-//! transitions keep their terminal flags (a terminal one is not bootstrapped) and their next
-//! states. The environment's rewards are logged (`ep_return_mean`), never learned from.
+//! transitions keep their terminal flags and their next states. The environment's rewards are
+//! logged (`ep_return_mean`), never learned from.
+//!
+//! With absorbing states (the default, as DAC's; Kostrikov et al. 2019, Section 4.2) a terminal
+//! transition is worth what SQIL would learn for the absorbing state were it a state of its
+//! own: each terminal transition, the expert's and the learner's alike, leads to it, and an
+//! absorbing row is rewarded 1 where it is the expert's, 0 where it is the learner's. Its
+//! reward `r_a` is then the expert's share of the absorbing rows a minibatch would draw (one
+//! after each terminal transition of either buffer, in each buffer's part of the batch), its
+//! value `r_a / (1 - gamma)`, and a terminal transition's target gets `gamma r_a / (1 - gamma)`
+//! more (it still bootstraps nothing). Without them an expert that ends its episodes (a
+//! lander at rest) is worth imitating only until its last step: its terminal transition is
+//! worth 1, a hover beside it up to `1 / (1 - gamma)`, so the learner learns never to finish.
 
+use super::adversarial::absorbing;
 use super::Demonstrations;
 use crate::checkpoint::{Checkpoint, Restore};
 use crate::policy::Actor;
@@ -25,6 +37,11 @@ pub struct SqilConfig {
     /// The fraction of every minibatch drawn from the demonstrations (the paper's balanced
     /// batches: one half).
     pub expert_fraction: f64,
+    /// Terminal transitions lead to an absorbing state worth the expert's share of terminal
+    /// transitions (see the module's documentation). A configuration saved before the field
+    /// existed reads as `false`, how its run was trained.
+    #[serde(default)]
+    pub absorbing: bool,
 }
 
 impl Default for SqilConfig {
@@ -32,6 +49,7 @@ impl Default for SqilConfig {
         Self {
             sac: SacConfig::default(),
             expert_fraction: 0.5,
+            absorbing: true,
         }
     }
 }
@@ -45,6 +63,13 @@ impl SqilConfig {
             return Err(Error::Config(format!(
                 "sqil.expert_fraction (--expert-fraction): must be in (0, 1), got {f}"
             )));
+        }
+        if self.absorbing && self.sac.gamma >= 1.0 {
+            return Err(Error::Config(
+                "sqil.absorbing: an absorbing state's value r / (1 - gamma) needs sac.gamma \
+                 below 1"
+                    .into(),
+            ));
         }
         let n = self.expert_rows();
         if n == 0 || n == self.sac.batch_size {
@@ -78,6 +103,40 @@ struct ExpertRows {
     obs_dim: usize,
     act_dim: usize,
     rows: usize,
+    /// With absorbing states: the discount, and the absorbing reward of the current step.
+    absorbing: Option<Absorbing>,
+}
+
+/// SQIL's absorbing state (see the module's documentation).
+struct Absorbing {
+    gamma: f64,
+    /// The expert's part of each minibatch, as drawn (`rows` of the batch size).
+    fraction: f64,
+    /// The demonstrations' terminal transitions.
+    expert_terminals: usize,
+    /// `r_a`, set before each gradient step from the replay buffer's counts.
+    reward: Option<f32>,
+}
+
+/// `r_a`: the expert's share of the absorbing rows of a minibatch whose part `f` is drawn from
+/// `expert` transitions (`expert_terminals` of them terminal) and the rest from `own`
+/// (`own_terminals`), each terminal transition followed by one absorbing row; 0 where neither
+/// buffer has a terminal transition.
+fn absorbing_reward(
+    f: f64,
+    (expert, expert_terminals): (usize, usize),
+    (own, own_terminals): (usize, usize),
+) -> f32 {
+    let share = |n: usize, t: usize| match n + t {
+        0 => 0.0,
+        all => t as f64 / all as f64,
+    };
+    let e = f * share(expert, expert_terminals);
+    let o = (1.0 - f) * share(own, own_terminals);
+    match e + o {
+        0.0 => 0.0,
+        all => (e / all) as f32,
+    }
 }
 
 impl Sqil {
@@ -102,11 +161,18 @@ impl Sqil {
                  {w}-wide actions) or are empty"
             )));
         }
+        let absorbing = config.absorbing.then(|| Absorbing {
+            gamma: config.sac.gamma,
+            fraction: config.expert_rows() as f64 / config.sac.batch_size as f64,
+            expert_terminals: demos.terminated.iter().filter(|&&t| t).count(),
+            reward: None,
+        });
         let expert = ExpertRows {
             demos: demos.clone(),
             obs_dim: d,
             act_dim: w,
             rows: config.expert_rows(),
+            absorbing,
         };
         Ok(Self {
             config,
@@ -122,12 +188,19 @@ impl Sqil {
 }
 
 impl LearnHook for ExpertRows {
-    fn before_step(&mut self, _: &ReplayBuffer, _: &mut ChaCha8Rng) -> Result<()> {
+    /// With absorbing states: `r_a` from the demonstrations' and the replay buffer's counts.
+    fn before_step(&mut self, replay: &ReplayBuffer, _: &mut ChaCha8Rng) -> Result<()> {
+        if let Some(a) = self.absorbing.as_mut() {
+            let expert = (self.demos.len(), a.expert_terminals);
+            let own = (replay.len(), replay.terminals());
+            a.reward = Some(absorbing_reward(a.fraction, expert, own));
+        }
         Ok(())
     }
 
     /// The learner's rows are rewarded 0; the last `rows` are replaced by expert transitions
-    /// (one `random_range` draw each), rewarded 1.
+    /// (one `random_range` draw each), rewarded 1; with absorbing states every terminal row
+    /// then gets `gamma r_a / (1 - gamma)` more.
     fn relabel(&mut self, batch: &mut Batch, rng: &mut ChaCha8Rng) -> Result<()> {
         let (d, w, b) = (self.obs_dim, self.act_dim, batch.rewards.len());
         let own = b - self.rows.min(b);
@@ -141,10 +214,22 @@ impl LearnHook for ExpertRows {
             batch.rewards[k] = 1.0;
             batch.dones[k] = if e.terminated[i] { 1.0 } else { 0.0 };
         }
+        if let Some(a) = &self.absorbing {
+            let r_a = a.reward.ok_or_else(|| {
+                Error::Config("SQIL's absorbing reward is set before each gradient step".into())
+            })?;
+            let terminal: Vec<bool> = batch.dones.iter().map(|&d| d == 1.0).collect();
+            absorbing::add_terminal_value(&mut batch.rewards, &terminal, r_a, a.gamma);
+        }
         Ok(())
     }
 
-    fn finish_row(&mut self, _: &mut Row) {}
+    /// With absorbing states: the last step's `r_a` (`absorbing_reward`).
+    fn finish_row(&mut self, row: &mut Row) {
+        if let Some(a) = &self.absorbing {
+            row.push("absorbing_reward", a.reward.map_or(f64::NAN, f64::from));
+        }
+    }
 }
 
 impl Trainer for Sqil {
@@ -194,6 +279,18 @@ mod tests {
             obs_dim: 2,
             act_dim: 1,
             rows: n,
+            absorbing: None,
+        }
+    }
+
+    /// Four rows, the first learner row and (sometimes) an expert row terminal.
+    fn batch() -> Batch {
+        Batch {
+            obs: vec![1.0; 8],
+            actions: vec![0.5; 4],
+            rewards: vec![3.0; 4],
+            next_obs: vec![2.0; 8],
+            dones: vec![1.0, 0.0, 1.0, 1.0],
         }
     }
 
@@ -203,13 +300,7 @@ mod tests {
     #[test]
     fn the_last_rows_become_expert_transitions_rewarded_one() {
         let mut hook = rows(2);
-        let mut b = Batch {
-            obs: vec![1.0; 8],
-            actions: vec![0.5; 4],
-            rewards: vec![3.0; 4],
-            next_obs: vec![2.0; 8],
-            dones: vec![1.0, 0.0, 1.0, 1.0],
-        };
+        let mut b = batch();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut seen = [false; 3];
         for _ in 0..20 {
@@ -228,6 +319,76 @@ mod tests {
             }
         }
         assert_eq!(seen, [true; 3], "every expert transition is drawn");
+    }
+
+    /// Hand-computed shares: a quarter of each buffer's rows (with their absorbing rows) are
+    /// absorbing, so `r_a` is the expert's part of the batch; with no terminal transition on
+    /// one side, all or nothing.
+    #[test]
+    fn the_absorbing_reward_is_the_experts_share_of_absorbing_rows() {
+        assert_eq!(absorbing_reward(0.5, (3, 1), (6, 2)), 0.5);
+        assert_eq!(absorbing_reward(0.25, (3, 1), (6, 2)), 0.25);
+        // Expert 1/4 of 1/2, learner 1/10 of 1/2: 0.125 / 0.175.
+        let r = absorbing_reward(0.5, (3, 1), (9, 1));
+        assert!((r - 0.125 / 0.175).abs() < 1e-6, "{r}");
+        assert_eq!(absorbing_reward(0.5, (3, 1), (6, 0)), 1.0);
+        assert_eq!(absorbing_reward(0.5, (3, 0), (6, 2)), 0.0);
+        assert_eq!(absorbing_reward(0.5, (3, 0), (0, 0)), 0.0);
+    }
+
+    /// With absorbing states (gamma 0.9, so a value of 9 r_a is added) every terminal row, the
+    /// learner's and the expert's, gets `9 r_a` more, `r_a` from the replay buffer's counts set
+    /// before the step; a relabel before it is refused, and the row logs `r_a`.
+    #[test]
+    fn terminal_rows_get_the_absorbing_value_with_absorbing_states() {
+        let mut hook = rows(2);
+        hook.absorbing = Some(Absorbing {
+            gamma: 0.9,
+            fraction: 0.5,
+            expert_terminals: 1,
+            reward: None,
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert!(hook.relabel(&mut batch(), &mut rng).is_err());
+        // Six learner transitions, two terminal: r_a = 0.5 (as above, 3 expert rows, 1 terminal).
+        let mut replay = ReplayBuffer::new(10, 2, 1).expect("replay");
+        for k in 0..6 {
+            replay.push(&[0.0, 0.0], &[0.0], 0.0, &[0.0, 0.0], k % 3 == 0);
+        }
+        hook.before_step(&replay, &mut rng).expect("before");
+        let mut row = Row::default();
+        hook.finish_row(&mut row);
+        assert_eq!(row.get("absorbing_reward"), Some(0.5));
+        for _ in 0..20 {
+            let mut b = batch();
+            hook.relabel(&mut b, &mut rng).expect("relabel");
+            assert_eq!(
+                &b.rewards[..2],
+                [4.5, 0.0],
+                "the learner's terminal row: 0 + 9 * 0.5"
+            );
+            for k in 2..4 {
+                let want = if b.dones[k] == 1.0 { 5.5 } else { 1.0 };
+                assert_eq!(b.rewards[k], want, "an expert row");
+            }
+        }
+    }
+
+    /// An old configuration (no `absorbing` field) reads as it was trained: without them; a
+    /// new one has them, and they need a discount below 1.
+    #[test]
+    fn absorbing_states_are_the_default_but_not_for_configurations_saved_before_them() {
+        let mut v = serde_json::to_value(SqilConfig::default()).expect("json");
+        assert_eq!(v["absorbing"], true);
+        v.as_object_mut().expect("object").remove("absorbing");
+        let old: SqilConfig = serde_json::from_value(v).expect("old config");
+        assert!(!old.absorbing);
+        let mut c = SqilConfig::default();
+        c.sac.gamma = 1.0;
+        let err = c.validate().expect_err("refused");
+        assert!(err.to_string().contains("sqil.absorbing"), "{err}");
+        c.absorbing = false;
+        c.validate().expect("no absorbing state, no value");
     }
 
     /// The fraction must leave rows for both.

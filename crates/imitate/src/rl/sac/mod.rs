@@ -360,28 +360,37 @@ impl Sac {
         ck.take("q_opt", &mut self.q_opt)?;
         ck.take("alpha_opt", &mut self.alpha_opt)?;
         self.env_steps = ck.u64("env_steps")?;
-        self.restore_replay(ck)?;
+        let regenerated = self.restore_replay(ck)?;
         self.updates = ck.u64("updates")?;
         ck.take("rng", &mut self.rng)?;
         ck.take("recent", &mut self.recent)?;
-        ck.take("venv", &mut self.venv)
+        // Regenerating the replay buffer left the environment in its saved state, checked:
+        // loading the snapshot again would restart the episodes of an environment that has none
+        // (a Box2D world), and break the next regeneration, which replays from the first reset.
+        match regenerated {
+            true => Ok(()),
+            false => ck.take("venv", &mut self.venv),
+        }
     }
 
     /// The replay buffer: whole (`replay = "full"`, and checkpoints from before the compact form,
-    /// which have no `replay` field), or regenerated from its actions (`"actions"`).
-    fn restore_replay(&mut self, ck: &Restore<'_>) -> Result<()> {
+    /// which have no `replay` field), or regenerated from its actions (`"actions"`, which
+    /// rebuilds the environment's state with it: returns `true`).
+    fn restore_replay(&mut self, ck: &Restore<'_>) -> Result<bool> {
         let fields = ck.fields();
         let form = fields.field("replay").ok().and_then(|v| v.as_str());
         match form.unwrap_or("full") {
             "full" => {
                 let pos = ck.u64("replay_pos")? as usize;
                 self.replay
-                    .load_state(ck.tensors(), "replay/", pos, ck.file())
+                    .load_state(ck.tensors(), "replay/", pos, ck.file())?;
+                Ok(false)
             }
             "actions" => {
                 self.venv_seed = ck.u64("venv_seed")?;
                 let actions = ck.tensor("replay/actions")?;
-                self.regenerate_replay(actions, fields.field("venv")?, ck.file())
+                self.regenerate_replay(actions, fields.field("venv")?, ck.file())?;
+                Ok(true)
             }
             other => Err(ck.bad(format!(
                 "checkpoint field `replay` is `{other}`, not `full` or `actions`"

@@ -1,6 +1,7 @@
 //! `imitate reproduce offpolicy --budget quick` end to end on LunarLanderContinuous-v3 (Box2D,
 //! its committed expert): BC, DAgger, GAIL, DAC and SQIL each run once, the report has every
-//! method's row and both plots, a second call recomputes nothing, and bad budgets are refused.
+//! method's row and both plots, a second call recomputes nothing, a finished run trained with
+//! other settings than planned is refused, and bad budgets are refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -104,6 +105,29 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         again.contains("5 runs already finished, 0 to run"),
         "{again}"
     );
+
+    // A finished run trained before a default changed (SQIL's, saved without `absorbing`) is
+    // refused rather than averaged with runs made now.
+    let saved = dir.join("LunarLanderContinuous-v3/sqil/quick-seed0/config.json");
+    let text = std::fs::read_to_string(&saved).expect("config");
+    let mut old: serde_json::Value = serde_json::from_str(&text).expect("json");
+    old["sqil"]
+        .as_object_mut()
+        .expect("sqil")
+        .remove("absorbing");
+    std::fs::write(&saved, old.to_string()).expect("write");
+    let o = reproduction(&out, &config, &["--seeds", "1"])
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("sqil seed 0: the finished run")
+            && err.contains("sqil.absorbing: false in the run, true planned")
+            && err.contains("move it away"),
+        "{err}"
+    );
+    std::fs::write(&saved, text).expect("restore");
 
     // The report covers the seeds on disk, whatever --seeds said: a finished run at seed 3 is
     // in the table, an unfinished run (metrics, no final evaluation) is named with its

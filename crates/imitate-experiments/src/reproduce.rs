@@ -384,8 +384,7 @@ pub fn run_one(
 pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()> {
     let resume = dir.join(crate::run::CHECKPOINT).exists() && cfg.method != Method::Bc;
     if resume {
-        let saved: TrainConfig = crate::run::RunDir::open(dir, false, true)?.read_config()?;
-        if let Some(d) = first_difference(&settings(&saved)?, &settings(&cfg)?, "") {
+        if let Some(d) = settings_difference(dir, &cfg)? {
             return Err(Error::Config(format!(
                 "the run in {} was begun with other settings than planned ({d}); move it \
                  away to run it afresh, or finish it as it is with `imitate train --resume`",
@@ -399,6 +398,17 @@ pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()>
     };
     pipeline::train_imitation(cfg, dir, mode, &mut |_| {})?;
     imitate::io::write_atomic(&dir.join(RUN_COMMIT), format!("{commit}\n").as_bytes())
+}
+
+/// The first setting (a dotted path, with both values) in which the run saved in `dir` differs
+/// from `planned`, if any.
+pub fn settings_difference(dir: &Path, planned: &TrainConfig) -> Result<Option<String>> {
+    let saved: TrainConfig = crate::run::read_config(dir)?;
+    Ok(first_difference(
+        &settings(&saved)?,
+        &settings(planned)?,
+        "",
+    ))
 }
 
 /// What a run's training depends on, as JSON: `cfg` without its evaluation, checkpoint pace,

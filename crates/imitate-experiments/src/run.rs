@@ -128,6 +128,19 @@ fn check_header(p: &Path, row: &Row) -> Result<()> {
     ))
 }
 
+/// The configuration saved in run directory `dir`, without [`COMPUTE`], [`WARNINGS`] and
+/// [`DEMOS_DIGEST`] (what the run recorded about itself, not how it was configured).
+pub fn read_config<T: serde::de::DeserializeOwned>(dir: &Path) -> Result<T> {
+    let path = dir.join(CONFIG);
+    let mut value: serde_json::Value = imitate::io::read_json(&path)?;
+    if let serde_json::Value::Object(map) = &mut value {
+        map.remove(COMPUTE);
+        map.remove(WARNINGS);
+        map.remove(DEMOS_DIGEST);
+    }
+    serde_json::from_value(value).map_err(|e| Error::bad_file(&path, e.to_string()))
+}
+
 impl RunDir {
     /// Opens `path` for a new run, or for resuming one, and locks it for the life of the
     /// value: a directory another process has open is refused ([`Error::InUse`]). Under the
@@ -236,17 +249,9 @@ impl RunDir {
         Ok(warning)
     }
 
-    /// Reads the configuration back (for `--resume`), without [`COMPUTE`], [`WARNINGS`] and
-    /// [`DEMOS_DIGEST`].
+    /// Reads the configuration back (for `--resume`): [`read_config`] of this directory.
     pub fn read_config<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
-        let path = self.path.join(CONFIG);
-        let mut value: serde_json::Value = imitate::io::read_json(&path)?;
-        if let serde_json::Value::Object(map) = &mut value {
-            map.remove(COMPUTE);
-            map.remove(WARNINGS);
-            map.remove(DEMOS_DIGEST);
-        }
-        serde_json::from_value(value).map_err(|e| Error::bad_file(&path, e.to_string()))
+        read_config(&self.path)
     }
 
     /// The [`COMPUTE`] list of the `config.json` there is (empty for a new run or one made

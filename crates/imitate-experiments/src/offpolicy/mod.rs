@@ -189,16 +189,37 @@ pub fn prepare(
 ) -> Result<(Vec<OffPolicyKey>, usize)> {
     let keys = plan(sel, out, budgets, on_event)?;
     let total = keys.len();
-    let todo: Vec<OffPolicyKey> = keys
+    let (done, todo): (Vec<OffPolicyKey>, Vec<OffPolicyKey>) = keys
         .into_iter()
-        .filter(|k| !finished_dir(&run_dir(out, k, budget)))
-        .collect();
-    let done = total - todo.len();
+        .partition(|k| finished_dir(&run_dir(out, k, budget)));
+    for k in &done {
+        check_finished(out, k, &budgets.tasks[&k.task], budget)?;
+    }
+    let done = done.len();
+    debug_assert_eq!(done + todo.len(), total);
     on_event(Event::Planned {
         done,
         todo: todo.len(),
     });
     Ok((todo, done))
+}
+
+/// Refuses `key`'s finished run if it was trained with other settings than planned (a default
+/// changed since), which the report would otherwise average with the runs made now.
+fn check_finished(out: &Path, key: &OffPolicyKey, t: &OffPolicyTask, budget: Budget) -> Result<()> {
+    let dir = run_dir(out, key, budget);
+    let planned = config(out, key, t, budget)?;
+    match crate::reproduce::settings_difference(&dir, &planned)? {
+        None => Ok(()),
+        Some(d) => Err(Error::Config(format!(
+            "{} {} seed {}: the finished run in {} was trained with other settings than \
+             planned ({d}); move it away to run it afresh with them",
+            key.task,
+            key.method,
+            key.seed,
+            dir.display()
+        ))),
+    }
 }
 
 /// Runs (or resumes) `key`'s run at `budget` into `out`, and records the commit that made it.

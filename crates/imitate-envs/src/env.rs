@@ -84,7 +84,7 @@ pub trait Env: Send {
         Vec::new()
     }
     /// The complete dynamic state (physics and generator), for checkpoints that resume exactly;
-    /// `null` for an environment that cannot snapshot its state (a Box2D world).
+    /// `null` for an environment that cannot snapshot its state (a Python environment).
     fn save_state(&self) -> serde_json::Value;
     /// Restores a state produced by [`Env::save_state`].
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), EnvError>;

@@ -191,7 +191,7 @@ impl VecEnv {
     }
 
     /// Restores what [`VecEnv::save_state`] produced. Returns whether the restoration is
-    /// exact: an environment that cannot snapshot its state (a Box2D world; its saved state is
+    /// exact: an environment that cannot snapshot its state (a Python environment; its saved state is
     /// `null`) is instead reset with seed `fallback_seed + i`, and its running episode is lost.
     pub fn load_state(
         &mut self,

@@ -309,39 +309,126 @@ fn episodes_end_by_step_1000() {
     }
 }
 
+/// A snapshot is the running episode's record, and loading it replays it: from a saved state in
+/// the middle of an episode (the ground touched, engines fired) a fresh environment goes on
+/// exactly as the original, bit for bit, through the time limit's counter and the next reset.
 #[test]
-fn state_cannot_be_saved() {
-    let mut env = make("LunarLander-v3").expect("registered");
-    env.reset(Some(1));
-    let mut inner = LunarLander::discrete();
-    assert_eq!(inner.save_state(), Value::Null);
-    let err = inner
-        .load_state(&Value::Null)
-        .expect_err("load_state is an error")
-        .to_string();
-    assert!(err.contains("Box2D"), "{err}");
-    let saved = env.save_state();
-    assert!(env.load_state(&saved).is_err());
+fn a_saved_state_is_replayed_exactly() {
+    for id in ["LunarLander-v3", "LunarLanderContinuous-v3"] {
+        let mut env = make(id).expect("registered");
+        let continuous = env.action_space().discrete_n().is_none();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut buf = [0.0f32; 2];
+        env.reset(Some(3));
+        for _ in 0..60 {
+            env.step(random_action(continuous, &mut rng, &mut buf))
+                .expect("step");
+        }
+        let saved = env.save_state();
+        assert!(!saved.is_null(), "{id}");
+        let mut copy = make(id).expect("registered");
+        copy.load_state(&saved).expect("load");
+        assert_eq!(copy.save_state(), saved, "{id}");
+        let mut episodes = 0;
+        for _ in 0..600 {
+            let a = random_action(continuous, &mut rng, &mut buf);
+            let (x, y) = (env.step(a).expect("a"), copy.step(a).expect("b"));
+            assert_eq!(
+                (&x.obs, x.reward, x.terminated),
+                (&y.obs, y.reward, y.terminated)
+            );
+            assert_eq!(x.truncated, y.truncated, "{id}");
+            if x.terminated || x.truncated {
+                episodes += 1;
+                assert_eq!(
+                    env.reset(None),
+                    copy.reset(None),
+                    "{id}: the generator goes on"
+                );
+            }
+        }
+        assert!(episodes > 0, "{id}: an episode ended and reset");
+    }
 }
 
+/// Bad saved states are refused, naming the environment; with draws recorded from Gymnasium
+/// there is no generator to save.
 #[test]
-fn runs_in_a_vector_env_which_cannot_save_it() {
-    let mut venv = VecEnv::new(4, || make("LunarLanderContinuous-v3")).expect("vector env");
+fn bad_or_missing_states_are_refused() {
+    let mut env = LunarLander::discrete();
+    assert_eq!(env.save_state(), Value::Null, "before the first reset");
+    let err = env.load_state(&Value::Null).expect_err("null").to_string();
+    assert!(
+        err.contains("LunarLander-v3") && err.contains("no saved episode"),
+        "{err}"
+    );
+    env.reset(Some(1));
+    env.step(Action::Discrete(2)).expect("step");
+    let mut saved = env.save_state();
+    saved["controls"][0] = serde_json::json!({"Continuous": [0.5, 0.5]});
+    let err = env
+        .load_state(&saved)
+        .expect_err("foreign control")
+        .to_string();
+    assert!(err.contains("not an action of this version"), "{err}");
+    let err = env
+        .load_state(&serde_json::json!({"start": 1}))
+        .expect_err("garbage")
+        .to_string();
+    assert!(err.contains("LunarLander-v3"), "{err}");
+    env.set_random_source(RandomSource::Recorded((0..40).map(|_| 0.0).collect()));
+    env.reset(None);
+    assert_eq!(env.save_state(), Value::Null, "recorded draws");
+}
+
+/// A vector of LunarLanders saves and restores exactly (episodes running, some auto-reset).
+#[test]
+fn runs_in_a_vector_env_which_restores_it_exactly() {
+    let make_vec = || VecEnv::new(4, || make("LunarLanderContinuous-v3")).expect("vector env");
+    let mut venv = make_vec();
     venv.reset(0);
     let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut actions = || -> Vec<f32> { (0..8).map(|_| rng.random_range(-1.0..=1.0)).collect() };
     let mut finished = 0;
     for _ in 0..400 {
-        let actions: Vec<f32> = (0..8).map(|_| rng.random_range(-1.0..=1.0)).collect();
-        venv.step(VecActions::Continuous(&actions)).expect("step");
+        venv.step(VecActions::Continuous(&actions())).expect("step");
         finished += venv.finished().len();
     }
     assert!(finished > 0, "random episodes end and auto-reset");
     let saved = venv.save_state();
-    // No Box2D snapshot: the vector falls back to fresh episodes and says it was not exact.
+    let mut copy = make_vec();
+    assert!(copy.load_state(&saved, 99).expect("restore"), "exact");
+    for _ in 0..200 {
+        let a = actions();
+        venv.step(VecActions::Continuous(&a)).expect("a");
+        copy.step(VecActions::Continuous(&a)).expect("b");
+        assert_eq!(venv.obs(), copy.obs());
+        assert_eq!(venv.rewards(), copy.rewards());
+    }
+}
+
+/// Environments that cannot snapshot (LunarLanders on recorded draws, here all zeros) make the
+/// vector fall back to fresh episodes, and say it was not exact.
+#[test]
+fn a_vector_env_without_snapshots_falls_back_to_fresh_episodes() {
+    let make_vec = || {
+        VecEnv::new(2, || {
+            let mut l = LunarLander::continuous();
+            l.set_random_source(RandomSource::Recorded((0..10_000).map(|_| 0.0).collect()));
+            Ok(Box::new(l) as Box<dyn Env>)
+        })
+        .expect("vector env")
+    };
+    let mut venv = make_vec();
+    venv.reset(0);
+    for _ in 0..30 {
+        venv.step(VecActions::Continuous(&[1.0, 0.5, 1.0, -0.5]))
+            .expect("step");
+    }
+    let saved = venv.save_state();
     let exact = venv.load_state(&saved, 99).expect("fallback restore");
     assert!(!exact);
-    let mut fresh = VecEnv::new(4, || make("LunarLanderContinuous-v3")).expect("vec");
-    assert_eq!(venv.obs(), fresh.reset(99));
+    assert_eq!(venv.obs(), make_vec().reset(99), "fresh episodes");
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! Checkpoints written before the MLP engine still load. `fixtures/candle-gail-mlp` is a GAIL run
+//! Checkpoints written by earlier versions still load: before the MLP engine, and before
+//! LunarLander snapshots. `fixtures/candle-gail-mlp` is a GAIL run
 //! on CartPole-v1 with the MLP discriminator (4,096 steps), written by commit 263746a, whose
 //! policy, value function and discriminator were candle networks trained with candle's Adam:
 //! it restores into today's learner, every network's parameters and moments come back as saved,
@@ -45,4 +46,69 @@ fn a_gail_checkpoint_of_the_candle_networks_resumes() {
     assert!(tensors.keys().any(|k| k.starts_with("disc/disc.l0")));
     gail.iterate().expect("trains on");
     assert!(gail.env_steps() > 4_096);
+}
+
+/// `fixtures/box2d-sqil-before-snapshots` is a SQIL run on LunarLanderContinuous-v3 (2,000
+/// steps, 16-unit networks, reproducible kernels) written by a build of commit 0c909f4, before LunarLander
+/// could snapshot its episodes: its checkpoint saves the environment as `null`. It resumes
+/// exactly all the same (regenerating the replay buffer rebuilds the world, checked on what the
+/// checkpoint has), and as a run made without absorbing states, how it was trained: trained on
+/// to 3,000 steps it equals today's run straight to 3,000 with the same settings.
+#[test]
+fn a_lunar_lander_checkpoint_without_a_snapshot_resumes_exactly() {
+    use imitate::imitation::sqil::Sqil;
+    use imitate_experiments::run;
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/box2d-sqil-before-snapshots");
+    let config: TrainConfig = run::read_config(&fixture).expect("config.json");
+    let saved_digest: serde_json::Value = serde_json::from_str::<serde_json::Value>(
+        &std::fs::read_to_string(fixture.join(run::CONFIG)).expect("config"),
+    )
+    .expect("json")[run::DEMOS_DIGEST]
+        .clone();
+    let sqil_cfg = config.sqil.clone().expect("a SQIL run");
+    assert!(
+        !sqil_cfg.absorbing,
+        "saved before absorbing states: without them"
+    );
+    let tmp = tempfile::tempdir().expect("tmp");
+    let demos = tmp.path().join("demos.npz");
+    let env = "LunarLanderContinuous-v3";
+    let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experts")
+        .join(env);
+    pipeline::record_demos(&expert, 1, 0, false, &demos, false).expect("demos");
+    let d = pipeline::load_demos_for(&demos, env).expect("load");
+    assert_eq!(
+        saved_digest,
+        d.digest(),
+        "the demonstrations it was trained on"
+    );
+    let make = || Sqil::new(env, &d, sqil_cfg.clone(), config.seed).expect("sqil");
+    let mut resumed = make();
+    let file = RunDir::open(&fixture, false, true)
+        .expect("the fixture run")
+        .load_checkpoint()
+        .expect("checkpoint");
+    resumed
+        .restore(&file.reader().nested("trainer").expect("trainer"))
+        .expect("restores");
+    assert_eq!(resumed.env_steps(), 2_000);
+    let mut straight = make();
+    for _ in 0..2 {
+        straight.iterate().expect("straight");
+    }
+    let (a, b) = (
+        straight.iterate().expect("a"),
+        resumed.iterate().expect("b"),
+    );
+    assert_eq!(a, b, "the third iteration's row");
+    let (ta, sa) = straight.checkpoint().expect("a").into_parts();
+    let (tb, sb) = resumed.checkpoint().expect("b").into_parts();
+    assert_eq!(sa, sb);
+    for (k, t) in &ta {
+        let x = t.flatten_all().expect("f").to_vec1::<f32>().expect("v");
+        let y = tb[k].flatten_all().expect("f").to_vec1::<f32>().expect("v");
+        assert_eq!(x, y, "{k}");
+    }
 }

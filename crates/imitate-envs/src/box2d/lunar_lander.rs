@@ -38,9 +38,12 @@
 //! definition names both bodies; this port does the same explicitly (without it the legs settle
 //! at other angles and the replay of the fixture's first episode fails at step 16).
 //!
-//! State cannot be saved: [`Env::save_state`] returns `null` and [`Env::load_state`] is an error
-//! (a Box2D world holds contacts, warm-starting impulses and sleep timers that the engine does not
-//! expose for restoring).
+//! Snapshots: a Box2D world holds contacts, warm-starting impulses and sleep timers that the
+//! engine does not expose for restoring, so [`Env::save_state`] saves the running episode as a
+//! record instead: the generator's state before its reset built the world, and every control
+//! since. [`Env::load_state`] replays the record, which rebuilds the world step for step as it
+//! was (the same build of Box2D is deterministic). With draws recorded from Gymnasium there is
+//! no generator to save: `save_state` is `null` and `load_state` an error.
 //!
 //! Threads: the environment is `Send` (it owns its Box2D world exclusively). Box2D 2.3.1 keeps a
 //! few global profiling counters (`b2_gjkCalls`, `b2_toiCalls`, ...) and a lazily initialised
@@ -182,6 +185,16 @@ pub struct LunarLander {
     sim: Option<Sim>,
     obs_space: Space,
     act_space: Space,
+    /// The running episode, replayable (none with recorded draws or before the first reset).
+    record: Option<EpisodeRecord>,
+}
+
+/// An episode as [`Env::save_state`] saves it: the generator before the reset, the controls of
+/// every step since.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct EpisodeRecord {
+    start: ChaCha8Rng,
+    controls: Vec<Control>,
 }
 
 impl LunarLander {
@@ -221,6 +234,7 @@ impl LunarLander {
             sim: None,
             obs_space: Space::Box { low, high },
             act_space,
+            record: None,
         }
     }
 
@@ -233,6 +247,7 @@ impl LunarLander {
     /// [`Env::reset`] takes its first 14 values, every step two more).
     pub fn set_random_source(&mut self, source: RandomSource) {
         self.random = source;
+        self.record = None;
     }
 
     /// The current source of random draws.
@@ -330,7 +345,7 @@ impl LunarLander {
 }
 
 /// A validated action, as Gymnasium sees it after `np.clip(action, -1, 1).astype(np.float64)`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 enum Control {
     Discrete(usize),
     Continuous(f64, f64),
@@ -361,6 +376,70 @@ impl Env for LunarLander {
         if let (Some(seed), RandomSource::Rng(_)) = (seed, &self.random) {
             self.random = RandomSource::Rng(ChaCha8Rng::seed_from_u64(seed));
         }
+        self.record = match &self.random {
+            RandomSource::Rng(rng) => Some(EpisodeRecord {
+                start: rng.clone(),
+                controls: Vec::new(),
+            }),
+            RandomSource::Recorded(_) => None,
+        };
+        self.build_episode()
+    }
+
+    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
+        self.act_space.check(&action)?;
+        let control = match action {
+            Action::Discrete(a) => Control::Discrete(a),
+            // In range after the check, so Gymnasium's np.clip(action, -1, +1) is the identity.
+            Action::Continuous(a) => Control::Continuous(f64::from(a[0]), f64::from(a[1])),
+        };
+        let step = self.advance(control)?;
+        if let Some(r) = self.record.as_mut() {
+            r.controls.push(control);
+        }
+        Ok(step)
+    }
+
+    /// The running episode's record (`null` with recorded draws, or before the first reset).
+    fn save_state(&self) -> serde_json::Value {
+        match (&self.record, &self.sim) {
+            (Some(r), Some(_)) => serde_json::to_value(r).unwrap_or(serde_json::Value::Null),
+            _ => serde_json::Value::Null,
+        }
+    }
+
+    /// Replays a record of [`Env::save_state`]: the world is rebuilt step for step.
+    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), EnvError> {
+        let bad = |why: String| EnvError::BadState(format!("{}: {why}", self.id()));
+        if state.is_null() {
+            return Err(bad(
+                "no saved episode (the state of a run on recorded draws cannot be saved)".into(),
+            ));
+        }
+        let record: EpisodeRecord =
+            serde_json::from_value(state.clone()).map_err(|e| bad(e.to_string()))?;
+        if let Some(c) = record.controls.iter().find(|c| !self.control_fits(c)) {
+            return Err(bad(format!(
+                "saved control {c:?} is not an action of this version"
+            )));
+        }
+        self.random = RandomSource::Rng(record.start.clone());
+        self.build_episode();
+        for &c in &record.controls {
+            self.advance(c)?;
+        }
+        self.record = Some(record);
+        Ok(())
+    }
+}
+
+impl LunarLander {
+    /// A new world from the random source, then the reset's no-op step; its observation.
+    ///
+    /// # Panics
+    ///
+    /// If the random source is a recorded stream with fewer draws than the reset needs (16).
+    fn build_episode(&mut self) -> Vec<f32> {
         self.sim = None;
         let sim = self
             .build()
@@ -376,26 +455,13 @@ impl Env for LunarLander {
             .obs
     }
 
-    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
-        self.act_space.check(&action)?;
-        let control = match action {
-            Action::Discrete(a) => Control::Discrete(a),
-            // In range after the check, so Gymnasium's np.clip(action, -1, +1) is the identity.
-            Action::Continuous(a) => Control::Continuous(f64::from(a[0]), f64::from(a[1])),
-        };
-        self.advance(control)
-    }
-
-    fn save_state(&self) -> serde_json::Value {
-        serde_json::Value::Null
-    }
-
-    fn load_state(&mut self, _state: &serde_json::Value) -> Result<(), EnvError> {
-        Err(EnvError::BadState(format!(
-            "{}: a Box2D world cannot be saved or restored (save_state returns null); \
-             reset the environment instead",
-            self.id()
-        )))
+    /// Whether `c` is a valid action of this version (the kind, in range).
+    fn control_fits(&self, c: &Control) -> bool {
+        match (*c, self.continuous) {
+            (Control::Discrete(a), false) => a < 4,
+            (Control::Continuous(m, l), true) => [m, l].iter().all(|v| (-1.0..=1.0).contains(v)),
+            _ => false,
+        }
     }
 }
 

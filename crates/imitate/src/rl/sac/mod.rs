@@ -291,7 +291,7 @@ impl Sac {
             let obs = self.venv.obs().to_vec();
             self.step_with(obs, row)?;
         }
-        if &self.venv.save_state() != saved_venv {
+        if without_missing_snapshots(self.venv.save_state(), saved_venv) != *saved_venv {
             return Err(Error::bad_file(
                 file,
                 format!(
@@ -365,8 +365,9 @@ impl Sac {
         ck.take("rng", &mut self.rng)?;
         ck.take("recent", &mut self.recent)?;
         // Regenerating the replay buffer left the environment in its saved state, checked:
-        // loading the snapshot again would restart the episodes of an environment that has none
-        // (a Box2D world), and break the next regeneration, which replays from the first reset.
+        // loading the snapshot again would restart the episodes of an environment saved without
+        // one (a Python environment, a LunarLander before its snapshots), and break the next
+        // regeneration, which replays from the first reset.
         match regenerated {
             true => Ok(()),
             false => ck.take("venv", &mut self.venv),
@@ -397,6 +398,25 @@ impl Sac {
             ))),
         }
     }
+}
+
+/// `now` (a [`VecEnv::save_state`]) with each environment's snapshot dropped where `saved` has
+/// none: a checkpoint written before that environment could snapshot itself (LunarLander, before
+/// its snapshots replayed the episode) is still checked on the observations, returns and
+/// episode lengths.
+fn without_missing_snapshots(
+    mut now: serde_json::Value,
+    saved: &serde_json::Value,
+) -> serde_json::Value {
+    let old = saved.get("envs").and_then(|e| e.as_array());
+    if let (Some(envs), Some(old)) = (now.get_mut("envs").and_then(|e| e.as_array_mut()), old) {
+        for (e, o) in envs.iter_mut().zip(old) {
+            if o.is_null() {
+                *e = serde_json::Value::Null;
+            }
+        }
+    }
+    now
 }
 
 impl Sac {

@@ -9,15 +9,30 @@ use imitate::imitation::gail::Gail;
 use imitate::trainer::Trainer;
 use imitate_experiments::pipeline::{self, TrainConfig};
 use imitate_experiments::run::RunDir;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A copy of fixture `name` in `tmp` (opening a run locks its directory: the fixture stays as
+/// committed).
+fn fixture(name: &str, tmp: &Path) -> PathBuf {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name);
+    let to = tmp.join(name);
+    std::fs::create_dir_all(&to).expect("mkdir");
+    for f in std::fs::read_dir(&from).expect("fixture") {
+        let f = f.expect("entry");
+        std::fs::copy(f.path(), to.join(f.file_name())).expect("copy");
+    }
+    to
+}
 
 #[test]
 fn a_gail_checkpoint_of_the_candle_networks_resumes() {
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/candle-gail-mlp");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let fixture = fixture("candle-gail-mlp", tmp.path());
     let run = RunDir::open(&fixture, false, true).expect("the fixture run");
     let config: TrainConfig = run.read_config().expect("config.json");
     let gail_cfg = config.gail.clone().expect("a GAIL run");
-    let tmp = tempfile::tempdir().expect("tmp");
     let demos = tmp.path().join("demos.npz");
     let expert = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experts/CartPole-v1");
     pipeline::record_demos(&expert, 4, 0, false, &demos, false).expect("demos");
@@ -58,8 +73,8 @@ fn a_gail_checkpoint_of_the_candle_networks_resumes() {
 fn a_lunar_lander_checkpoint_without_a_snapshot_resumes_exactly() {
     use imitate::imitation::sqil::Sqil;
     use imitate_experiments::run;
-    let fixture =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/box2d-sqil-before-snapshots");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let fixture = fixture("box2d-sqil-before-snapshots", tmp.path());
     let config: TrainConfig = run::read_config(&fixture).expect("config.json");
     let saved_digest: serde_json::Value = serde_json::from_str::<serde_json::Value>(
         &std::fs::read_to_string(fixture.join(run::CONFIG)).expect("config"),
@@ -71,7 +86,6 @@ fn a_lunar_lander_checkpoint_without_a_snapshot_resumes_exactly() {
         !sqil_cfg.absorbing,
         "saved before absorbing states: without them"
     );
-    let tmp = tempfile::tempdir().expect("tmp");
     let demos = tmp.path().join("demos.npz");
     let env = "LunarLanderContinuous-v3";
     let expert = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -188,7 +188,6 @@ pub fn prepare(
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<(Vec<OffPolicyKey>, usize)> {
     let keys = plan(sel, out, budgets, on_event)?;
-    let total = keys.len();
     let (done, todo): (Vec<OffPolicyKey>, Vec<OffPolicyKey>) = keys
         .into_iter()
         .partition(|k| finished_dir(&run_dir(out, k, budget)));
@@ -196,7 +195,6 @@ pub fn prepare(
         check_finished(out, k, &budgets.tasks[&k.task], budget)?;
     }
     let done = done.len();
-    debug_assert_eq!(done + todo.len(), total);
     on_event(Event::Planned {
         done,
         todo: todo.len(),

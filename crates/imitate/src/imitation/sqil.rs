@@ -218,8 +218,15 @@ impl LearnHook for ExpertRows {
             let r_a = a.reward.ok_or_else(|| {
                 Error::Config("SQIL's absorbing reward is set before each gradient step".into())
             })?;
-            let terminal: Vec<bool> = batch.dones.iter().map(|&d| d == 1.0).collect();
-            absorbing::add_terminal_value(&mut batch.rewards, &terminal, r_a, a.gamma);
+            let v = absorbing::terminal_value(r_a, a.gamma);
+            for (r, _) in batch
+                .rewards
+                .iter_mut()
+                .zip(&batch.dones)
+                .filter(|(_, &d)| d == 1.0)
+            {
+                *r += v;
+            }
         }
         Ok(())
     }

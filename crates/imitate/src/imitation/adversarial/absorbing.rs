@@ -93,9 +93,14 @@ pub(crate) fn real_states(flagged: &[f32], d: usize) -> Vec<f32> {
         .collect()
 }
 
-/// Adds `gamma r_a / (1 - gamma)` to the reward of every terminal step.
+/// `gamma r_a / (1 - gamma)`: what a terminal step is worth after it, in the absorbing state.
+pub(crate) fn terminal_value(r_a: f32, gamma: f64) -> f32 {
+    (gamma / (1.0 - gamma) * r_a as f64) as f32
+}
+
+/// Adds [`terminal_value`] to the reward of every terminal step.
 pub(crate) fn add_terminal_value(rewards: &mut [f32], terminated: &[bool], r_a: f32, gamma: f64) {
-    let v = (gamma / (1.0 - gamma) * r_a as f64) as f32;
+    let v = terminal_value(r_a, gamma);
     for (r, _) in rewards.iter_mut().zip(terminated).filter(|(_, &t)| t) {
         *r += v;
     }

@@ -33,16 +33,20 @@ fn every_command_has_help() {
 }
 
 /// The discriminator flags whose default differs for DAC say both defaults (they once showed the
-/// on-policy methods' alone: `--absorbing [default: false]` where DAC's is `true`).
+/// on-policy methods' alone: `--absorbing [default: false]` where DAC's is `true`), and
+/// `--absorbing` SQIL's as well.
 #[test]
-fn train_help_names_dacs_own_defaults() {
+fn train_help_names_dac_and_sqil_defaults() {
     let tmp = tempfile::tempdir().expect("tmp");
     let help = ok(&imitate(&["train", "--help"], tmp.path())).replace('\n', " ");
     let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
     for (flag, both) in [
         ("--reward-form", "[default: minus-log-d; --algo dac: logit]"),
         ("--grad-penalty <", "[default: 0; --algo dac: 10]"),
-        ("--absorbing", "[default: false; --algo dac: true]"),
+        (
+            "--absorbing",
+            "[default: false; --algo dac: true; --algo sqil: true]",
+        ),
     ] {
         let at = help.find(flag).unwrap_or_else(|| panic!("{flag} missing"));
         let entry = &help[at..(at + 400).min(help.len())];

@@ -45,7 +45,7 @@ fn train_help_names_dac_and_sqil_defaults() {
         ("--grad-penalty <", "[default: 0; --algo dac: 10]"),
         (
             "--absorbing",
-            "[default: false; --algo dac: true; --algo sqil: true]",
+            "[default: false; --algo dac: true; --algo sqil: false]",
         ),
     ] {
         let at = help.find(flag).unwrap_or_else(|| panic!("{flag} missing"));
@@ -1979,13 +1979,13 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         "--sac-batch",
         "64",
         "--absorbing",
-        "false",
+        "true",
     ]);
     assert_eq!(sqil["sqil"]["expert_fraction"], 0.25);
     assert_eq!(sqil["sqil"]["sac"]["batch_size"], 64);
-    assert_eq!(sqil["sqil"]["absorbing"], false);
+    assert_eq!(sqil["sqil"]["absorbing"], true);
     let sqil = print(&["--algo", "sqil"]);
-    assert_eq!(sqil["sqil"]["absorbing"], true, "SQIL's default");
+    assert_eq!(sqil["sqil"]["absorbing"], false, "SQIL's default");
 
     let refused = |args: &[&str]| {
         let mut a = vec![

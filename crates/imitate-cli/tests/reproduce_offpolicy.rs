@@ -106,15 +106,12 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         "{again}"
     );
 
-    // A finished run trained before a default changed (SQIL's, saved without `absorbing`) is
-    // refused rather than averaged with runs made now.
+    // A finished run trained with other settings than planned (SQIL with absorbing states, as
+    // a changed default would leave it) is refused rather than averaged with runs made now.
     let saved = dir.join("LunarLanderContinuous-v3/sqil/quick-seed0/config.json");
     let text = std::fs::read_to_string(&saved).expect("config");
     let mut old: serde_json::Value = serde_json::from_str(&text).expect("json");
-    old["sqil"]
-        .as_object_mut()
-        .expect("sqil")
-        .remove("absorbing");
+    old["sqil"]["absorbing"] = serde_json::json!(true);
     std::fs::write(&saved, old.to_string()).expect("write");
     let o = reproduction(&out, &config, &["--seeds", "1"])
         .output()
@@ -123,7 +120,7 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     assert!(!o.status.success(), "{err}");
     assert!(
         err.contains("sqil seed 0: the finished run")
-            && err.contains("sqil.absorbing: false in the run, true planned")
+            && err.contains("sqil.absorbing: true in the run, false planned")
             && err.contains("move it away"),
         "{err}"
     );

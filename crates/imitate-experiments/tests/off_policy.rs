@@ -256,8 +256,8 @@ mod resume {
         assert_eq!(saved["total_steps"], 900);
     }
 
-    /// SQIL keeps nothing but SAC's state (its absorbing reward comes from the replay
-    /// buffer's counts); on LunarLanderContinuous-v3 from one episode of its committed expert,
+    /// SQIL keeps nothing but SAC's state (with absorbing states, their reward comes from the
+    /// replay buffer's counts); on LunarLanderContinuous-v3 from one episode of its committed expert,
     /// which lands (a terminal transition), beside the random actions' crashes, so the
     /// absorbing reward is strictly between 0 and 1.
     #[test]
@@ -271,6 +271,7 @@ mod resume {
         );
         let config = SqilConfig {
             sac: small_sac(),
+            absorbing: true,
             ..SqilConfig::default()
         };
         let mut probe = Sqil::new(env, &d, config.clone(), 4).expect("sqil");

@@ -5,16 +5,20 @@
 //! transitions keep their terminal flags and their next states. The environment's rewards are
 //! logged (`ep_return_mean`), never learned from.
 //!
-//! With absorbing states (the default, as DAC's; Kostrikov et al. 2019, Section 4.2) a terminal
-//! transition is worth what SQIL would learn for the absorbing state were it a state of its
-//! own: each terminal transition, the expert's and the learner's alike, leads to it, and an
-//! absorbing row is rewarded 1 where it is the expert's, 0 where it is the learner's. Its
+//! With absorbing states (`absorbing`, off by default; Kostrikov et al. 2019, Section 4.2) a
+//! terminal transition is worth what SQIL would learn for the absorbing state were it a state
+//! of its own: each terminal transition, the expert's and the learner's alike, leads to it, and
+//! an absorbing row is rewarded 1 where it is the expert's, 0 where it is the learner's. Its
 //! reward `r_a` is then the expert's share of the absorbing rows a minibatch would draw (one
 //! after each terminal transition of either buffer, in each buffer's part of the batch), its
 //! value `r_a / (1 - gamma)`, and a terminal transition's target gets `gamma r_a / (1 - gamma)`
-//! more (it still bootstraps nothing). Without them an expert that ends its episodes (a
-//! lander at rest) is worth imitating only until its last step: its terminal transition is
-//! worth 1, a hover beside it up to `1 / (1 - gamma)`, so the learner learns never to finish.
+//! more (it still bootstraps nothing). Without them an expert that ends its episodes (a lander
+//! at rest) is worth imitating only until its last step: its terminal transition is worth 1, a
+//! hover beside it up to `1 / (1 - gamma)`, so the learner learns not to finish. With them every
+//! ending, a crash as much as a landing, is worth the absorbing state's value, which exceeds
+//! that of the learner's own states (their Q sits near its replay's share of expert-like
+//! states), so the learner learns to crash. The LunarLanderContinuous sweep
+//! (`results/sweeps/LunarLanderContinuous-v3/sqil/`) chose the first.
 
 use super::adversarial::absorbing;
 use super::Demonstrations;
@@ -39,7 +43,7 @@ pub struct SqilConfig {
     pub expert_fraction: f64,
     /// Terminal transitions lead to an absorbing state worth the expert's share of terminal
     /// transitions (see the module's documentation). A configuration saved before the field
-    /// existed reads as `false`, how its run was trained.
+    /// existed reads as `false`, how its run was trained, the default.
     #[serde(default)]
     pub absorbing: bool,
 }
@@ -49,7 +53,7 @@ impl Default for SqilConfig {
         Self {
             sac: SacConfig::default(),
             expert_fraction: 0.5,
-            absorbing: true,
+            absorbing: false,
         }
     }
 }
@@ -381,16 +385,19 @@ mod tests {
         }
     }
 
-    /// An old configuration (no `absorbing` field) reads as it was trained: without them; a
-    /// new one has them, and they need a discount below 1.
+    /// An old configuration (no `absorbing` field) reads as it was trained: without them, the
+    /// default; with them a discount below 1 is needed.
     #[test]
-    fn absorbing_states_are_the_default_but_not_for_configurations_saved_before_them() {
+    fn configurations_saved_before_absorbing_states_read_without_them() {
         let mut v = serde_json::to_value(SqilConfig::default()).expect("json");
-        assert_eq!(v["absorbing"], true);
+        assert_eq!(v["absorbing"], false);
         v.as_object_mut().expect("object").remove("absorbing");
         let old: SqilConfig = serde_json::from_value(v).expect("old config");
-        assert!(!old.absorbing);
-        let mut c = SqilConfig::default();
+        assert_eq!(old, SqilConfig::default());
+        let mut c = SqilConfig {
+            absorbing: true,
+            ..SqilConfig::default()
+        };
         c.sac.gamma = 1.0;
         let err = c.validate().expect_err("refused");
         assert!(err.to_string().contains("sqil.absorbing"), "{err}");

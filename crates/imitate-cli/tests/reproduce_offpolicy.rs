@@ -1,7 +1,8 @@
 //! `imitate reproduce offpolicy --budget quick` end to end on LunarLanderContinuous-v3 (Box2D,
 //! its committed expert): BC, DAgger, GAIL, DAC and SQIL each run once, the report has every
 //! method's row and both plots, a second call recomputes nothing, a finished run trained with
-//! other settings than planned is refused, and bad budgets are refused.
+//! other settings than planned is refused, a run another process holds is left to it, and bad
+//! budgets are refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -178,7 +179,22 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
     std::fs::write(&two, format!("{text}{lunar}")).expect("write");
     let fresh = tmp.path().join("fresh");
     let only = ["--methods", "bc", "--tasks", "LunarLanderContinuous-v3"];
-    reproduce_with(&fresh, &two, &only);
+    // A run that another process is running (its directory's lock held) is left to it, named;
+    // the others go on, and the next reproduction takes it up.
+    let bc0 = fresh.join("offpolicy/LunarLanderContinuous-v3/bc/quick-seed0");
+    let held = imitate_experiments::dir_lock::DirLock::acquire(&bc0).expect("lock");
+    let (_, err) = reproduce_with(&fresh, &two, &only);
+    let me = format!("pid {}: ", std::process::id());
+    assert!(
+        err.contains("skipping LunarLanderContinuous-v3 bc seed 0: another process is running it")
+            && err.contains(&me)
+            && err.contains("0 runs already finished, 0 to run"),
+        "{err}"
+    );
+    assert!(!bc0.join("policy.json").exists(), "left to its holder");
+    drop(held);
+    let (_, err) = reproduce_with(&fresh, &two, &only);
+    assert!(err.contains("0 runs already finished, 1 to run"), "{err}");
     let report = std::fs::read_to_string(fresh.join("offpolicy/REPORT.md")).expect("report");
     assert!(report.contains("| bc | 0 | "), "{report}");
     assert!(report.contains("| dac | none yet | | |"), "{report}");

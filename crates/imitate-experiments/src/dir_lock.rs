@@ -61,6 +61,23 @@ impl DirLock {
     pub fn dir(&self) -> &Path {
         &self.dir
     }
+
+    /// The process holding `dir`'s lock (`pid 1234: imitate train ...`), if another holds it
+    /// now; `None` if nobody does, or `dir` has no lock file yet. Creates nothing, takes nothing.
+    pub fn holder_of(dir: &Path) -> Result<Option<String>> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = match File::options().read(true).write(true).open(&path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(Error::io(&path, e)),
+        };
+        match file.try_lock() {
+            // Taken only to test it: dropping the handle lets go.
+            Ok(()) => Ok(None),
+            Err(TryLockError::WouldBlock) => Ok(Some(holder(&mut file))),
+            Err(TryLockError::Error(e)) => Err(Error::io(&path, e)),
+        }
+    }
 }
 
 /// Opens the lock file of `dir` (creating both if missing), not locked yet.
@@ -132,6 +149,23 @@ mod tests {
         let pid = format!("pid {}: ", std::process::id());
         assert!(err.contains(&pid) && err.contains("in use"), "{err}");
         drop(first);
+        DirLock::acquire(&dir).map(drop)
+    }
+
+    #[test]
+    fn the_holder_of_a_lock_is_named_without_taking_it() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        let dir = tmp.path().join("run");
+        assert_eq!(DirLock::holder_of(&dir)?, None, "no directory");
+        assert!(!dir.exists(), "nothing created");
+        let first = DirLock::acquire(&dir)?;
+        let held = DirLock::holder_of(&dir)?.unwrap_or_default();
+        assert!(
+            held.starts_with(&format!("pid {}: ", std::process::id())),
+            "{held}"
+        );
+        drop(first);
+        assert_eq!(DirLock::holder_of(&dir)?, None, "released");
         DirLock::acquire(&dir).map(drop)
     }
 

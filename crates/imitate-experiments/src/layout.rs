@@ -127,13 +127,24 @@ pub fn offpolicy_dir(out: &Path) -> PathBuf {
     out.join("offpolicy")
 }
 
-/// Locks the off-policy comparison in `out` ([`offpolicy_dir`], created if missing) for
-/// `reproduce offpolicy` or `report --offpolicy`, as [`lock_results`] does the paper's figures:
-/// the two go on side by side in one results directory (a days-long Humanoid run does not hold
-/// up the paper's report), each refused while another process holds its own.
+/// Locks the off-policy comparison's report in `out` ([`offpolicy_dir`], created if missing) for
+/// `report --offpolicy`, refused while another process holds it, and removes the temporaries of
+/// killed writers there and in `out/demos`. Its runs are not under it (each run directory has
+/// its own lock), so reproductions of different runs go on side by side, and beside the paper's
+/// figures ([`lock_results`]).
 pub fn lock_offpolicy(out: &Path) -> Result<DirLock> {
+    offpolicy_lock(out, DirLock::acquire)
+}
+
+/// [`lock_offpolicy`], waiting while another process holds it: for the report that closes a
+/// reproduction (another's report takes seconds).
+pub fn wait_offpolicy(out: &Path) -> Result<DirLock> {
+    offpolicy_lock(out, DirLock::wait)
+}
+
+fn offpolicy_lock(out: &Path, take: fn(&Path) -> Result<DirLock>) -> Result<DirLock> {
     let dir = offpolicy_dir(out);
-    let lock = DirLock::acquire(&dir)?;
+    let lock = take(&dir)?;
     imitate::io::remove_stale_temporaries(&dir)?;
     imitate::io::remove_stale_temporaries(&out.join("demos"))?;
     Ok(lock)

@@ -21,7 +21,7 @@ use std::time::Instant;
 /// What `reproduce` reports as it goes.
 #[derive(Debug, Clone)]
 pub enum Event {
-    /// A task cannot run here, and why.
+    /// A task that cannot run here, or a run that another process is running, and why.
     Skipped(String, String),
     /// The plan: runs already finished, and runs to do.
     Planned {

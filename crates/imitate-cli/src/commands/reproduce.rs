@@ -299,8 +299,6 @@ fn offpolicy(a: &Args) -> Result<()> {
         methods: a.methods.clone(),
     };
     sel.check(&budgets)?;
-    // Its own lock: the paper's figures may be reproduced or reported into the same directory.
-    let _lock = imitate_experiments::layout::lock_offpolicy(&a.out)?;
     let on_event = |e: Event| match e {
         Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
         Event::Planned { done, todo } if ray => {
@@ -336,7 +334,7 @@ fn offpolicy(a: &Args) -> Result<()> {
                 )
             };
             super::ray_executor::run(&runs, done, &cluster, &on_finished).with_context(into)?;
-            offpolicy::report::report(&out, &budgets, budget).with_context(into)?
+            offpolicy::closing_report(&out, &budgets, budget).with_context(into)?
         }
         _ => offpolicy::reproduce(&sel, budget, jobs, &a.out, &budgets, &on_event)
             .with_context(into)?,

@@ -8,6 +8,7 @@
 //! OUT/demos/<task>.npz                                 shared with the paper's reproduction
 //! OUT/offpolicy/<task>/<method>/<budget>-seed<k>/      one run directory per run
 //! OUT/offpolicy/REPORT.md, OUT/offpolicy/*.png|svg     the report
+//! OUT/offpolicy/.lock                                  held while the report is written
 //! ```
 
 pub mod budgets;
@@ -15,7 +16,8 @@ pub mod report;
 
 pub use budgets::{OffPolicyBudgets, OffPolicyTask};
 
-use crate::layout::{commit, demos_path, ensure_demos, offpolicy_dir, Budget};
+use crate::dir_lock::DirLock;
+use crate::layout::{commit, demos_path, ensure_demos, offpolicy_dir, wait_offpolicy, Budget};
 use crate::pipeline::TrainConfig;
 use crate::reproduce::{finished_dir, Event};
 use crate::{Error, Result};
@@ -194,12 +196,34 @@ pub fn prepare(
     for k in &done {
         check_finished(out, k, &budgets.tasks[&k.task], budget)?;
     }
+    let todo = without_held(todo, out, budget, on_event)?;
     let done = done.len();
     on_event(Event::Planned {
         done,
         todo: todo.len(),
     });
     Ok((todo, done))
+}
+
+/// `todo` less the runs another process is running now (their directory's lock held: another
+/// reproduction, or `imitate train --resume`), each reported as [`Event::Skipped`] naming it.
+fn without_held(
+    todo: Vec<OffPolicyKey>,
+    out: &Path,
+    budget: Budget,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<Vec<OffPolicyKey>> {
+    let mut free = Vec::with_capacity(todo.len());
+    for k in todo {
+        match DirLock::holder_of(&run_dir(out, &k, budget))? {
+            None => free.push(k),
+            Some(holder) => on_event(Event::Skipped(
+                format!("{} {} seed {}", k.task, k.method, k.seed),
+                format!("another process is running it ({holder})"),
+            )),
+        }
+    }
+    Ok(free)
 }
 
 /// Refuses `key`'s finished run if it was trained with other settings than planned (a default
@@ -244,8 +268,9 @@ fn of_run(key: &OffPolicyKey, e: Error) -> Error {
     }
 }
 
-/// Every unfinished run of `sel`, `jobs` at a time (each single-threaded), then the report of
-/// every run of the whole comparison on disk (all tasks, methods and seeds, [`report::report`]).
+/// Every unfinished run of `sel` that no other process is running, `jobs` at a time (each
+/// single-threaded), then the report of every run of the whole comparison on disk (all tasks,
+/// methods and seeds, [`closing_report`]).
 pub fn reproduce(
     sel: &Selection,
     budget: Budget,
@@ -284,5 +309,16 @@ pub fn reproduce(
     if let Ok(Some(e)) = first_error.into_inner() {
         return Err(e);
     }
+    closing_report(out, budgets, budget)
+}
+
+/// The report that closes a reproduction ([`report::report`]), written under the comparison's
+/// lock, waiting while another process writes its own ([`wait_offpolicy`]).
+pub fn closing_report(
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+    budget: Budget,
+) -> Result<report::OffPolicyReport> {
+    let _lock = wait_offpolicy(out)?;
     report::report(out, budgets, budget)
 }

@@ -181,11 +181,19 @@ pub fn prepare(
     let keys = plan(scope, budgets, on_event);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     record_missing_demos(&keys, out, budgets)?;
-    let todo: Vec<RunKey> = keys
-        .iter()
-        .filter(|k| !finished(out, k, budget))
-        .cloned()
-        .collect();
+    let (done, todo): (Vec<RunKey>, Vec<RunKey>) =
+        keys.iter().cloned().partition(|k| finished(out, k, budget));
+    for k in &done {
+        let planned = run_config(k, budget, out, &budgets.tasks[&k.task])?;
+        let name = format!(
+            "{} {} seed {} ({} baseline)",
+            k.task,
+            k.method,
+            k.seed,
+            k.baseline.name()
+        );
+        check_finished(&name, &run_dir(out, k, budget), &planned)?;
+    }
     on_event(Event::Planned {
         done: keys.len() - todo.len(),
         todo: todo.len(),
@@ -351,14 +359,19 @@ pub fn run_one(
     b: &TaskBudget,
     commit: &str,
 ) -> Result<()> {
-    let dir = run_dir(out, key, budget);
-    let steps = b.steps(budget);
-    let cfg = TrainConfig {
+    let cfg = run_config(key, budget, out, b)?;
+    train_resumably(cfg, &run_dir(out, key, budget), commit)
+}
+
+/// The configuration of the run `key` at `budget`, with its task's budget `b` and the
+/// demonstrations in `out`.
+pub fn run_config(key: &RunKey, budget: Budget, out: &Path, b: &TaskBudget) -> Result<TrainConfig> {
+    Ok(TrainConfig {
         method: key.method,
         env_id: key.task.clone(),
         demos: demos_path(out, &key.task),
         seed: key.seed,
-        total_steps: steps,
+        total_steps: b.steps(budget),
         eval_episodes: b.eval_episodes,
         checkpoint_every: 10,
         bc: key.method.bc_config(),
@@ -371,14 +384,27 @@ pub fn run_one(
         sqil: None,
         expert: None,
         imitate_version: imitate::VERSION.into(),
-    };
-    train_resumably(cfg, &dir, commit)
+    })
+}
+
+/// Refuses the finished run `name` saved in `dir` if it was trained with other settings than
+/// `planned` (a default changed since, see [`settings_difference`]), which a report would
+/// otherwise average with the runs made now.
+pub fn check_finished(name: &str, dir: &Path, planned: &TrainConfig) -> Result<()> {
+    match settings_difference(dir, planned)? {
+        None => Ok(()),
+        Some(d) => Err(Error::Config(format!(
+            "{name}: the finished run in {} was trained with other settings than planned \
+             ({d}); move it away to run it afresh with them",
+            dir.display()
+        ))),
+    }
 }
 
 /// Trains `cfg` into `dir`: resumed from its checkpoint if it has one (BC keeps none), else
 /// afresh; then records the commit that made the run (for `runs.csv`; a resumed run: the
 /// commit that finished it). A run to resume must have been started with `cfg`'s settings
-/// (all but its evaluation, checkpoint pace, divergence bounds and version): a resumed run
+/// (all but its evaluation, checkpoint pace, divergence bounds, version and file paths): a resumed run
 /// keeps its saved configuration, so one begun under other settings would otherwise be
 /// finished under them and reported beside runs of the planned ones.
 pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()> {
@@ -412,7 +438,9 @@ pub fn settings_difference(dir: &Path, planned: &TrainConfig) -> Result<Option<S
 }
 
 /// What a run's training depends on, as JSON: `cfg` without its evaluation, checkpoint pace,
-/// divergence bounds and version.
+/// divergence bounds and version, and without the paths of its demonstrations and expert:
+/// where they lie is not a setting (a Ray task's are absolute, a results directory may be
+/// copied elsewhere), and the report checks each run's demonstrations by their return.
 fn settings(cfg: &TrainConfig) -> Result<serde_json::Value> {
     let mut v = serde_json::to_value(cfg).map_err(|e| Error::Config(e.to_string()))?;
     if let Some(m) = v.as_object_mut() {
@@ -421,8 +449,15 @@ fn settings(cfg: &TrainConfig) -> Result<serde_json::Value> {
             "checkpoint_every",
             "divergence",
             "imitate_version",
+            "demos",
+            "expert",
         ] {
             m.remove(key);
+        }
+        // Runs made before the GAIL variants had names saved each as `gail`; a variant is its
+        // adversarial settings alone ([`Method::gail_config`]), and those are compared.
+        if cfg.gail.is_some() && cfg.method.gail_config(Default::default()).is_some() {
+            m.insert("method".into(), Method::Gail.name().into());
         }
     }
     Ok(v)
@@ -454,5 +489,64 @@ fn first_difference(
         }
         (a, b) if a == b => None,
         (a, b) => Some(format!("{at}: {a} in the run, {b} planned")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use imitate::rl::PpoConfig;
+
+    fn planned(method: Method) -> TrainConfig {
+        let demos = Path::new("results/demos/CartPole-v1.npz").to_path_buf();
+        TrainConfig::for_method(method, "CartPole-v1", demos, 0, 1024, PpoConfig::default())
+    }
+
+    /// Saves `cfg` as a run's `config.json` in `dir`, as a file written before the methods had
+    /// names would have it (`algo`, every GAIL variant `gail`) if `legacy`.
+    fn save(dir: &Path, cfg: &TrainConfig, legacy: bool) -> Result<()> {
+        let mut v = serde_json::to_value(cfg).map_err(|e| Error::Config(e.to_string()))?;
+        if let (true, Some(m)) = (legacy, v.as_object_mut()) {
+            m.remove("method");
+            m.insert("algo".into(), "gail".into());
+        }
+        imitate::io::write_atomic(&dir.join(crate::run::CONFIG), v.to_string().as_bytes())?;
+        Ok(())
+    }
+
+    #[test]
+    fn a_gail_variant_saved_as_gail_matches_its_own_settings_only() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        save(tmp.path(), &planned(Method::Gail1), true)?;
+        assert_eq!(
+            settings_difference(tmp.path(), &planned(Method::Gail1))?,
+            None
+        );
+        let d = settings_difference(tmp.path(), &planned(Method::Gail))?.unwrap_or_default();
+        assert!(d.starts_with("gail.disc: \"attention\" in the run"), "{d}");
+        let d = settings_difference(tmp.path(), &planned(Method::GailNorm))?.unwrap_or_default();
+        assert!(d.starts_with("gail.state_norm.mode: "), "{d}");
+        save(tmp.path(), &planned(Method::Bc), false)?;
+        let d = settings_difference(tmp.path(), &planned(Method::Gail))?.unwrap_or_default();
+        assert!(d.starts_with("bc: "), "BC is not a GAIL variant: {d}");
+        Ok(())
+    }
+
+    #[test]
+    fn where_the_demonstrations_and_expert_lie_is_not_a_setting() -> Result<()> {
+        let tmp = tempfile::tempdir().map_err(|e| Error::io("tempdir", e))?;
+        let saved = planned(Method::Gail);
+        save(tmp.path(), &saved, false)?;
+        let moved = TrainConfig {
+            demos: "/elsewhere/demos/CartPole-v1.npz".into(),
+            expert: Some("/elsewhere/experts/CartPole-v1".into()),
+            eval_episodes: saved.eval_episodes + 1,
+            ..saved.clone()
+        };
+        assert_eq!(settings_difference(tmp.path(), &moved)?, None);
+        let other = TrainConfig { seed: 1, ..saved };
+        let d = settings_difference(tmp.path(), &other)?.unwrap_or_default();
+        assert_eq!(d, "seed: 0 in the run, 1 planned");
+        Ok(())
     }
 }

@@ -704,3 +704,57 @@ fn a_reproduction_refuses_to_resume_a_run_begun_with_other_settings() {
     let commit = out.join(imitate_experiments::layout::RUN_COMMIT);
     assert_eq!(std::fs::read_to_string(commit).expect("commit"), "c\n");
 }
+
+/// A reproduction of the paper's figures counts a finished run only if it was trained with the
+/// planned settings: a committed run (its file written before the GAIL variants had names, its
+/// demonstrations elsewhere) passes; the same run under another discriminator learning rate, as
+/// a changed default would leave it, is refused, naming the run and the setting.
+#[test]
+fn a_reproduction_refuses_a_finished_run_trained_with_other_settings() {
+    use imitate_experiments::layout::{Baseline, Budget, Budgets, Figure, TaskBudget};
+    use imitate_experiments::reproduce::{prepare, Scope};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let budget = TaskBudget {
+        expert: root.join("experts/CartPole-v1"),
+        preset: imitate::rl::PpoPreset::Default,
+        full: 200_000,
+        quick: 10_240,
+        eval_episodes: 50,
+    };
+    let budgets = Budgets {
+        tasks: [("CartPole-v1".to_string(), budget)].into(),
+    };
+    let out = tmp.path().join("results");
+    let run = out.join("runs/CartPole-v1/gail-norm/full-seed0");
+    std::fs::create_dir_all(&run).expect("mkdir");
+    let committed = root.join("results/runs/CartPole-v1/gail-norm/full-seed0");
+    for f in [imitate::policy::POLICY_META, run::CONFIG] {
+        std::fs::copy(committed.join(f), run.join(f)).expect("copy");
+    }
+    let scope = Scope {
+        figures: &[Figure::Fig7],
+        baselines: &[Baseline::Paper],
+        seeds: 1,
+        budget: Budget::Full,
+        tasks: &["CartPole-v1".to_string()],
+        methods: &[Method::GailNorm],
+    };
+    let plan = prepare(&scope, &out, &budgets, &|_| {}).expect("plan");
+    assert_eq!((plan.total, plan.todo.len()), (1, 0), "finished as planned");
+
+    let path = run.join(run::CONFIG);
+    let text = std::fs::read_to_string(&path).expect("config");
+    let mut other: serde_json::Value = serde_json::from_str(&text).expect("json");
+    other["gail"]["disc_lr"] = serde_json::json!(0.5);
+    std::fs::write(&path, other.to_string()).expect("write");
+    let msg = prepare(&scope, &out, &budgets, &|_| {})
+        .expect_err("other settings")
+        .to_string();
+    assert!(
+        msg.contains("CartPole-v1 gail-norm seed 0 (paper baseline): the finished run")
+            && msg.contains("gail.disc_lr: 0.5 in the run, 0.001 planned")
+            && msg.contains("move it away"),
+        "{msg}"
+    );
+}

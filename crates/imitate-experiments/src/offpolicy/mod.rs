@@ -226,22 +226,12 @@ fn without_held(
     Ok(free)
 }
 
-/// Refuses `key`'s finished run if it was trained with other settings than planned (a default
-/// changed since), which the report would otherwise average with the runs made now.
+/// Refuses `key`'s finished run if it was trained with other settings than planned
+/// ([`crate::reproduce::check_finished`]).
 fn check_finished(out: &Path, key: &OffPolicyKey, t: &OffPolicyTask, budget: Budget) -> Result<()> {
-    let dir = run_dir(out, key, budget);
+    let name = format!("{} {} seed {}", key.task, key.method, key.seed);
     let planned = config(out, key, t, budget)?;
-    match crate::reproduce::settings_difference(&dir, &planned)? {
-        None => Ok(()),
-        Some(d) => Err(Error::Config(format!(
-            "{} {} seed {}: the finished run in {} was trained with other settings than \
-             planned ({d}); move it away to run it afresh with them",
-            key.task,
-            key.method,
-            key.seed,
-            dir.display()
-        ))),
-    }
+    crate::reproduce::check_finished(&name, &run_dir(out, key, budget), &planned)
 }
 
 /// Runs (or resumes) `key`'s run at `budget` into `out`, and records the commit that made it.

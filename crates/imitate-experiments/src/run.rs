@@ -483,6 +483,7 @@ pub fn train(
         if stop {
             return Err(Error::Interrupted {
                 at: format!("iteration {iteration}"),
+                checkpoint: true,
             });
         }
     }

@@ -1,7 +1,7 @@
 //! A stop requested from outside the loop (`imitate::interrupt`, Ctrl-C from Python): training
 //! ends after the current iteration with its checkpoint saved and `Error::Interrupted`, the
 //! request stands for any other run until cleared, and the resumed run equals one run straight
-//! through. (Its own test binary: the request is
+//! through; BC, which keeps no checkpoint, says it starts again. (Its own test binary: the request is
 //! process-wide, and would stop other tests' runs.)
 
 use imitate::divergence::DivergenceGuard;
@@ -52,10 +52,13 @@ fn a_requested_stop_saves_the_checkpoint_and_resumes_exactly() {
     })
     .expect_err("stopped");
     assert!(
-        matches!(&err, Error::Interrupted { at } if at == "iteration 3"),
+        matches!(&err, Error::Interrupted { at, checkpoint: true } if at == "iteration 3"),
         "{err}"
     );
-    assert!(err.to_string().contains("--resume"), "{err}");
+    assert!(
+        err.to_string().contains("--resume") && !err.to_string().contains("BC"),
+        "{err}"
+    );
     // The request stands until cleared: a run begun meanwhile stops after its first iteration
     // (a reproduction's other runs stop on the same request).
     assert!(imitate::interrupt::requested(), "the request stands");
@@ -71,7 +74,7 @@ fn a_requested_stop_saves_the_checkpoint_and_resumes_exactly() {
     )
     .expect_err("stopped too");
     assert!(
-        matches!(&err, Error::Interrupted { at } if at == "iteration 1"),
+        matches!(&err, Error::Interrupted { at, checkpoint: true } if at == "iteration 1"),
         "{err}"
     );
     imitate::interrupt::clear();
@@ -84,4 +87,37 @@ fn a_requested_stop_saves_the_checkpoint_and_resumes_exactly() {
     let run = RunDir::open(&cut, false, true).expect("resume");
     run::train(&mut gail(&demos), &run, 4096, 0, true, &guard, &mut |_| {}).expect("resumed");
     assert_eq!(metrics(&cut), metrics(&straight));
+
+    // BC keeps no checkpoint: a stop ends it after the current epoch, and says it starts again.
+    let bc = pipeline::TrainConfig::for_method(
+        imitate::imitation::Method::Bc,
+        "CartPole-v1",
+        demos,
+        0,
+        1,
+        PpoConfig::default(),
+    );
+    let mut epochs = 0;
+    let err = pipeline::train_imitation(
+        bc,
+        &tmp.path().join("bc"),
+        OutputMode::default(),
+        &mut |_| {
+            epochs += 1;
+            if epochs == 2 {
+                imitate::interrupt::request();
+            }
+        },
+    )
+    .expect_err("stopped");
+    imitate::interrupt::clear();
+    assert!(
+        matches!(&err, Error::Interrupted { at, checkpoint: false } if at == "epoch 2"),
+        "{err}"
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.contains("BC keeps no checkpoint") && !msg.contains("--resume"),
+        "{msg}"
+    );
 }

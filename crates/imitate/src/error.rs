@@ -55,15 +55,13 @@ pub enum Error {
     },
     /// Training stopped on request ([`crate::interrupt`]: a signal to the CLI, Ctrl-C from
     /// Python) after saving its checkpoint.
-    #[error(
-        "interrupted at {at}; the checkpoint saved then continues with --resume (Python: \
-         resume=True; a reproduction: the same command again); BC keeps no checkpoint and \
-         starts again"
-    )]
+    #[error("interrupted at {at}; {}", after_interruption(*checkpoint))]
     Interrupted {
         /// Where in training (`iteration 7`; in the off-policy reproduction, the run too:
         /// `HalfCheetah-v5 dac seed 1, iteration 7`).
         at: String,
+        /// Whether a checkpoint was saved there (BC keeps none: it starts again).
+        checkpoint: bool,
     },
     /// The output directory already holds a run.
     #[error("{} already holds a run; pass --force to overwrite it or --resume to continue it", .0.display())]
@@ -96,5 +94,16 @@ impl Error {
             path: path.into(),
             msg: msg.into(),
         }
+    }
+}
+
+/// What goes on after training stopped on request ([`Error::Interrupted`]), with or without a
+/// checkpoint saved there.
+fn after_interruption(checkpoint: bool) -> &'static str {
+    if checkpoint {
+        "the checkpoint saved then continues with --resume (Python: resume=True; a \
+         reproduction: the same command again)"
+    } else {
+        "BC keeps no checkpoint, so the run starts again"
     }
 }

@@ -251,8 +251,9 @@ pub fn run_one(
 fn of_run(key: &OffPolicyKey, e: Error) -> Error {
     let run = format!("{} {} seed {}", key.task, key.method, key.seed);
     match e {
-        Error::Interrupted { at } => Error::Interrupted {
+        Error::Interrupted { at, checkpoint } => Error::Interrupted {
             at: format!("{run}, {at}"),
+            checkpoint,
         },
         e => Error::Config(format!("{run}: {e}")),
     }

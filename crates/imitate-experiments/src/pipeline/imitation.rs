@@ -387,6 +387,7 @@ fn train_bc_run(
             let epoch = row.get("epoch").unwrap_or(0.0);
             return Err(Error::Interrupted {
                 at: format!("epoch {epoch}"),
+                checkpoint: false,
             });
         }
         Ok(())

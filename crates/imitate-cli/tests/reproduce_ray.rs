@@ -305,7 +305,7 @@ fn ray_executor_runs_what_the_local_executor_runs_and_resumes() {
         "{err}"
     );
     assert!(
-        err.contains("FAILED CartPole-v1 gail seed 1 (paper) on "),
+        err.contains("FAILED CartPole-v1 gail seed 1 (paper baseline) on "),
         "{err}"
     );
     assert!(

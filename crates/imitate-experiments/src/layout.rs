@@ -328,6 +328,19 @@ pub struct RunKey {
     pub baseline: Baseline,
 }
 
+impl RunKey {
+    /// The run in words, for messages: `CartPole-v1 gail-norm seed 0 (paper baseline)`.
+    pub fn label(&self) -> String {
+        format!(
+            "{} {} seed {} ({} baseline)",
+            self.task,
+            self.method,
+            self.seed,
+            self.baseline.name()
+        )
+    }
+}
+
 /// Where a run lives (the paper's baseline where runs always lived; the tuned one beside it).
 pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
     let prefix = match key.baseline {

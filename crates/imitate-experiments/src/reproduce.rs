@@ -185,14 +185,7 @@ pub fn prepare(
         keys.iter().cloned().partition(|k| finished(out, k, budget));
     for k in &done {
         let planned = run_config(k, budget, out, &budgets.tasks[&k.task])?;
-        let name = format!(
-            "{} {} seed {} ({} baseline)",
-            k.task,
-            k.method,
-            k.seed,
-            k.baseline.name()
-        );
-        check_finished(&name, &run_dir(out, k, budget), &planned)?;
+        check_finished(&k.label(), &run_dir(out, k, budget), &planned)?;
     }
     on_event(Event::Planned {
         done: keys.len() - todo.len(),
@@ -321,7 +314,7 @@ impl Pool {
             let t = Instant::now();
             if let Err(e) = run(&key) {
                 if let Ok(mut slot) = self.first_error.lock() {
-                    slot.get_or_insert(e);
+                    slot.get_or_insert(of_run(&key.label(), e));
                 }
                 return;
             }
@@ -385,6 +378,21 @@ pub fn run_config(key: &RunKey, budget: Budget, out: &Path, b: &TaskBudget) -> R
         expert: None,
         imitate_version: imitate::VERSION.into(),
     })
+}
+
+/// `e`, the failure of the run `name`, naming the run; a stop on request stays one (the CLI
+/// exits with its status, and the request stops the other runs going as well).
+pub fn of_run(name: &str, e: Error) -> Error {
+    match e {
+        Error::Interrupted { at, checkpoint } => Error::Interrupted {
+            at: format!("{name}, {at}"),
+            checkpoint,
+        },
+        e => Error::InRun {
+            run: name.into(),
+            source: Box::new(e),
+        },
+    }
 }
 
 /// Refuses the finished run `name` saved in `dir` if it was trained with other settings than
@@ -530,6 +538,24 @@ mod tests {
         let d = settings_difference(tmp.path(), &planned(Method::Gail))?.unwrap_or_default();
         assert!(d.starts_with("bc: "), "BC is not a GAIL variant: {d}");
         Ok(())
+    }
+
+    #[test]
+    fn a_run_failure_names_the_run_and_a_stop_stays_one() {
+        let name = "CartPole-v1 gail seed 1 (paper baseline)";
+        let stop = Error::Interrupted {
+            at: "iteration 3".into(),
+            checkpoint: true,
+        };
+        match of_run(name, stop) {
+            Error::Interrupted { at, checkpoint } => {
+                assert_eq!(at, format!("{name}, iteration 3"));
+                assert!(checkpoint);
+            }
+            e => panic!("not a stop: {e}"),
+        }
+        let other = of_run(name, Error::Config("bad".into())).to_string();
+        assert_eq!(other, format!("{name}: invalid configuration: bad"));
     }
 
     #[test]

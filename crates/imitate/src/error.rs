@@ -63,6 +63,14 @@ pub enum Error {
         /// Whether a checkpoint was saved there (BC keeps none: it starts again).
         checkpoint: bool,
     },
+    /// One run of a reproduction failed, as `source` says.
+    #[error("{run}: {source}")]
+    InRun {
+        /// The run in words (`HalfCheetah-v5 dac seed 1`).
+        run: String,
+        /// How it failed.
+        source: Box<Error>,
+    },
     /// The output directory already holds a run.
     #[error("{} already holds a run; pass --force to overwrite it or --resume to continue it", .0.display())]
     RunExists(PathBuf),

@@ -12,7 +12,7 @@
 //! their checkpoints, as the local executor does.
 
 use anyhow::{bail, Context, Result};
-use imitate_experiments::layout::{Budget, Budgets, RunKey};
+use imitate_experiments::layout::{Budget, Budgets};
 use imitate_experiments::offpolicy::{OffPolicyBudgets, OffPolicyKey};
 use imitate_experiments::reproduce::{eta_seconds, Plan};
 use serde_json::{json, Value};
@@ -257,7 +257,7 @@ pub fn paper_runs(
         .argv()?;
         argv.extend(["--baseline".into(), key.baseline.name().into()]);
         runs.push(RayRun {
-            name: name(key),
+            name: key.label(),
             argv,
         });
     }
@@ -289,7 +289,7 @@ pub fn offpolicy_runs(
         }
         .argv()?;
         runs.push(RayRun {
-            name: format!("{} {} seed {}", key.task, key.method.name(), key.seed),
+            name: key.label(),
             argv,
         });
     }
@@ -320,17 +320,6 @@ fn spec(runs: &[RayRun], address: &str) -> Value {
         "env": env,
         "runs": runs,
     })
-}
-
-/// `CartPole-v1 gail seed 0 (paper)`.
-fn name(key: &RunKey) -> String {
-    format!(
-        "{} {} seed {} ({})",
-        key.task,
-        key.method.name(),
-        key.seed,
-        key.baseline.name()
-    )
 }
 
 /// What the driver has reported so far.

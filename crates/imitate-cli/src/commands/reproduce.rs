@@ -204,21 +204,26 @@ pub fn run(a: Args) -> Result<()> {
     scope.check_selection()?;
     // Held until the report is written: a second reproduce or a report is refused meanwhile.
     let _lock = imitate_experiments::layout::lock_results(&a.out)?;
-    let on_event = |e: Event| {
-        match e {
-    Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
-    Event::Planned { done, todo } if ray => eprintln!("{done} runs already finished, {todo} to run as Ray tasks"),
-    Event::Planned { done, todo } => eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time"),
-    Event::Finished { key, done, total, running, eta_seconds } => eprintln!(
-        "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {} {} seed {} ({})",
-        total - done - running,
-        eta_seconds,
-        key.task,
-        key.method.name(),
-        key.seed,
-        key.baseline.name()
-    ),
-}
+    let on_event = |e: Event| match e {
+        Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
+        Event::Planned { done, todo } if ray => {
+            eprintln!("{done} runs already finished, {todo} to run as Ray tasks")
+        }
+        Event::Planned { done, todo } => {
+            eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
+        }
+        Event::Finished {
+            key,
+            done,
+            total,
+            running,
+            eta_seconds,
+        } => eprintln!(
+            "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {}",
+            total - done - running,
+            eta_seconds,
+            key.label()
+        ),
     };
     let selection = selection_flags(&a.tasks, &a.methods);
     let command = format!(

@@ -56,7 +56,7 @@ pub fn run(a: Args) -> Result<()> {
         baseline: a.baseline.baselines()[0],
     };
     imitate_experiments::reproduce::run_one(&key, r.budget.into(), &r.out, &budget, &r.commit)
-        .with_context(|| format!("{} {} seed {}", key.task, key.method.name(), key.seed))
+        .with_context(|| key.label())
 }
 
 /// Runs `imitate reproduce-offpolicy-run`: one run of `imitate reproduce offpolicy`.
@@ -69,6 +69,5 @@ pub fn run_offpolicy(r: RunArgs) -> Result<()> {
         method: r.method,
         seed: r.seed,
     };
-    run_one(&r.out, &key, &task, r.budget.into(), &r.commit)
-        .with_context(|| format!("{} {} seed {}", key.task, key.method.name(), key.seed))
+    run_one(&r.out, &key, &task, r.budget.into(), &r.commit).with_context(|| key.label())
 }

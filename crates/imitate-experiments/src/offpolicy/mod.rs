@@ -92,6 +92,13 @@ pub struct OffPolicyKey {
     pub seed: u64,
 }
 
+impl OffPolicyKey {
+    /// The run in words, for messages: `Humanoid-v5 dac seed 0`.
+    pub fn label(&self) -> String {
+        format!("{} {} seed {}", self.task, self.method, self.seed)
+    }
+}
+
 /// Where `key`'s run lives at `budget`.
 pub fn run_dir(out: &Path, key: &OffPolicyKey, budget: Budget) -> PathBuf {
     offpolicy_dir(out)
@@ -218,7 +225,7 @@ fn without_held(
         match DirLock::holder_of(&run_dir(out, &k, budget))? {
             None => free.push(k),
             Some(holder) => on_event(Event::Skipped(
-                format!("{} {} seed {}", k.task, k.method, k.seed),
+                k.label(),
                 format!("another process is running it ({holder})"),
             )),
         }
@@ -229,9 +236,8 @@ fn without_held(
 /// Refuses `key`'s finished run if it was trained with other settings than planned
 /// ([`crate::reproduce::check_finished`]).
 fn check_finished(out: &Path, key: &OffPolicyKey, t: &OffPolicyTask, budget: Budget) -> Result<()> {
-    let name = format!("{} {} seed {}", key.task, key.method, key.seed);
     let planned = config(out, key, t, budget)?;
-    crate::reproduce::check_finished(&name, &run_dir(out, key, budget), &planned)
+    crate::reproduce::check_finished(&key.label(), &run_dir(out, key, budget), &planned)
 }
 
 /// Runs (or resumes) `key`'s run at `budget` into `out`, and records the commit that made it.
@@ -244,19 +250,6 @@ pub fn run_one(
 ) -> Result<()> {
     let cfg = config(out, key, t, budget)?;
     crate::reproduce::train_resumably(cfg, &run_dir(out, key, budget), commit)
-}
-
-/// `e`, the failure of `key`'s run, naming the run; a stop on request stays one (the CLI exits
-/// with its status, and the request stops the other runs going as well).
-fn of_run(key: &OffPolicyKey, e: Error) -> Error {
-    let run = format!("{} {} seed {}", key.task, key.method, key.seed);
-    match e {
-        Error::Interrupted { at, checkpoint } => Error::Interrupted {
-            at: format!("{run}, {at}"),
-            checkpoint,
-        },
-        e => Error::Config(format!("{run}: {e}")),
-    }
 }
 
 /// Every unfinished run of `sel` that no other process is running, `jobs` at a time (each
@@ -286,7 +279,7 @@ pub fn reproduce(
                     tracing::info!("finished {} {} seed {}", key.task, key.method, key.seed);
                 }
                 if let Err(e) = done {
-                    let err = of_run(&key, e);
+                    let err = crate::reproduce::of_run(&key.label(), e);
                     if let Ok(mut f) = first_error.lock() {
                         f.get_or_insert(err);
                     }

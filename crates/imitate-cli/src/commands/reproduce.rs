@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
-use imitate_experiments::reproduce::{JOBS, SEEDS};
+use imitate_experiments::reproduce::{Event, JOBS, SEEDS};
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -163,7 +163,7 @@ fn selection_flags(tasks: &[String], methods: &[imitate::imitation::Method]) -> 
 /// Runs `imitate reproduce`.
 pub fn run(a: Args) -> Result<()> {
     use imitate_experiments::layout::{Budget, Budgets, Figure};
-    use imitate_experiments::reproduce::{self, Event, Scope};
+    use imitate_experiments::reproduce::{self, Scope};
     check_executor(&a)?;
     if a.executor == ExecutorArg::Local {
         // Every run going stops after its iteration with its checkpoint; rerunning continues.
@@ -204,27 +204,7 @@ pub fn run(a: Args) -> Result<()> {
     scope.check_selection()?;
     // Held until the report is written: a second reproduce or a report is refused meanwhile.
     let _lock = imitate_experiments::layout::lock_results(&a.out)?;
-    let on_event = |e: Event| match e {
-        Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
-        Event::Planned { done, todo } if ray => {
-            eprintln!("{done} runs already finished, {todo} to run as Ray tasks")
-        }
-        Event::Planned { done, todo } => {
-            eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
-        }
-        Event::Finished {
-            key,
-            done,
-            total,
-            running,
-            eta_seconds,
-        } => eprintln!(
-            "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {}",
-            total - done - running,
-            eta_seconds,
-            key.label()
-        ),
-    };
+    let on_event = |e: Event| print_event(e, ray, jobs);
     let selection = selection_flags(&a.tasks, &a.methods);
     let command = format!(
         "imitate reproduce {} --seeds {} --budget {} --baseline {}{selection} {} --out {}",
@@ -282,11 +262,36 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
+/// Prints a reproduction's progress `e` on stderr: its runs are Ray tasks if `ray`, else run
+/// here `jobs` at a time.
+fn print_event(e: Event, ray: bool, jobs: usize) {
+    match e {
+        Event::Skipped(what, why) => eprintln!("skipping {what}: {why}"),
+        Event::Planned { done, todo } if ray => {
+            eprintln!("{done} runs already finished, {todo} to run as Ray tasks")
+        }
+        Event::Planned { done, todo } => {
+            eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
+        }
+        Event::Finished {
+            key,
+            done,
+            total,
+            running,
+            eta_seconds,
+        } => eprintln!(
+            "[{done}/{total} done, {running} running, {} remaining, ETA {:.0} s] finished {}",
+            total - done - running,
+            eta_seconds,
+            key.label()
+        ),
+    }
+}
+
 /// `imitate reproduce offpolicy`: the off-policy comparison's runs (here, or one Ray task
 /// each), then its report.
 fn offpolicy(a: &Args) -> Result<()> {
     use imitate_experiments::offpolicy::{self, OffPolicyBudgets};
-    use imitate_experiments::reproduce::Event;
     let ray = a.executor == ExecutorArg::Ray;
     if let (true, Some(address)) = (ray, &a.address) {
         super::ray_executor::check_reachable(address)?;
@@ -304,16 +309,7 @@ fn offpolicy(a: &Args) -> Result<()> {
         methods: a.methods.clone(),
     };
     sel.check(&budgets)?;
-    let on_event = |e: Event| match e {
-        Event::Skipped(task, why) => eprintln!("skipping {task}: {why}"),
-        Event::Planned { done, todo } if ray => {
-            eprintln!("{done} runs already finished, {todo} to run as Ray tasks")
-        }
-        Event::Planned { done, todo } => {
-            eprintln!("{done} runs already finished, {todo} to run, {jobs} at a time")
-        }
-        Event::Finished { .. } => {}
-    };
+    let on_event = |e: Event| print_event(e, ray, jobs);
     let budget = a.budget.into();
     let into = || {
         format!(

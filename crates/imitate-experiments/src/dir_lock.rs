@@ -40,11 +40,23 @@ impl DirLock {
         Self::held(file, &path, dir)
     }
 
-    /// Locks `dir` (created if missing) for this process, waiting while another holds it: for
-    /// short work that two processes may both need, such as recording a task's demonstrations.
+    /// Locks `dir` (created if missing) for this process, waiting while another holds it (a
+    /// warning names the holder): for short work that two processes may both need, such as
+    /// recording a task's demonstrations.
     pub fn wait(dir: &Path) -> Result<Self> {
-        let (file, path) = open(dir)?;
-        file.lock().map_err(|e| Error::io(&path, e))?;
+        let (mut file, path) = open(dir)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                tracing::warn!(
+                    "waiting for {} to let go of {}",
+                    holder(&mut file),
+                    dir.display()
+                );
+                file.lock().map_err(|e| Error::io(&path, e))?;
+            }
+            Err(TryLockError::Error(e)) => return Err(Error::io(&path, e)),
+        }
         Self::held(file, &path, dir)
     }
 
@@ -66,7 +78,7 @@ impl DirLock {
     /// now; `None` if nobody does, or `dir` has no lock file yet. Creates nothing, takes nothing.
     pub fn holder_of(dir: &Path) -> Result<Option<String>> {
         let path = dir.join(LOCK_FILE);
-        let mut file = match File::options().read(true).write(true).open(&path) {
+        let mut file = match File::open(&path) {
             Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(Error::io(&path, e)),

@@ -276,7 +276,7 @@ pub fn reproduce(
                 let t = &budgets.tasks[&key.task];
                 let done = run_one(out, &key, t, budget, &commit);
                 if done.is_ok() {
-                    tracing::info!("finished {} {} seed {}", key.task, key.method, key.seed);
+                    tracing::info!("finished {}", key.label());
                 }
                 if let Err(e) = done {
                     let err = crate::reproduce::of_run(&key.label(), e);

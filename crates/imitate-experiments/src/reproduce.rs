@@ -165,10 +165,11 @@ pub struct Plan {
     pub todo: Vec<RunKey>,
 }
 
-/// Plans the runs of `scope`, creates `out` and records the demonstrations they need, and
-/// reports ([`Event::Planned`]) which runs are finished and which are to do; an executor then
-/// runs the latter with [`run_one`] (here: [`reproduce`]'s threads; elsewhere: one process per
-/// run, `imitate reproduce-run`).
+/// Plans the runs of `scope`, creates `out` and records the demonstrations they need, refuses
+/// a finished run trained with other settings than planned ([`check_finished`]), and reports
+/// ([`Event::Planned`]) which runs are finished and which are to do; an executor then runs the
+/// latter with [`run_one`] (here: [`reproduce`]'s threads; elsewhere: one process per run,
+/// `imitate reproduce-run`).
 pub fn prepare(
     scope: &Scope<'_>,
     out: &Path,
@@ -412,9 +413,9 @@ pub fn check_finished(name: &str, dir: &Path, planned: &TrainConfig) -> Result<(
 /// Trains `cfg` into `dir`: resumed from its checkpoint if it has one (BC keeps none), else
 /// afresh; then records the commit that made the run (for `runs.csv`; a resumed run: the
 /// commit that finished it). A run to resume must have been started with `cfg`'s settings
-/// (all but its evaluation, checkpoint pace, divergence bounds, version and file paths): a resumed run
-/// keeps its saved configuration, so one begun under other settings would otherwise be
-/// finished under them and reported beside runs of the planned ones.
+/// (all but its evaluation, checkpoint pace, divergence bounds, version and file paths): a
+/// resumed run keeps its saved configuration, so one begun under other settings would
+/// otherwise be finished under them and reported beside runs of the planned ones.
 pub fn train_resumably(cfg: TrainConfig, dir: &Path, commit: &str) -> Result<()> {
     let resume = dir.join(crate::run::CHECKPOINT).exists() && cfg.method != Method::Bc;
     if resume {
@@ -464,7 +465,7 @@ fn settings(cfg: &TrainConfig) -> Result<serde_json::Value> {
         }
         // Runs made before the GAIL variants had names saved each as `gail`; a variant is its
         // adversarial settings alone ([`Method::gail_config`]), and those are compared.
-        if cfg.gail.is_some() && cfg.method.gail_config(Default::default()).is_some() {
+        if cfg.method.gail_config(Default::default()).is_some() {
             m.insert("method".into(), Method::Gail.name().into());
         }
     }

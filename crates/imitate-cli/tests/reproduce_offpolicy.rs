@@ -1,8 +1,8 @@
 //! `imitate reproduce offpolicy --budget quick` end to end on LunarLanderContinuous-v3 (Box2D,
 //! its committed expert): BC, DAgger, GAIL, DAC and SQIL each run once, the report has every
 //! method's row and both plots, a second call recomputes nothing, a finished run trained with
-//! other settings than planned is refused, a run another process holds is left to it, and bad
-//! budgets are refused.
+//! other settings than planned is refused (and left out of the report), a run another process
+//! holds is left to it, and bad budgets are refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -125,17 +125,24 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
             && err.contains("move it away"),
         "{err}"
     );
-    std::fs::write(&saved, text).expect("restore");
 
     // The report covers the seeds on disk, whatever --seeds said: a finished run at seed 3 is
     // in the table, an unfinished run (metrics, no final evaluation) is named with its
-    // progress; `imitate report --offpolicy` rebuilds it without running anything.
+    // progress; `imitate report --offpolicy` rebuilds it without running anything. The SQIL
+    // run with other settings is left out of it, named with the difference.
     let task = dir.join("LunarLanderContinuous-v3");
     let seed3 = task.join("bc/quick-seed3");
     std::fs::create_dir_all(&seed3).expect("mkdir");
-    for f in ["policy.json", "config.json"] {
-        std::fs::copy(task.join("bc/quick-seed0").join(f), seed3.join(f)).expect("copy");
-    }
+    std::fs::copy(
+        task.join("bc/quick-seed0/policy.json"),
+        seed3.join("policy.json"),
+    )
+    .expect("copy");
+    // Seed 0's settings as seed 3's (a copy still saying seed 0 would be left out).
+    let bc0 = std::fs::read_to_string(task.join("bc/quick-seed0/config.json")).expect("config");
+    let mut bc3: serde_json::Value = serde_json::from_str(&bc0).expect("json");
+    bc3["seed"] = serde_json::json!(3);
+    std::fs::write(seed3.join("config.json"), bc3.to_string()).expect("write");
     let running = task.join("dac/quick-seed1");
     std::fs::create_dir_all(&running).expect("mkdir");
     std::fs::write(
@@ -157,9 +164,18 @@ fn the_off_policy_comparison_runs_reports_and_resumes() {
         ],
         tmp.path(),
     ));
-    assert!(so.contains("6 finished runs"), "{so}");
+    assert!(so.contains("5 finished runs"), "{so}");
     let report = std::fs::read_to_string(dir.join("REPORT.md")).expect("report");
     assert!(report.contains("| bc | 0,3 | "), "{report}");
+    assert!(report.contains("| sqil | none yet |"), "{report}");
+    assert!(
+        report.contains(
+            "Left out: sqil seed 0, trained with other settings than planned \
+             (sqil.absorbing: true in the run, false planned)"
+        ),
+        "{report}"
+    );
+    std::fs::write(&saved, text).expect("restore");
     assert!(
         report.contains(
             "Unfinished (it resumes): dac seed 1 at 1000 env steps, recent training return -50.5"

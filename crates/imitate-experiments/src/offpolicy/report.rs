@@ -3,15 +3,16 @@
 //! training curve against environment steps and against hours on one core, as
 //! `OUT/offpolicy/REPORT.md` and plots beside it. Hours are the run's CPU time
 //! ([`crate::clocks`]; the runs are single-threaded), or its wall time for a run begun before
-//! CPU time was logged, which the table marks.
+//! CPU time was logged, which the table marks. A run trained with other settings than the
+//! reproduction plans ([`super::config`]) is left out of the table and curves, and named.
 
-use super::{run_dir, OffPolicyBudgets, OffPolicyKey, METHODS};
+use super::{run_dir, OffPolicyBudgets, OffPolicyKey, OffPolicyTask, METHODS};
 use crate::clocks::{CPU_SECONDS, WALL_SECONDS};
 use crate::layout::Budget;
 use crate::plot::{band_curves, Band};
 use crate::report::scan::scale;
 use crate::report::Scale;
-use crate::run::METRICS;
+use crate::run::{CONFIG, METRICS};
 use crate::{Error, Result};
 use imitate::imitation::Method;
 use imitate::policy::{PolicyMeta, POLICY_META};
@@ -129,15 +130,29 @@ impl Unfinished {
     }
 }
 
-/// The state of `key`'s run: finished, or unfinished (metrics but no final evaluation).
+/// The state of `key`'s run: finished, unfinished (metrics but no final evaluation), or
+/// trained with other settings than planned (the first difference, as
+/// [`crate::reproduce::settings_difference`] names it).
 enum RunState {
     Finished(Finished),
     Unfinished(Unfinished),
+    OtherSettings(String),
 }
 
-/// What `key`'s run directory holds, if anything.
-fn run_state(out: &Path, key: &OffPolicyKey, budget: Budget) -> Result<Option<RunState>> {
+/// What `key`'s run directory holds, if anything; `t` is its task's plan.
+fn run_state(
+    out: &Path,
+    key: &OffPolicyKey,
+    t: &OffPolicyTask,
+    budget: Budget,
+) -> Result<Option<RunState>> {
     let dir = run_dir(out, key, budget);
+    if dir.join(CONFIG).exists() {
+        let planned = super::config(out, key, t, budget)?;
+        if let Some(d) = crate::reproduce::settings_difference(&dir, &planned)? {
+            return Ok(Some(RunState::OtherSettings(d)));
+        }
+    }
     if let Some(f) = finished(&dir, key)? {
         return Ok(Some(RunState::Finished(f)));
     }
@@ -240,7 +255,7 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             continue;
         }
         let s = scale(out, task, &dir.join(task))?;
-        let (finished, unfinished) = task_runs(out, task, budget)?;
+        let (finished, unfinished, other) = task_runs(out, task, &budgets.tasks[task], budget)?;
         let _ = writeln!(
             md,
             "## {task}\n\nexpert (demonstrations) {:.1}, random {:.1}\n",
@@ -251,15 +266,15 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
         }
         let _ = writeln!(
             md,
-            "| method | seeds | normalized | 95% CI | return | env steps | hours | env steps/s |\n\
-             |---|---|---|---|---|---|---|---|"
+            "| method | seeds | normalized | 95% CI | per seed | return | env steps | hours | \
+             env steps/s |\n|---|---|---|---|---|---|---|---|---|"
         );
         let (mut by_steps, mut by_hours) = (Vec::new(), Vec::new());
         // Methods without a curve (BC): a level line at the final score, drawn last.
         let mut levels = Vec::new();
         for (method, runs) in &finished {
             if runs.is_empty() {
-                let _ = writeln!(md, "| {method} | none yet | | | | | | |");
+                let _ = writeln!(md, "| {method} | none yet | | | | | | | |");
                 continue;
             }
             count += runs.len();
@@ -301,6 +316,13 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             }
         }
         md.push('\n');
+        for (method, seed, d) in &other {
+            let _ = writeln!(
+                md,
+                "Left out: {method} seed {seed}, trained with other settings than planned ({d}); \
+                 not in the table or the plots. Move it away and rerun to make it with them.\n"
+            );
+        }
         for (method, r) in &unfinished {
             let _ = writeln!(
                 md,
@@ -343,11 +365,16 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
 }
 
 /// Every method's finished runs of `task` at `budget` (in [`METHODS`]' order, seeds
-/// ascending), and the unfinished runs.
-type TaskRuns = (Vec<(Method, Vec<Finished>)>, Vec<(Method, Unfinished)>);
+/// ascending), the unfinished runs, and the runs trained with other settings than planned
+/// (with the first difference).
+type TaskRuns = (
+    Vec<(Method, Vec<Finished>)>,
+    Vec<(Method, Unfinished)>,
+    Vec<(Method, u64, String)>,
+);
 
-fn task_runs(out: &Path, task: &str, budget: Budget) -> Result<TaskRuns> {
-    let (mut finished, mut unfinished) = (Vec::new(), Vec::new());
+fn task_runs(out: &Path, task: &str, t: &OffPolicyTask, budget: Budget) -> Result<TaskRuns> {
+    let (mut finished, mut unfinished, mut other) = (Vec::new(), Vec::new(), Vec::new());
     for method in METHODS {
         let mut runs = Vec::new();
         for seed in seeds_on_disk(out, task, method, budget) {
@@ -356,15 +383,16 @@ fn task_runs(out: &Path, task: &str, budget: Budget) -> Result<TaskRuns> {
                 method,
                 seed,
             };
-            match run_state(out, &key, budget)? {
+            match run_state(out, &key, t, budget)? {
                 Some(RunState::Finished(f)) => runs.push(f),
                 Some(RunState::Unfinished(r)) => unfinished.push((method, r)),
+                Some(RunState::OtherSettings(d)) => other.push((method, seed, d)),
                 None => {}
             }
         }
         finished.push((method, runs));
     }
-    Ok((finished, unfinished))
+    Ok((finished, unfinished, other))
 }
 
 /// A sentence naming the sets of demonstrations a task's finished runs were trained on, when
@@ -400,7 +428,8 @@ fn demonstration_sets(finished: &[(Method, Vec<Finished>)]) -> Option<String> {
     ))
 }
 
-/// `method`'s row of a task's table; returns its normalized score with its interval.
+/// `method`'s row of a task's table (the mean normalized score, its interval, each seed's in
+/// the seeds' order); returns the mean with its interval.
 fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (f64, f64, f64) {
     let scores: Vec<f64> = runs
         .iter()
@@ -410,6 +439,7 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
     let mean =
         |f: fn(&Finished) -> f64| imitate::stats::mean(&runs.iter().map(f).collect::<Vec<_>>());
     let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
+    let each: Vec<String> = scores.iter().map(|x| format!("{x:.3}")).collect();
     let steps = mean(|r| r.env_steps as f64);
     let secs = mean(|r| r.seconds);
     let wall = if runs.iter().any(|r| r.wall) {
@@ -424,8 +454,10 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
     };
     let _ = writeln!(
         md,
-        "| {method} | {} | {m:.3} | [{lo:.3}, {hi:.3}] | {:.1} | {steps:.0} | {:.3}{wall} | {rate} |",
+        "| {method} | {} | {m:.3} | [{lo:.3}, {hi:.3}] | {} | {:.1} | {steps:.0} | {:.3}{wall} | \
+         {rate} |",
         seeds.join(","),
+        each.join(", "),
         mean(|r| r.eval_return),
         secs / 3600.0
     );
@@ -464,7 +496,7 @@ mod tests {
         let (m, lo, hi) = table_row(&mut md, Method::Dac, &[a, b], &task);
         assert_eq!((m, lo, hi), (0.375, 0.25, 0.5));
         assert!(
-            md.starts_with("| dac | 0,1 | 0.375 | [0.250, 0.500] | 60.0 |"),
+            md.starts_with("| dac | 0,1 | 0.375 | [0.250, 0.500] | 0.500, 0.250 | 60.0 |"),
             "{md}"
         );
 

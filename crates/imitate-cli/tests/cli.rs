@@ -177,6 +177,24 @@ fn expert_demos_bc_eval_json_and_bad_input() {
         cache.join("random_returns.json").exists(),
         "random baseline cached"
     );
+    // The score's zero is the task's, not the evaluation seed's: another --seed keeps it.
+    assert_eq!(v["random_seed"], 10_000, "{json}");
+    let other = ok(&imitate(
+        &[
+            "eval",
+            "--policy",
+            &p("bc"),
+            "--episodes",
+            "3",
+            "--seed",
+            "7",
+            "--json",
+        ],
+        &cache,
+    ));
+    let w: serde_json::Value = serde_json::from_str(other.trim()).expect("one JSON object");
+    assert_eq!(w["seed"], 7);
+    assert_eq!(w["random_return"], v["random_return"], "{other}");
 
     // An output directory holding a run is refused, and left intact.
     let again = fails(&imitate(

@@ -25,9 +25,10 @@ pub struct Args {
     /// demonstrations).
     #[arg(long)]
     expert_return: Option<f64>,
-    #[arg(long, default_value_t = 100, help = format!(
+    #[arg(long, default_value_t = RANDOM_EPISODES.min as usize, help = format!(
         "Episodes of the random baseline, {} to {} (fewer are refused: the score's zero needs a \
-         stable figure); cached", RANDOM_EPISODES.min, RANDOM_EPISODES.max))]
+         stable figure); they start at seed {}, the reports' zero, whatever --seed is; cached",
+        RANDOM_EPISODES.min, RANDOM_EPISODES.max, pipeline::FINAL_EVAL_SEED))]
     random_episodes: usize,
     /// Print one JSON object instead of text.
     #[arg(long)]

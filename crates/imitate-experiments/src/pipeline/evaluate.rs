@@ -1,5 +1,6 @@
 //! `imitate eval`: a saved policy's return and normalized score.
 
+use super::FINAL_EVAL_SEED;
 use crate::{Error, Result};
 use imitate::eval;
 use imitate::limits::{self, Count};
@@ -26,10 +27,14 @@ pub struct EvalReport {
     pub mean_length: f64,
     /// The expert's return (from the demonstrations' metadata, via the policy's).
     pub expert_return: f64,
-    /// The uniform random policy's mean return.
+    /// The uniform random policy's mean return: the task's zero ([`random_zero`]).
     pub random_return: f64,
     /// Episodes behind `random_return`.
     pub random_episodes: usize,
+    /// Seed of the first of them: [`FINAL_EVAL_SEED`] whatever `seed` is (absent from reports
+    /// written before it was recorded, whose baseline began at `seed`).
+    #[serde(default)]
+    pub random_seed: Option<u64>,
     /// `(mean - random) / (expert - random)`.
     pub normalized_score: f64,
     /// The policy directory.
@@ -47,6 +52,14 @@ pub struct EvalReport {
 /// Episodes of the random baseline a normalized score rests on ([`EvalReport::random_episodes`]):
 /// at least 100, so that the score's zero is a stable figure; fewer are refused, not raised.
 pub const RANDOM_EPISODES: Count = Count::new(100, 100_000);
+
+/// The random baseline every normalized score in the project is scaled by (its zero): the
+/// uniform random policy's summary over `episodes` episodes from [`FINAL_EVAL_SEED`], cached in
+/// `cache`. It does not follow the scored policy's seed, so that a task has one zero: the one
+/// the reports use, whatever seeds a policy is evaluated at.
+pub fn random_zero(env_id: &str, episodes: usize, cache: &Path) -> Result<eval::EvalSummary> {
+    eval::random_baseline(env_id, episodes, FINAL_EVAL_SEED, cache)
+}
 
 /// Evaluates the policy in `dir` and scales its score (expert = 1, random = 0). The expert's
 /// return is `expert_return` if given, else the policy's metadata (the demonstrations' figure).
@@ -80,7 +93,7 @@ pub fn evaluate_policy(
     };
     let eps = eval::evaluate_episodes(&actor, &meta.env_id, episodes, seed, deterministic)?;
     let s = eval::EvalSummary::of(&meta.env_id, seed, &eps);
-    let random = eval::random_baseline(&meta.env_id, random_episodes, seed, &eval::cache_dir())?;
+    let random = random_zero(&meta.env_id, random_episodes, &eval::cache_dir())?;
     Ok(EvalReport {
         env: meta.env_id.clone(),
         episodes,
@@ -92,6 +105,7 @@ pub fn evaluate_policy(
         expert_return,
         random_return: random.mean_return,
         random_episodes: random.episodes,
+        random_seed: Some(FINAL_EVAL_SEED),
         normalized_score: eval::normalized_score(s.mean_return, expert_return, random.mean_return),
         policy: dir.to_path_buf(),
         algo: meta.algo,

@@ -1,5 +1,6 @@
 //! `imitate pipeline`: expert, demonstrations, BC, GAIL, evaluation and a plot on one task.
 
+use super::evaluate::RANDOM_EPISODES;
 use super::{
     evaluate_policy, record_demos, train_expert, train_imitation, EvalReport, ExpertConfig, OnTick,
     OutputMode, TrainConfig,
@@ -106,7 +107,16 @@ pub fn run_pipeline(
     stage("evaluation", "eval", &mut || {
         results = [&expert_dir, &bc_dir, &gail_dir]
             .iter()
-            .map(|d| evaluate_policy(d, config.eval_episodes, 1, true, None, 100))
+            .map(|d| {
+                evaluate_policy(
+                    d,
+                    config.eval_episodes,
+                    1,
+                    true,
+                    None,
+                    RANDOM_EPISODES.min as usize,
+                )
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(())
     })?;

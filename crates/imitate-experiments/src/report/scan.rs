@@ -4,7 +4,7 @@
 use super::Method;
 use crate::layout::RunKey;
 use crate::layout::{demos_path, Baseline, Budget, RUN_COMMIT};
-use crate::pipeline::FINAL_EVAL_SEED;
+use crate::pipeline::evaluate::{random_zero, RANDOM_EPISODES};
 use crate::{Error, Result};
 use imitate::eval;
 use imitate::imitation::Demonstrations;
@@ -39,7 +39,8 @@ pub struct RunResult {
 pub struct Scale {
     /// The demonstrations' mean return.
     pub expert: f64,
-    /// The uniform random policy's mean return (100 episodes).
+    /// The uniform random policy's mean return: the task's zero ([`random_zero`], over the
+    /// fewest episodes it may rest on).
     pub random: f64,
 }
 
@@ -215,7 +216,7 @@ fn file_name(p: &Path) -> String {
 /// The scale of `task`: the expert's return as its runs recorded it (else from the
 /// demonstrations) and the random policy's (cached in `out/cache`).
 pub(crate) fn scale(out: &Path, task: &str, task_dir: &Path) -> Result<Scale> {
-    let random = eval::random_baseline(task, 100, FINAL_EVAL_SEED, &out.join("cache"))?.mean_return;
+    let random = random_zero(task, RANDOM_EPISODES.min as usize, &out.join("cache"))?.mean_return;
     let expert = match expert_return_of(task_dir)? {
         Some(e) => e,
         None => {

@@ -139,20 +139,22 @@ fn expert_demos_bc_eval_json_and_bad_input() {
         &cache,
     ));
     took_cpu_time(&read_json(&tmp.path().join("bc/policy.json")));
-    let json = ok(&imitate(
-        &[
+    let eval_json = |seed: &str| {
+        let args = [
             "eval",
             "--policy",
             &p("bc"),
             "--episodes",
             "3",
             "--seed",
-            "1",
+            seed,
             "--json",
-        ],
-        &cache,
-    ));
-    let v: serde_json::Value = serde_json::from_str(json.trim()).expect("one JSON object");
+        ];
+        let json = ok(&imitate(&args, &cache));
+        let v: serde_json::Value = serde_json::from_str(json.trim()).expect("one JSON object");
+        (json, v)
+    };
+    let (json, v) = eval_json("1");
     for k in [
         "env",
         "episodes",
@@ -179,20 +181,7 @@ fn expert_demos_bc_eval_json_and_bad_input() {
     );
     // The score's zero is the task's, not the evaluation seed's: another --seed keeps it.
     assert_eq!(v["random_seed"], 10_000, "{json}");
-    let other = ok(&imitate(
-        &[
-            "eval",
-            "--policy",
-            &p("bc"),
-            "--episodes",
-            "3",
-            "--seed",
-            "7",
-            "--json",
-        ],
-        &cache,
-    ));
-    let w: serde_json::Value = serde_json::from_str(other.trim()).expect("one JSON object");
+    let (other, w) = eval_json("7");
     assert_eq!(w["seed"], 7);
     assert_eq!(w["random_return"], v["random_return"], "{other}");
 

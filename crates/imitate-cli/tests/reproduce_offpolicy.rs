@@ -318,3 +318,107 @@ fn a_signal_stops_every_run_of_a_reproduction_with_its_checkpoint_and_rerunning_
         }
     }
 }
+
+/// `imitate report --offpolicy --reevaluate` evaluates each finished run's policy again over
+/// 100 episodes from seed 20000, greedy and sampled, as `imitate eval` would; keeps it in the
+/// run's directory; makes it once per policy (again when the policy changed, which the report
+/// says meanwhile); leaves a run another process holds; and goes only with `--offpolicy`.
+#[test]
+fn reevaluation_is_made_once_per_policy_and_reported() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let quick = "{ off_policy = 600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, \
+                 dagger_round_steps = 300 }";
+    let config = budgets(tmp.path(), "offpolicy.toml", quick);
+    let out = tmp.path().join("results");
+    reproduce_with(&out, &config, &["--methods", "bc"]);
+    let run = out.join("offpolicy/LunarLanderContinuous-v3/bc/quick-seed0");
+    let (out_s, cfg_s) = (out.display().to_string(), config.display().to_string());
+    let report = |extra: &[&str]| {
+        let base = [
+            "report",
+            &out_s,
+            "--offpolicy",
+            "--budget",
+            "quick",
+            "--offpolicy-config",
+            &cfg_s,
+        ];
+        let o = imitate(&[&base[..], extra].concat(), tmp.path());
+        ok(&o);
+        let md = std::fs::read_to_string(out.join("offpolicy/REPORT.md")).expect("report");
+        (String::from_utf8_lossy(&o.stderr).into_owned(), md)
+    };
+    let (err, md) = report(&["--reevaluate"]);
+    assert!(
+        err.contains("re-evaluated LunarLanderContinuous-v3 bc seed 0"),
+        "{err}"
+    );
+    let file = run.join("reevaluation.json");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("file")).expect("json");
+    for (kind, greedy) in [("greedy", true), ("stochastic", false)] {
+        let r = &saved[kind];
+        assert_eq!(r["episodes"], 100, "{kind}");
+        assert_eq!(r["seed"], 20000, "{kind}");
+        assert_eq!(r["deterministic"], greedy, "{kind}");
+        assert_eq!(r["episode_returns"].as_array().map(Vec::len), Some(100));
+    }
+    // The same figures as `imitate eval` with the same episodes.
+    let run_s = run.display().to_string();
+    let eval = ok(&imitate(
+        &[
+            "eval",
+            "--policy",
+            &run_s,
+            "--episodes",
+            "100",
+            "--seed",
+            "20000",
+            "--json",
+        ],
+        tmp.path(),
+    ));
+    let eval: serde_json::Value = serde_json::from_str(eval.trim()).expect("json");
+    assert_eq!(eval["episode_returns"], saved["greedy"]["episode_returns"]);
+    let score = eval["normalized_score"].as_f64().expect("score");
+    assert!(
+        md.contains("Re-evaluated (`imitate report --offpolicy --reevaluate`)")
+            && md.contains(&format!(
+                "| bc | 0 | {score:.3} | [{score:.3}, {score:.3}] | "
+            )),
+        "{md}"
+    );
+
+    // Current: nothing is made again.
+    let (err, _) = report(&["--reevaluate"]);
+    assert!(!err.contains("re-evaluated"), "{err}");
+    // Of another policy (trained on since): reported out of date, not in the table, and made
+    // again by the next --reevaluate.
+    let mut stale = saved.clone();
+    stale["policy_sha256"] = serde_json::json!("0".repeat(64));
+    std::fs::write(&file, stale.to_string()).expect("write");
+    let (_, md) = report(&[]);
+    assert!(
+        md.contains(
+            "Re-evaluation out of date (the policy changed since; not in the table): bc seed 0."
+        ) && !md.contains("Re-evaluated ("),
+        "{md}"
+    );
+    let held = imitate_experiments::dir_lock::DirLock::acquire(&run).expect("lock");
+    let (err, _) = report(&["--reevaluate"]);
+    assert!(
+        err.contains("not re-evaluated: LunarLanderContinuous-v3 bc seed 0 (another process"),
+        "{err}"
+    );
+    drop(held);
+    let (err, md) = report(&["--reevaluate"]);
+    assert!(
+        err.contains("re-evaluated LunarLanderContinuous-v3 bc seed 0"),
+        "{err}"
+    );
+    assert!(md.contains("Re-evaluated ("), "{md}");
+
+    let o = imitate(&["report", &out_s, "--reevaluate"], tmp.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--offpolicy"), "{err}");
+}

@@ -21,6 +21,11 @@ pub struct Args {
     /// With --offpolicy: which budget's runs.
     #[arg(long, value_enum, default_value = "full")]
     budget: super::reproduce::BudgetArg,
+    /// With --offpolicy: first re-evaluate every finished run whose policy has no current
+    /// re-evaluation (100 episodes from seed 20000, greedy and sampled; kept in its directory
+    /// as reevaluation.json), for the report's second table.
+    #[arg(long, requires = "offpolicy")]
+    reevaluate: bool,
 }
 
 /// Runs `imitate report`.
@@ -52,6 +57,9 @@ pub fn run(a: Args) -> Result<()> {
 fn offpolicy(a: &Args) -> Result<()> {
     use imitate_experiments::offpolicy::{report, OffPolicyBudgets};
     let budgets = OffPolicyBudgets::load(&a.offpolicy_config)?;
+    if a.reevaluate {
+        reevaluate(a, &budgets)?;
+    }
     let r = report::report(&a.out, &budgets, a.budget.into()).with_context(|| {
         format!(
             "reporting on {}",
@@ -60,6 +68,21 @@ fn offpolicy(a: &Args) -> Result<()> {
     })?;
     println!("{} finished runs; report in {}", r.runs, r.report.display());
     Ok(())
+}
+
+/// `--reevaluate`: each finished run's re-evaluation, made where it is not current.
+fn reevaluate(a: &Args, budgets: &imitate_experiments::offpolicy::OffPolicyBudgets) -> Result<()> {
+    use imitate_experiments::offpolicy::reevaluate::{reevaluate_all, Outcome};
+    let mut on_run = |key: &imitate_experiments::offpolicy::OffPolicyKey, o: &Outcome| match o {
+        Outcome::Made => eprintln!("re-evaluated {}", key.label()),
+        Outcome::Current => {}
+        Outcome::Held(holder) => eprintln!(
+            "not re-evaluated: {} (another process holds it: {holder})",
+            key.label()
+        ),
+    };
+    reevaluate_all(&a.out, budgets, a.budget.into(), &mut on_run)
+        .with_context(|| format!("re-evaluating the runs in {}", a.out.display()))
 }
 
 /// Prints what a report wrote, and (on stderr) each run it left out as inconsistent.

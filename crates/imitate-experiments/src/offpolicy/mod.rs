@@ -7,11 +7,13 @@
 //! ```text
 //! OUT/demos/<task>.npz                                 shared with the paper's reproduction
 //! OUT/offpolicy/<task>/<method>/<budget>-seed<k>/      one run directory per run
+//!     reevaluation.json                                its re-evaluation, if made (report --reevaluate)
 //! OUT/offpolicy/REPORT.md, OUT/offpolicy/*.png|svg     the report
 //! OUT/offpolicy/.lock                                  held while the report is written
 //! ```
 
 pub mod budgets;
+pub mod reevaluate;
 pub mod report;
 
 pub use budgets::{OffPolicyBudgets, OffPolicyTask};

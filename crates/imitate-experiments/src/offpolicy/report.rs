@@ -6,9 +6,11 @@
 //! CPU time was logged, which the table marks. A run trained with other settings than the
 //! reproduction plans ([`super::config`]) is left out of the table and curves, and named.
 
+use super::reevaluate::{self, Reevaluation};
 use super::{run_dir, OffPolicyBudgets, OffPolicyKey, OffPolicyTask, METHODS};
 use crate::clocks::{CPU_SECONDS, WALL_SECONDS};
 use crate::layout::Budget;
+use crate::pipeline::evaluate::EvalReport;
 use crate::plot::{band_curves, Band};
 use crate::report::scan::scale;
 use crate::report::Scale;
@@ -43,6 +45,10 @@ struct Finished {
     expert_return: Option<f64>,
     /// `(env_steps, seconds, return)` per metrics row that logged a return.
     curve: Vec<(f64, f64, f64)>,
+    /// Its re-evaluation, where one is on disk for its policy as it is now.
+    reeval: Option<Box<Reevaluation>>,
+    /// Whether it has a re-evaluation of an earlier policy (trained on since).
+    reeval_stale: bool,
 }
 
 impl Finished {
@@ -90,7 +96,7 @@ fn curve(dir: &Path, column: &str) -> Result<Vec<(f64, f64, f64)>> {
 }
 
 /// The seeds with a run directory of `method` on `task` at `budget` under `out`, ascending.
-fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<u64> {
+pub(super) fn seeds_on_disk(out: &Path, task: &str, method: Method, budget: Budget) -> Vec<u64> {
     let dir = crate::layout::offpolicy_dir(out)
         .join(task)
         .join(method.name());
@@ -185,6 +191,11 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         Some(c) => curve(dir, c)?,
         None => Vec::new(),
     };
+    let (reeval, reeval_stale) = match Reevaluation::load(dir)? {
+        Some(r) if r.is_current(dir)? => (Some(Box::new(r)), false),
+        Some(_) => (None, true),
+        None => (None, false),
+    };
     Ok(Some(Finished {
         seed: key.seed,
         eval_return,
@@ -193,6 +204,8 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         wall: meta.cpu_seconds.is_none(),
         expert_return: meta.expert_return,
         curve,
+        reeval,
+        reeval_stale,
     }))
 }
 
@@ -316,6 +329,7 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             }
         }
         md.push('\n');
+        reevaluation_table(&mut md, &finished, &s, budgets.tasks[task].eval_episodes);
         for (method, seed, d) in &other {
             let _ = writeln!(
                 md,
@@ -464,6 +478,85 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
     (m, lo, hi)
 }
 
+/// The table of a task's re-evaluated runs ([`reevaluate`]; methods with none are left out),
+/// then a line naming the runs whose re-evaluation is of an earlier policy; nothing where no run
+/// has either. `eval_episodes` is the task's final evaluation, which the main table reports.
+fn reevaluation_table(
+    md: &mut String,
+    finished: &[(Method, Vec<Finished>)],
+    s: &Scale,
+    eval_episodes: usize,
+) {
+    let rows: Vec<(Method, Vec<&Finished>)> = finished
+        .iter()
+        .map(|(m, runs)| (*m, runs.iter().filter(|r| r.reeval.is_some()).collect()))
+        .filter(|(_, runs): &(Method, Vec<&Finished>)| !runs.is_empty())
+        .collect();
+    if !rows.is_empty() {
+        let _ = writeln!(
+            md,
+            "Re-evaluated (`imitate report --offpolicy --reevaluate`): each run's final policy \
+             over {} episodes from seed {}, greedy and with sampled actions, alike for every \
+             run; the table above is each run's own final evaluation ({eval_episodes} greedy \
+             episodes from seed {}).\n\n\
+             | method | seeds | greedy | 95% CI | per seed | sampled | 95% CI | per seed | \
+             greedy return | greedy length |\n|---|---|---|---|---|---|---|---|---|---|",
+            reevaluate::EPISODES,
+            reevaluate::SEED,
+            crate::pipeline::FINAL_EVAL_SEED
+        );
+    }
+    for (method, runs) in &rows {
+        let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
+        let of = |pick: fn(&Reevaluation) -> &EvalReport| -> Vec<(f64, &EvalReport)> {
+            runs.iter()
+                .filter_map(|r| {
+                    let e = pick(r.reeval.as_ref()?);
+                    Some((r.scale(s).norm(e.mean_return), e))
+                })
+                .collect()
+        };
+        let cells = |xs: &[(f64, &EvalReport)]| {
+            let scores: Vec<f64> = xs.iter().map(|x| x.0).collect();
+            let (m, lo, hi) = interval(&scores);
+            let each: Vec<String> = scores.iter().map(|x| format!("{x:.3}")).collect();
+            format!("{m:.3} | [{lo:.3}, {hi:.3}] | {}", each.join(", "))
+        };
+        let greedy = of(|r| &r.greedy);
+        let field = |f: fn(&EvalReport) -> f64| {
+            imitate::stats::mean(&greedy.iter().map(|x| f(x.1)).collect::<Vec<_>>())
+        };
+        let _ = writeln!(
+            md,
+            "| {method} | {} | {} | {} | {:.1} | {:.0} |",
+            seeds.join(","),
+            cells(&greedy),
+            cells(&of(|r| &r.stochastic)),
+            field(|e| e.mean_return),
+            field(|e| e.mean_length)
+        );
+    }
+    if !rows.is_empty() {
+        md.push('\n');
+    }
+    let stale: Vec<String> = finished
+        .iter()
+        .flat_map(|(m, runs)| {
+            runs.iter()
+                .filter(|r| r.reeval_stale)
+                .map(move |r| format!("{m} seed {}", r.seed))
+        })
+        .collect();
+    if !stale.is_empty() {
+        let _ = writeln!(
+            md,
+            "Re-evaluation out of date (the policy changed since; not in the table): {}. \
+             `imitate report --offpolicy --reevaluate` makes it again.\n",
+            stale.join(", ")
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -477,6 +570,8 @@ mod tests {
             wall: false,
             expert_return,
             curve: vec![(1000.0, 10.0, eval_return)],
+            reeval: None,
+            reeval_stale: false,
         }
     }
 
@@ -585,5 +680,87 @@ mod tests {
             r.line(&s, true),
             vec![(0.5, 0.5, 0.5, 0.5), (2.0, 1.0, 1.0, 1.0)]
         );
+    }
+
+    /// An evaluation of `mean` return and `length` steps, greedy or not.
+    fn evaluated(mean: f64, length: f64, deterministic: bool) -> EvalReport {
+        EvalReport {
+            env: "X".into(),
+            episodes: reevaluate::EPISODES,
+            seed: reevaluate::SEED,
+            deterministic,
+            mean_return: mean,
+            std_return: 0.0,
+            mean_length: length,
+            expert_return: 110.0,
+            random_return: 10.0,
+            random_episodes: 100,
+            random_seed: Some(10_000),
+            normalized_score: 0.0,
+            policy: "p".into(),
+            algo: "dac".into(),
+            episode_returns: Vec::new(),
+            episode_lengths: Vec::new(),
+        }
+    }
+
+    /// The re-evaluation table: each method with re-evaluated runs, their greedy and sampled
+    /// scores (normalized against each run's own demonstrations), the greedy return and
+    /// length; runs re-evaluated on an earlier policy are named, not averaged in.
+    #[test]
+    fn the_reevaluation_table_scores_each_runs_current_reevaluation() {
+        let s = Scale {
+            expert: 110.0,
+            random: 10.0,
+        };
+        let with = |seed: u64, greedy: f64, sampled: f64, expert: Option<f64>| Finished {
+            reeval: Some(Box::new(Reevaluation {
+                policy_sha256: String::new(),
+                greedy: evaluated(greedy, 1000.0 - 200.0 * seed as f64, true),
+                stochastic: evaluated(sampled, 10.0, false),
+            })),
+            ..run(seed, 0.0, expert)
+        };
+        let stale = Finished {
+            reeval_stale: true,
+            ..run(2, 0.0, None)
+        };
+        let finished = vec![
+            (Method::Bc, vec![run(0, 0.0, None)]),
+            (
+                Method::Dac,
+                vec![
+                    with(0, 60.0, 10.0, None),
+                    with(1, 210.0, 110.0, Some(210.0)),
+                    stale,
+                ],
+            ),
+        ];
+        let mut md = String::new();
+        reevaluation_table(&mut md, &finished, &s, 10);
+        assert!(
+            md.starts_with("Re-evaluated (`imitate report --offpolicy --reevaluate`): each run's final policy over 100 episodes from seed 20000")
+                && md.contains("(10 greedy episodes from seed 10000)"),
+            "{md}"
+        );
+        // Seed 1's scale is its own demonstrations': (210 - 10) / 200 = 1, (110 - 10) / 200 = 0.5.
+        assert!(
+            md.contains(
+                "| dac | 0,1 | 0.750 | [0.500, 1.000] | 0.500, 1.000 | 0.250 | [0.000, 0.500] | \
+                 0.000, 0.500 | 135.0 | 900 |\n"
+            ),
+            "{md}"
+        );
+        assert!(!md.contains("| bc |"), "{md}");
+        assert!(
+            md.ends_with(
+                "Re-evaluation out of date (the policy changed since; not in the table): dac \
+                 seed 2. `imitate report --offpolicy --reevaluate` makes it again.\n\n"
+            ),
+            "{md}"
+        );
+        let mut none = String::new();
+        reevaluation_table(&mut none, &finished[..1], &s, 10);
+        assert_eq!(none, "");
     }
 }

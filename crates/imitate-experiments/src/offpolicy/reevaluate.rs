@@ -1,0 +1,129 @@
+//! A second, larger evaluation of each finished run of the comparison, beside the final
+//! evaluation it trained with (its budgets file's `eval_episodes`, greedy, from
+//! [`FINAL_EVAL_SEED`]): [`EPISODES`] episodes from [`SEED`], greedy and stochastic, the same
+//! for every run, made by `imitate report --offpolicy --reevaluate` and kept in the run's
+//! directory as [`REEVALUATION`]. It is bound to the policy it evaluated by the digest of its
+//! weights, so a run trained on afterwards is re-evaluated again rather than reported stale.
+
+use super::{run_dir, OffPolicyBudgets, OffPolicyKey, METHODS};
+use crate::dir_lock::DirLock;
+use crate::layout::Budget;
+use crate::pipeline::evaluate::{evaluate_policy, EvalReport, RANDOM_EPISODES};
+#[cfg(doc)]
+use crate::pipeline::FINAL_EVAL_SEED;
+use crate::reproduce::finished_dir;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The file of a run's re-evaluation, in its run directory.
+pub const REEVALUATION: &str = "reevaluation.json";
+/// Episodes of each re-evaluation, greedy and stochastic: ten times the final evaluation's.
+pub const EPISODES: usize = 100;
+/// Seed of the first re-evaluation episode (episode `k` resets with `SEED + k`): neither a
+/// training seed nor one of the final evaluation's, which start at [`FINAL_EVAL_SEED`].
+pub const SEED: u64 = 20_000;
+
+/// A run's re-evaluation ([`REEVALUATION`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Reevaluation {
+    /// SHA-256 of the evaluated policy's weights (`policy.safetensors`), as lowercase hex.
+    pub policy_sha256: String,
+    /// [`EPISODES`] greedy episodes from [`SEED`].
+    pub greedy: EvalReport,
+    /// The same episodes' starts, actions sampled from the policy.
+    pub stochastic: EvalReport,
+}
+
+impl Reevaluation {
+    /// The re-evaluation in `dir`, if it has one (whether current or not); an unreadable one
+    /// is an error naming the file.
+    pub fn load(dir: &Path) -> Result<Option<Self>> {
+        let path = dir.join(REEVALUATION);
+        if !path.exists() {
+            return Ok(None);
+        }
+        imitate::io::read_json(&path).map(Some)
+    }
+
+    /// Whether it evaluated the policy now in `dir`, with [`EPISODES`] from [`SEED`].
+    pub fn is_current(&self, dir: &Path) -> Result<bool> {
+        let same_plan = [&self.greedy, &self.stochastic]
+            .iter()
+            .all(|r| r.episodes == EPISODES && r.seed == SEED);
+        Ok(same_plan && self.policy_sha256 == policy_digest(dir)?)
+    }
+}
+
+/// SHA-256 of `dir`'s policy weights, as lowercase hex.
+pub fn policy_digest(dir: &Path) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    let path = dir.join(imitate::policy::POLICY_WEIGHTS);
+    let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+    Ok(format!("{:x}", Sha256::digest(&bytes)))
+}
+
+/// What [`reevaluate_run`] did with a run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// Re-evaluated now.
+    Made,
+    /// Its re-evaluation was current already.
+    Current,
+    /// Another process holds its directory (training it on); named.
+    Held(String),
+}
+
+/// Re-evaluates the finished run in `dir` unless its re-evaluation is current, under the run's
+/// lock (a run another process holds is left to it); written atomically.
+pub fn reevaluate_run(dir: &Path) -> Result<Outcome> {
+    let _lock = match DirLock::acquire(dir) {
+        Ok(l) => l,
+        Err(Error::InUse { holder, .. }) => return Ok(Outcome::Held(holder)),
+        Err(e) => return Err(e),
+    };
+    if let Some(r) = Reevaluation::load(dir)? {
+        if r.is_current(dir)? {
+            return Ok(Outcome::Current);
+        }
+    }
+    let policy_sha256 = policy_digest(dir)?;
+    let random_episodes = RANDOM_EPISODES.min as usize;
+    let run = |greedy: bool| evaluate_policy(dir, EPISODES, SEED, greedy, None, random_episodes);
+    let r = Reevaluation {
+        policy_sha256,
+        greedy: run(true)?,
+        stochastic: run(false)?,
+    };
+    imitate::io::write_json_atomic(&dir.join(REEVALUATION), &r)?;
+    Ok(Outcome::Made)
+}
+
+/// Re-evaluates every finished run of the comparison on disk at `budget` (every task of
+/// `budgets`, every method, whichever seeds have a directory), reporting each run and what was
+/// done with it to `on_run` as it goes; stops at the first error.
+pub fn reevaluate_all(
+    out: &Path,
+    budgets: &OffPolicyBudgets,
+    budget: Budget,
+    on_run: &mut dyn FnMut(&OffPolicyKey, &Outcome),
+) -> Result<()> {
+    for task in budgets.tasks.keys() {
+        for method in METHODS {
+            for seed in super::report::seeds_on_disk(out, task, method, budget) {
+                let key = OffPolicyKey {
+                    task: task.clone(),
+                    method,
+                    seed,
+                };
+                let dir = run_dir(out, &key, budget);
+                if finished_dir(&dir) {
+                    let outcome = reevaluate_run(&dir)
+                        .map_err(|e| crate::reproduce::of_run(&key.label(), e))?;
+                    on_run(&key, &outcome);
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -86,7 +86,10 @@ struct ToScore {
 /// normalised, timing the training apart from the checks.
 pub(super) fn gail_to_score(demos: &Path, seed: u64) -> Result<()> {
     let demos = pipeline::load_demos_for(demos, "CartPole-v1")?;
-    let random = eval::evaluate_random("CartPole-v1", 100, 1)?.mean_return;
+    // The reports' zero, as every normalized score in the project.
+    let episodes = pipeline::evaluate::RANDOM_EPISODES.min as usize;
+    let random = pipeline::evaluate::random_zero("CartPole-v1", episodes, &eval::cache_dir())?;
+    let random = random.mean_return;
     let expert = demos.meta.expert_return;
     let budget = TO_SCORE_BUDGET;
     let mut gail = Gail::new("CartPole-v1", &demos, GailConfig::default(), seed, budget)?;

@@ -80,6 +80,7 @@ fn reevaluate(a: &Args, budgets: &imitate_experiments::offpolicy::OffPolicyBudge
             "not re-evaluated: {} (another process holds it: {holder})",
             key.label()
         ),
+        Outcome::Unavailable(why) => eprintln!("not re-evaluated: {} ({why})", key.label()),
     };
     reevaluate_all(&a.out, budgets, a.budget.into(), &mut on_run)
         .with_context(|| format!("re-evaluating the runs in {}", a.out.display()))

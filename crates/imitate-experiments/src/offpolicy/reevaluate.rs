@@ -72,6 +72,8 @@ pub enum Outcome {
     Current,
     /// Another process holds its directory (training it on); named.
     Held(String),
+    /// Its environment cannot run here (not built in); why.
+    Unavailable(String),
 }
 
 /// Re-evaluates the finished run in `dir` unless its re-evaluation is current, under the run's
@@ -101,7 +103,8 @@ pub fn reevaluate_run(dir: &Path) -> Result<Outcome> {
 
 /// Re-evaluates every finished run of the comparison on disk at `budget` (every task of
 /// `budgets`, every method, whichever seeds have a directory), reporting each run and what was
-/// done with it to `on_run` as it goes; stops at the first error.
+/// done with it to `on_run` as it goes (the runs of a task that cannot run here are reported
+/// as such, not evaluated); stops at the first error.
 pub fn reevaluate_all(
     out: &Path,
     budgets: &OffPolicyBudgets,
@@ -109,6 +112,7 @@ pub fn reevaluate_all(
     on_run: &mut dyn FnMut(&OffPolicyKey, &Outcome),
 ) -> Result<()> {
     for task in budgets.tasks.keys() {
+        let unavailable = imitate_envs::make(task).err().map(|e| e.to_string());
         for method in METHODS {
             for seed in super::report::seeds_on_disk(out, task, method, budget) {
                 let key = OffPolicyKey {
@@ -117,13 +121,66 @@ pub fn reevaluate_all(
                     seed,
                 };
                 let dir = run_dir(out, &key, budget);
-                if finished_dir(&dir) {
-                    let outcome = reevaluate_run(&dir)
-                        .map_err(|e| crate::reproduce::of_run(&key.label(), e))?;
-                    on_run(&key, &outcome);
+                if !finished_dir(&dir) {
+                    continue;
                 }
+                let outcome = match &unavailable {
+                    Some(why) => Outcome::Unavailable(why.clone()),
+                    None => reevaluate_run(&dir)
+                        .map_err(|e| crate::reproduce::of_run(&key.label(), e))?,
+                };
+                on_run(&key, &outcome);
             }
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A finished run of a task this build cannot make is reported unavailable, not evaluated
+    /// and not an error; an unfinished run is passed over.
+    #[test]
+    fn runs_of_a_task_that_cannot_run_here_are_reported_not_evaluated() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let budgets = tmp.path().join("b.toml");
+        std::fs::write(
+            &budgets,
+            "[tasks.\"NoSuch-v0\"]\nexpert = \"x\"\ngail_preset = \"lunar\"\neval_episodes = 2\n\
+             full = { off_policy = 600, gail = 2_048, dagger_rounds = 1, dagger_round_steps = 300 }\n\
+             quick = { off_policy = 600, gail = 2_048, dagger_rounds = 1, dagger_round_steps = 300 }\n",
+        )
+        .expect("write");
+        let budgets = OffPolicyBudgets::load(&budgets).expect("budgets");
+        let expert = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../experts/LunarLanderContinuous-v3")
+            .join(imitate::policy::POLICY_META);
+        let text = std::fs::read_to_string(expert).expect("expert");
+        let mut meta: serde_json::Value = serde_json::from_str(&text).expect("json");
+        meta["env_id"] = serde_json::json!("NoSuch-v0");
+        meta["eval_return"] = serde_json::json!(1.0);
+        let runs = tmp.path().join("offpolicy/NoSuch-v0/bc");
+        for (seed, finished) in [(0, true), (1, false)] {
+            let dir = runs.join(format!("quick-seed{seed}"));
+            std::fs::create_dir_all(&dir).expect("dir");
+            if finished {
+                let path = dir.join(imitate::policy::POLICY_META);
+                std::fs::write(path, meta.to_string()).expect("write");
+            }
+        }
+        let mut seen = Vec::new();
+        reevaluate_all(tmp.path(), &budgets, Budget::Quick, &mut |k, o| {
+            seen.push((k.label(), o.clone()))
+        })
+        .expect("not an error");
+        assert_eq!(seen.len(), 1, "{seen:?}");
+        assert_eq!(seen[0].0, "NoSuch-v0 bc seed 0");
+        assert!(
+            matches!(&seen[0].1, Outcome::Unavailable(why) if why.contains("NoSuch-v0")),
+            "{seen:?}"
+        );
+        assert!(!runs.join("quick-seed0").join(REEVALUATION).exists());
+    }
 }

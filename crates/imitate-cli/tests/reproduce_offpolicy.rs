@@ -55,6 +55,10 @@ fn reproduce_with(out: &Path, config: &Path, extra: &[&str]) -> (String, String)
     (so, se)
 }
 
+/// The `quick` budget of the tests' runs: every method once, in minutes.
+const QUICK: &str = "{ off_policy = 600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, \
+                     dagger_round_steps = 300 }";
+
 fn reproduce(out: &Path, config: &Path) -> (String, String) {
     reproduce_with(out, config, &["--jobs", "2"])
 }
@@ -62,9 +66,7 @@ fn reproduce(out: &Path, config: &Path) -> (String, String) {
 #[test]
 fn the_off_policy_comparison_runs_reports_and_resumes() {
     let tmp = tempfile::tempdir().expect("tmp");
-    let quick = "{ off_policy = 600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, \
-                 dagger_round_steps = 300 }";
-    let config = budgets(tmp.path(), "offpolicy.toml", quick);
+    let config = budgets(tmp.path(), "offpolicy.toml", QUICK);
     let out = tmp.path().join("results");
     let (_, err) = reproduce(&out, &config);
     assert!(err.contains("0 runs already finished, 5 to run"), "{err}");
@@ -326,9 +328,7 @@ fn a_signal_stops_every_run_of_a_reproduction_with_its_checkpoint_and_rerunning_
 #[test]
 fn reevaluation_is_made_once_per_policy_and_reported() {
     let tmp = tempfile::tempdir().expect("tmp");
-    let quick = "{ off_policy = 600, learning_starts = 200, gail = 2_048, dagger_rounds = 1, \
-                 dagger_round_steps = 300 }";
-    let config = budgets(tmp.path(), "offpolicy.toml", quick);
+    let config = budgets(tmp.path(), "offpolicy.toml", QUICK);
     let out = tmp.path().join("results");
     reproduce_with(&out, &config, &["--methods", "bc"]);
     let run = out.join("offpolicy/LunarLanderContinuous-v3/bc/quick-seed0");

@@ -686,8 +686,14 @@ fn dagger_trains_resumes_and_refuses_bad_input() {
     let mut first = common.to_vec();
     first.extend(["--expert", &expert, "--out", &run, "--rounds", "1"]);
     first.extend(["--round-steps", "200", "--round-eval-episodes", "1"]);
+    first.extend(["--bc-hidden", "16,8", "--bc-activation", "relu"]);
     let out = ok(&imitate(&first, &cache));
     assert!(out.contains("200 env steps"), "{out}");
+    // The BC fit's flags are the run's: a resume may not change them.
+    let mut changed = vec!["train", "--resume", &run, "--bc-hidden", "32"];
+    changed.extend(["--rounds", "2"]);
+    let err = fails(&imitate(&changed, &cache));
+    assert!(err.contains("--bc-hidden"), "{err}");
     // At --resume only the budget (--rounds) and the evaluation settings may be given.
     let more = [
         "train",
@@ -706,6 +712,10 @@ fn dagger_trains_resumes_and_refuses_bad_input() {
     assert_eq!(meta["env_steps"], 400);
     let config: serde_json::Value = serde_json::from_str(&read("config.json")).expect("json");
     assert_eq!(config["dagger"]["rounds"], 2);
+    assert_eq!(config["dagger"]["bc"]["hidden"], serde_json::json!([16, 8]));
+    assert_eq!(config["dagger"]["bc"]["activation"], "relu");
+    let net: serde_json::Value = serde_json::from_str(&read("policy.json")).expect("json");
+    assert_eq!(net["spec"]["hidden"], serde_json::json!([16, 8]), "{net}");
     assert_eq!(
         config["dagger"]["round_steps"], 200,
         "the saved configuration"
@@ -736,6 +746,35 @@ fn dagger_trains_resumes_and_refuses_bad_input() {
     let printed: serde_json::Value = serde_json::from_str(&printed).expect("json");
     assert_eq!(printed["dagger"]["beta"]["kind"], "exponential");
     assert_eq!(printed["dagger"]["beta"]["decay"], 0.5);
+    let bc = [
+        "train",
+        "--algo",
+        "bc",
+        "--print-config",
+        "--bc-batch",
+        "32",
+    ];
+    let printed = ok(&imitate(&[&bc[..], &["--bc-lr", "0.01"]].concat(), &cache));
+    let printed: serde_json::Value = serde_json::from_str(&printed).expect("json");
+    assert_eq!(printed["bc"]["batch_size"], 32);
+    assert_eq!(printed["bc"]["lr"], 0.01);
+    assert_eq!(
+        printed["bc"]["hidden"],
+        serde_json::json!([64, 64]),
+        "BC's default"
+    );
+    let err = fails(&imitate(&[&bc[..], &["--bc-hidden", "0"]].concat(), &cache));
+    assert!(err.contains("bc.hidden"), "{err}");
+    let gail = [
+        "train",
+        "--algo",
+        "gail",
+        "--print-config",
+        "--bc-hidden",
+        "8",
+    ];
+    let err = fails(&imitate(&gail, &cache));
+    assert!(err.contains("--algo bc and --algo dagger"), "{err}");
 
     let x = p("x");
     let refused = |extra: &[&str]| {

@@ -1,6 +1,7 @@
 //! One file per command of `imitate`, each an argument struct and a `run` over
 //! `imitate_experiments`.
 
+pub mod bc_args;
 pub mod dagger_args;
 pub mod demos;
 pub mod demos_formats;

@@ -1,6 +1,7 @@
 //! `imitate train`: trains an imitation learner on demonstrations: any method of the registry
 //! ([`Method`]), its configuration overridden field by field by the flags given.
 
+use super::bc_args::BcArgs;
 use super::dagger_args::DaggerArgs;
 use super::divergence::DivergenceArgs;
 use super::off_policy_args::OffPolicyArgs;
@@ -357,6 +358,8 @@ pub struct Args {
     #[command(flatten)]
     dagger: Box<DaggerArgs>,
     #[command(flatten)]
+    bc: Box<BcArgs>,
+    #[command(flatten)]
     off_policy: Box<OffPolicyArgs>,
     #[command(flatten)]
     divergence: DivergenceArgs,
@@ -398,6 +401,11 @@ fn config(a: &Args) -> Result<TrainConfig> {
     } else {
         config.checkpoint_every = a.output.checkpoint_every;
     }
+    let bc = match config.dagger.as_mut() {
+        Some(d) => Some(&mut d.bc),
+        None => config.bc.as_mut(),
+    };
+    a.bc.apply(bc)?;
     config.eval_episodes = a.eval_episodes;
     config.expert = a.dagger.expert();
     config.divergence = a

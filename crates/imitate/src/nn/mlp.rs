@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 /// Hidden-layer non-linearity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Activation {
     /// `tanh`, the default of Stable-Baselines3's PPO policies.
     Tanh,

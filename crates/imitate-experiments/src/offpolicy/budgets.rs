@@ -3,6 +3,8 @@
 
 use crate::layout::Budget;
 use crate::{Error, Result};
+use imitate::imitation::bc::BcConfig;
+use imitate::nn::Activation;
 use imitate::rl::PpoPreset;
 use imitate::trainer::STEP_BUDGET;
 use serde::{Deserialize, Serialize};
@@ -40,6 +42,33 @@ pub struct OffPolicyTask {
     pub full: Steps,
     /// The scaled-down budgets (a smoke test).
     pub quick: Steps,
+    /// The network of BC's fit (BC's, and DAgger's every round) where a sweep chose other than
+    /// BC's defaults.
+    #[serde(default)]
+    pub bc_net: Option<BcNet>,
+}
+
+/// A BC network a sweep chose for one task, on seeds no reported run uses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BcNet {
+    /// `bc.hidden`.
+    pub hidden: Vec<usize>,
+    /// `bc.activation`.
+    pub activation: Activation,
+    /// `bc.batch_size`.
+    pub batch_size: usize,
+    /// Where the sweep's runs and summary are, from the repository's root.
+    pub sweep: PathBuf,
+}
+
+impl BcNet {
+    /// `bc` with the chosen network.
+    pub fn apply(&self, bc: &mut BcConfig) {
+        bc.hidden = self.hidden.clone();
+        bc.activation = self.activation;
+        bc.batch_size = self.batch_size;
+    }
 }
 
 impl OffPolicyTask {
@@ -92,5 +121,79 @@ impl OffPolicyBudgets {
             }
         }
         Ok(b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::offpolicy::{config, OffPolicyKey};
+    use imitate::imitation::Method;
+
+    fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    /// The committed budgets give Humanoid's BC and DAgger runs the network its sweep chose
+    /// (whose directory is committed), and leave every other task's and method's at BC's
+    /// defaults.
+    #[test]
+    fn a_chosen_bc_network_is_humanoids_bc_and_dagger_alone() {
+        let b = OffPolicyBudgets::load(&repo().join("experiments/offpolicy.toml")).expect("load");
+        let net = b.tasks["Humanoid-v5"]
+            .bc_net
+            .clone()
+            .expect("Humanoid's network");
+        assert!(
+            repo().join(&net.sweep).join("README.md").exists(),
+            "{net:?}"
+        );
+        let out = Path::new("out");
+        let bc_of = |task: &str, method| {
+            let key = OffPolicyKey {
+                task: task.into(),
+                method,
+                seed: 0,
+            };
+            let c = config(out, &key, &b.tasks[task], Budget::Full).expect("config");
+            match method {
+                Method::Dagger => c.dagger.expect("dagger").bc,
+                _ => c.bc.expect("bc"),
+            }
+        };
+        for method in [Method::Bc, Method::Dagger] {
+            let bc = bc_of("Humanoid-v5", method);
+            assert_eq!(bc.hidden, [256, 256]);
+            assert_eq!(bc.activation, Activation::Relu);
+            assert_eq!(bc.batch_size, 256);
+            assert_eq!(bc.lr, BcConfig::default().lr, "the rest BC's defaults");
+            for task in ["HalfCheetah-v5", "LunarLanderContinuous-v3"] {
+                assert_eq!(bc_of(task, method), BcConfig::default(), "{task}");
+            }
+        }
+        let key = OffPolicyKey {
+            task: "Humanoid-v5".into(),
+            method: Method::Dac,
+            seed: 0,
+        };
+        let dac = config(out, &key, &b.tasks["Humanoid-v5"], Budget::Full).expect("dac");
+        assert!(dac.bc.is_none() && dac.dagger.is_none());
+    }
+
+    /// A misspelt field of the network is refused, naming it.
+    #[test]
+    fn a_bad_bc_network_is_refused() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("b.toml");
+        let steps =
+            "{ off_policy = 1_000, gail = 1_000, dagger_rounds = 1, dagger_round_steps = 10 }";
+        let text = format!(
+            "[tasks.\"CartPole-v1\"]\nexpert = \"e\"\ngail_preset = \"default\"\neval_episodes = 1\n\
+             full = {steps}\nquick = {steps}\n\
+             bc_net = {{ hidden = [8], activation = \"relu\", batch = 8, sweep = \"s\" }}\n"
+        );
+        std::fs::write(&path, text).expect("write");
+        let err = OffPolicyBudgets::load(&path).expect_err("refused");
+        assert!(err.to_string().contains("batch"), "{err}");
     }
 }

@@ -47,6 +47,8 @@ fn train_help_names_dac_and_sqil_defaults() {
             "--absorbing",
             "[default: false; --algo dac: true; --algo sqil: false]",
         ),
+        ("--bc-hidden", "[default: [64, 64]]"),
+        ("--bc-activation", "[default: tanh]"),
     ] {
         let at = help.find(flag).unwrap_or_else(|| panic!("{flag} missing"));
         let entry = &help[at..(at + 400).min(help.len())];

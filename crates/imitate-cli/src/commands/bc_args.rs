@@ -5,10 +5,8 @@ use anyhow::{bail, Result};
 use imitate::imitation::bc::BcConfig;
 use imitate::nn::Activation;
 
-/// A flag's help with its default from [`BcConfig::default`].
-fn default(what: &str, value: impl std::fmt::Debug) -> String {
-    format!("{what} [default: {value:?}]")
-}
+use super::off_policy_args::default;
+use super::train::{flag_value, shared_default};
 
 #[derive(clap::Args)]
 pub struct BcArgs {
@@ -16,9 +14,9 @@ pub struct BcArgs {
         "BC/DAgger: hidden widths of the cloned policy (comma separated)",
         BcConfig::default().hidden))]
     bc_hidden: Option<Vec<usize>>,
-    #[arg(long, value_enum, help = default(
+    #[arg(long, value_enum, help = shared_default(
         "BC/DAgger: the cloned policy's hidden non-linearity",
-        BcConfig::default().activation))]
+        flag_value(BcConfig::default().activation)))]
     bc_activation: Option<Activation>,
     #[arg(long, help = default("BC/DAgger: minibatch size", BcConfig::default().batch_size))]
     bc_batch: Option<usize>,

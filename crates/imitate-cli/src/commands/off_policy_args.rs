@@ -6,8 +6,8 @@ use imitate::imitation::dac::DacConfig;
 use imitate::imitation::sqil::SqilConfig;
 use imitate::rl::SacConfig;
 
-/// A flag's help with its default.
-fn default(what: &str, value: impl std::fmt::Debug) -> String {
+/// A flag's help with its default (`Debug`: widths print as a list).
+pub(super) fn default(what: &str, value: impl std::fmt::Debug) -> String {
     format!("{what} [default: {value:?}]")
 }
 

@@ -25,7 +25,7 @@ use imitate_experiments::pipeline::{self, NewBudget, TrainConfig, IMITATION_STEP
 use std::path::PathBuf;
 
 /// A flag's help with the default of every method, read from [`GailConfig::default`].
-fn shared_default(what: &str, value: impl std::fmt::Display) -> String {
+pub(super) fn shared_default(what: &str, value: impl std::fmt::Display) -> String {
     format!("{what} [default: {value}]")
 }
 
@@ -39,7 +39,7 @@ fn gail_dac_default<T: std::fmt::Display + PartialEq>(what: &str, gail: T, dac: 
 }
 
 /// A value's name on the command line.
-fn flag_value(v: impl clap::ValueEnum) -> String {
+pub(super) fn flag_value(v: impl clap::ValueEnum) -> String {
     v.to_possible_value()
         .map_or_else(String::new, |p| p.get_name().to_string())
 }

@@ -401,11 +401,7 @@ fn config(a: &Args) -> Result<TrainConfig> {
     } else {
         config.checkpoint_every = a.output.checkpoint_every;
     }
-    let bc = match config.dagger.as_mut() {
-        Some(d) => Some(&mut d.bc),
-        None => config.bc.as_mut(),
-    };
-    a.bc.apply(bc)?;
+    a.bc.apply(config.bc_fit_mut())?;
     config.eval_episodes = a.eval_episodes;
     config.expert = a.dagger.expert();
     config.divergence = a

@@ -157,11 +157,7 @@ pub fn config(
         c.expert = Some(t.expert.clone());
         c.checkpoint_every = 1;
     }
-    let bc = match c.dagger.as_mut() {
-        Some(d) => Some(&mut d.bc),
-        None => c.bc.as_mut(),
-    };
-    if let (Some(bc), Some(net)) = (bc, &t.bc_net) {
+    if let (Some(bc), Some(net)) = (c.bc_fit_mut(), &t.bc_net) {
         net.apply(bc);
     }
     c.validate()?;

@@ -74,6 +74,15 @@ pub const IMITATION_STEPS: u64 = 200_000;
 pub const EVAL_EPISODES: usize = 100;
 
 impl TrainConfig {
+    /// The run's behaviour-cloning fit: BC's own, or the one DAgger refits every round
+    /// (none for any other method).
+    pub fn bc_fit_mut(&mut self) -> Option<&mut BcConfig> {
+        match self.dagger.as_mut() {
+            Some(d) => Some(&mut d.bc),
+            None => self.bc.as_mut(),
+        }
+    }
+
     /// The configuration `method` runs with when nothing is overridden (`imitate train` without
     /// its method flags, the Python package's `train` without `config`): the registry's
     /// configuration with `ppo` as the adversarial methods' learner; DAgger's defaults, whose

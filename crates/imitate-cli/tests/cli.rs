@@ -716,8 +716,7 @@ fn dagger_trains_resumes_and_refuses_bad_input() {
     assert_eq!(config["dagger"]["rounds"], 2);
     assert_eq!(config["dagger"]["bc"]["hidden"], serde_json::json!([16, 8]));
     assert_eq!(config["dagger"]["bc"]["activation"], "relu");
-    let net: serde_json::Value = serde_json::from_str(&read("policy.json")).expect("json");
-    assert_eq!(net["spec"]["hidden"], serde_json::json!([16, 8]), "{net}");
+    assert_eq!(meta["spec"]["hidden"], serde_json::json!([16, 8]), "{meta}");
     assert_eq!(
         config["dagger"]["round_steps"], 200,
         "the saved configuration"

@@ -323,8 +323,10 @@ fn a_signal_stops_every_run_of_a_reproduction_with_its_checkpoint_and_rerunning_
 
 /// `imitate report --offpolicy --reevaluate` evaluates each finished run's policy again over
 /// 100 episodes from seed 20000, greedy and sampled, as `imitate eval` would; keeps it in the
-/// run's directory; makes it once per policy (again when the policy changed, which the report
-/// says meanwhile); leaves a run another process holds; and goes only with `--offpolicy`.
+/// run's directory; does the same for the task's expert (into `offpolicy/<task>/expert`, its
+/// row first in the table); makes it once per policy (again when the policy changed, which the
+/// report says meanwhile); leaves a run another process holds; and goes only with
+/// `--offpolicy`.
 #[test]
 fn reevaluation_is_made_once_per_policy_and_reported() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -350,7 +352,8 @@ fn reevaluation_is_made_once_per_policy_and_reported() {
     };
     let (err, md) = report(&["--reevaluate"]);
     assert!(
-        err.contains("re-evaluated LunarLanderContinuous-v3 bc seed 0"),
+        err.contains("re-evaluated LunarLanderContinuous-v3 expert\n")
+            && err.contains("re-evaluated LunarLanderContinuous-v3 bc seed 0"),
         "{err}"
     );
     let file = run.join("reevaluation.json");
@@ -381,6 +384,38 @@ fn reevaluation_is_made_once_per_policy_and_reported() {
     let eval: serde_json::Value = serde_json::from_str(eval.trim()).expect("json");
     assert_eq!(eval["episode_returns"], saved["greedy"]["episode_returns"]);
     let score = eval["normalized_score"].as_f64().expect("score");
+    // The expert's, the same as `imitate eval` of the committed expert, on the same scale.
+    let expert = root().join("experts/LunarLanderContinuous-v3");
+    let expert_eval = ok(&imitate(
+        &[
+            "eval",
+            "--policy",
+            &expert.display().to_string(),
+            "--episodes",
+            "100",
+            "--seed",
+            "20000",
+            "--expert-return",
+            &eval["expert_return"].to_string(),
+            "--json",
+        ],
+        tmp.path(),
+    ));
+    let expert_eval: serde_json::Value = serde_json::from_str(expert_eval.trim()).expect("json");
+    let expert_file = out.join("offpolicy/LunarLanderContinuous-v3/expert/reevaluation.json");
+    let expert_saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(expert_file).expect("file")).expect("json");
+    assert_eq!(
+        expert_eval["episode_returns"],
+        expert_saved["greedy"]["episode_returns"]
+    );
+    let expert_score = expert_eval["normalized_score"].as_f64().expect("score");
+    assert!(
+        md.contains(&format!(
+            "|---|\n| expert | - | {expert_score:.3} | - | - | "
+        )),
+        "{md}"
+    );
     assert!(
         md.contains("Re-evaluated (`imitate report --offpolicy --reevaluate`)")
             && md.contains(&format!(
@@ -398,10 +433,11 @@ fn reevaluation_is_made_once_per_policy_and_reported() {
     stale["policy_sha256"] = serde_json::json!("0".repeat(64));
     std::fs::write(&file, stale.to_string()).expect("write");
     let (_, md) = report(&[]);
+    let bc_row = format!("| bc | 0 | {score:.3} | [{score:.3}, {score:.3}] | ");
     assert!(
         md.contains(
             "Re-evaluation out of date (the policy changed since; not in the table): bc seed 0."
-        ) && !md.contains("Re-evaluated ("),
+        ) && !md.contains(&bc_row),
         "{md}"
     );
     let held = imitate_experiments::dir_lock::DirLock::acquire(&run).expect("lock");
@@ -416,7 +452,7 @@ fn reevaluation_is_made_once_per_policy_and_reported() {
         err.contains("re-evaluated LunarLanderContinuous-v3 bc seed 0"),
         "{err}"
     );
-    assert!(md.contains("Re-evaluated ("), "{md}");
+    assert!(md.contains(&bc_row), "{md}");
 
     let o = imitate(&["report", &out_s, "--reevaluate"], tmp.path());
     let err = String::from_utf8_lossy(&o.stderr);

@@ -23,7 +23,8 @@ pub struct Args {
     budget: super::reproduce::BudgetArg,
     /// With --offpolicy: first re-evaluate every finished run whose policy has no current
     /// re-evaluation (100 episodes from seed 20000, greedy and sampled; kept in its directory
-    /// as reevaluation.json), for the report's second table.
+    /// as reevaluation.json), and the expert of each task with one (into
+    /// OUT/offpolicy/<task>/expert), for the report's second table.
     #[arg(long, requires = "offpolicy")]
     reevaluate: bool,
 }
@@ -73,14 +74,13 @@ fn offpolicy(a: &Args) -> Result<()> {
 /// `--reevaluate`: each finished run's re-evaluation, made where it is not current.
 fn reevaluate(a: &Args, budgets: &imitate_experiments::offpolicy::OffPolicyBudgets) -> Result<()> {
     use imitate_experiments::offpolicy::reevaluate::{reevaluate_all, Outcome};
-    let mut on_run = |key: &imitate_experiments::offpolicy::OffPolicyKey, o: &Outcome| match o {
-        Outcome::Made => eprintln!("re-evaluated {}", key.label()),
+    let mut on_run = |label: &str, o: &Outcome| match o {
+        Outcome::Made => eprintln!("re-evaluated {label}"),
         Outcome::Current => {}
-        Outcome::Held(holder) => eprintln!(
-            "not re-evaluated: {} (another process holds it: {holder})",
-            key.label()
-        ),
-        Outcome::Unavailable(why) => eprintln!("not re-evaluated: {} ({why})", key.label()),
+        Outcome::Held(holder) => {
+            eprintln!("not re-evaluated: {label} (another process holds it: {holder})")
+        }
+        Outcome::Unavailable(why) => eprintln!("not re-evaluated: {label} ({why})"),
     };
     reevaluate_all(&a.out, budgets, a.budget.into(), &mut on_run)
         .with_context(|| format!("re-evaluating the runs in {}", a.out.display()))

@@ -4,9 +4,12 @@
 //! for every run, made by `imitate report --offpolicy --reevaluate` and kept in the run's
 //! directory as [`REEVALUATION`]. It is bound to the policy it evaluated by the digest of its
 //! weights, so a run trained on afterwards is re-evaluated again rather than reported stale.
+//! Each task's expert gets the same evaluation ([`expert_dir`]): the score the demonstrations'
+//! own policy reaches on those episodes, a method's ceiling under them.
 
 use super::{run_dir, OffPolicyBudgets, OffPolicyKey, METHODS};
 use crate::dir_lock::DirLock;
+use crate::layout::offpolicy_dir;
 use crate::layout::Budget;
 use crate::pipeline::evaluate::{evaluate_policy, EvalReport, RANDOM_EPISODES};
 #[cfg(doc)]
@@ -14,7 +17,7 @@ use crate::pipeline::FINAL_EVAL_SEED;
 use crate::reproduce::finished_dir;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The file of a run's re-evaluation, in its run directory.
 pub const REEVALUATION: &str = "reevaluation.json";
@@ -23,6 +26,14 @@ pub const EPISODES: usize = 100;
 /// Seed of the first re-evaluation episode (episode `k` resets with `SEED + k`): neither a
 /// training seed nor one of the final evaluation's, which start at [`FINAL_EVAL_SEED`].
 pub const SEED: u64 = 20_000;
+/// The name of the directory, beside a task's methods', that holds its expert's re-evaluation.
+pub const EXPERT: &str = "expert";
+
+/// Where the re-evaluation of `task`'s expert lives: `OUT/offpolicy/<task>/expert`, which holds
+/// [`REEVALUATION`] alone (the expert's policy stays where the budgets file names it).
+pub fn expert_dir(out: &Path, task: &str) -> PathBuf {
+    offpolicy_dir(out).join(task).join(EXPERT)
+}
 
 /// A run's re-evaluation ([`REEVALUATION`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -46,12 +57,13 @@ impl Reevaluation {
         imitate::io::read_json(&path).map(Some)
     }
 
-    /// Whether it evaluated the policy now in `dir`, with [`EPISODES`] from [`SEED`].
-    pub fn is_current(&self, dir: &Path) -> Result<bool> {
+    /// Whether it evaluated the policy now in the directory `policy`, with [`EPISODES`] from
+    /// [`SEED`].
+    pub fn is_current(&self, policy: &Path) -> Result<bool> {
         let same_plan = [&self.greedy, &self.stochastic]
             .iter()
             .all(|r| r.episodes == EPISODES && r.seed == SEED);
-        Ok(same_plan && self.policy_sha256 == policy_digest(dir)?)
+        Ok(same_plan && self.policy_sha256 == policy_digest(policy)?)
     }
 }
 
@@ -79,19 +91,32 @@ pub enum Outcome {
 /// Re-evaluates the finished run in `dir` unless its re-evaluation is current, under the run's
 /// lock (a run another process holds is left to it); written atomically.
 pub fn reevaluate_run(dir: &Path) -> Result<Outcome> {
+    reevaluate(dir, dir)
+}
+
+/// Re-evaluates `task`'s expert (the policy directory `expert`) into [`expert_dir`] unless its
+/// re-evaluation there is current.
+pub fn reevaluate_expert(out: &Path, task: &str, expert: &Path) -> Result<Outcome> {
+    reevaluate(expert, &expert_dir(out, task))
+}
+
+/// Evaluates the policy in the directory `policy` into `dir`'s [`REEVALUATION`] unless the one
+/// there is current, under `dir`'s lock (created if missing; left to another process that
+/// holds it); written atomically.
+fn reevaluate(policy: &Path, dir: &Path) -> Result<Outcome> {
     let _lock = match DirLock::acquire(dir) {
         Ok(l) => l,
         Err(Error::InUse { holder, .. }) => return Ok(Outcome::Held(holder)),
         Err(e) => return Err(e),
     };
     if let Some(r) = Reevaluation::load(dir)? {
-        if r.is_current(dir)? {
+        if r.is_current(policy)? {
             return Ok(Outcome::Current);
         }
     }
-    let policy_sha256 = policy_digest(dir)?;
+    let policy_sha256 = policy_digest(policy)?;
     let random_episodes = RANDOM_EPISODES.min as usize;
-    let run = |greedy: bool| evaluate_policy(dir, EPISODES, SEED, greedy, None, random_episodes);
+    let run = |greedy: bool| evaluate_policy(policy, EPISODES, SEED, greedy, None, random_episodes);
     let r = Reevaluation {
         policy_sha256,
         greedy: run(true)?,
@@ -102,17 +127,19 @@ pub fn reevaluate_run(dir: &Path) -> Result<Outcome> {
 }
 
 /// Re-evaluates every finished run of the comparison on disk at `budget` (every task of
-/// `budgets`, every method, whichever seeds have a directory), reporting each run and what was
-/// done with it to `on_run` as it goes (the runs of a task that cannot run here are reported
-/// as such, not evaluated); stops at the first error.
+/// `budgets`, every method, whichever seeds have a directory), and the expert of each task
+/// with one, reporting each (its label: `<task> expert`, or the run's [`OffPolicyKey::label`])
+/// and what was done with it to `on_run` as it goes (those of a task that cannot run here are
+/// reported as such, not evaluated); stops at the first error.
 pub fn reevaluate_all(
     out: &Path,
     budgets: &OffPolicyBudgets,
     budget: Budget,
-    on_run: &mut dyn FnMut(&OffPolicyKey, &Outcome),
+    on_run: &mut dyn FnMut(&str, &Outcome),
 ) -> Result<()> {
-    for task in budgets.tasks.keys() {
+    for (task, t) in &budgets.tasks {
         let unavailable = imitate_envs::make(task).err().map(|e| e.to_string());
+        let mut expert_done = false;
         for method in METHODS {
             for seed in super::report::seeds_on_disk(out, task, method, budget) {
                 let key = OffPolicyKey {
@@ -124,16 +151,34 @@ pub fn reevaluate_all(
                 if !finished_dir(&dir) {
                     continue;
                 }
-                let outcome = match &unavailable {
-                    Some(why) => Outcome::Unavailable(why.clone()),
-                    None => reevaluate_run(&dir)
-                        .map_err(|e| crate::reproduce::of_run(&key.label(), e))?,
-                };
-                on_run(&key, &outcome);
+                if !expert_done {
+                    expert_done = true;
+                    let label = format!("{task} {EXPERT}");
+                    let of = || reevaluate_expert(out, task, &t.expert);
+                    on_run(&label, &outcome(&label, &unavailable, of)?);
+                }
+                let label = key.label();
+                on_run(
+                    &label,
+                    &outcome(&label, &unavailable, || reevaluate_run(&dir))?,
+                );
             }
         }
     }
     Ok(())
+}
+
+/// `Unavailable` where the task cannot run here (`why`), else what `reevaluate` did, its error
+/// naming `label`.
+fn outcome(
+    label: &str,
+    unavailable: &Option<String>,
+    reevaluate: impl FnOnce() -> Result<Outcome>,
+) -> Result<Outcome> {
+    match unavailable {
+        Some(why) => Ok(Outcome::Unavailable(why.clone())),
+        None => reevaluate().map_err(|e| crate::reproduce::of_run(label, e)),
+    }
 }
 
 #[cfg(test)]
@@ -171,16 +216,19 @@ mod tests {
             }
         }
         let mut seen = Vec::new();
-        reevaluate_all(tmp.path(), &budgets, Budget::Quick, &mut |k, o| {
-            seen.push((k.label(), o.clone()))
+        reevaluate_all(tmp.path(), &budgets, Budget::Quick, &mut |label, o| {
+            seen.push((label.to_string(), o.clone()))
         })
         .expect("not an error");
-        assert_eq!(seen.len(), 1, "{seen:?}");
-        assert_eq!(seen[0].0, "NoSuch-v0 bc seed 0");
-        assert!(
-            matches!(&seen[0].1, Outcome::Unavailable(why) if why.contains("NoSuch-v0")),
-            "{seen:?}"
-        );
+        let labels: Vec<&str> = seen.iter().map(|s| s.0.as_str()).collect();
+        assert_eq!(labels, ["NoSuch-v0 expert", "NoSuch-v0 bc seed 0"]);
+        for (_, o) in &seen {
+            assert!(
+                matches!(o, Outcome::Unavailable(why) if why.contains("NoSuch-v0")),
+                "{seen:?}"
+            );
+        }
         assert!(!runs.join("quick-seed0").join(REEVALUATION).exists());
+        assert!(!expert_dir(tmp.path(), "NoSuch-v0").exists());
     }
 }

@@ -191,11 +191,7 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         Some(c) => curve(dir, c)?,
         None => Vec::new(),
     };
-    let (reeval, reeval_stale) = match Reevaluation::load(dir)? {
-        Some(r) if r.is_current(dir)? => (Some(Box::new(r)), false),
-        Some(_) => (None, true),
-        None => (None, false),
-    };
+    let (reeval, reeval_stale) = reevaluation_in(dir, dir)?;
     Ok(Some(Finished {
         seed: key.seed,
         eval_return,
@@ -207,6 +203,16 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         reeval,
         reeval_stale,
     }))
+}
+
+/// The re-evaluation in `dir` if it is of the policy now in the directory `policy`, and whether
+/// `dir` has one of an earlier policy instead.
+fn reevaluation_in(dir: &Path, policy: &Path) -> Result<(Option<Box<Reevaluation>>, bool)> {
+    Ok(match Reevaluation::load(dir)? {
+        Some(r) if r.is_current(policy)? => (Some(Box::new(r)), false),
+        Some(_) => (None, true),
+        None => (None, false),
+    })
 }
 
 /// `mean [lo, hi]` over `xs`.
@@ -329,7 +335,9 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
             }
         }
         md.push('\n');
-        reevaluation_table(&mut md, &finished, &s, budgets.tasks[task].eval_episodes);
+        let t = &budgets.tasks[task];
+        let expert = reevaluation_in(&reevaluate::expert_dir(out, task), &t.expert)?;
+        reevaluation_table(&mut md, &finished, &expert, &s, t.eval_episodes);
         for (method, seed, d) in &other {
             let _ = writeln!(
                 md,
@@ -479,11 +487,13 @@ fn table_row(md: &mut String, method: Method, runs: &[Finished], s: &Scale) -> (
 }
 
 /// The table of a task's re-evaluated runs ([`reevaluate`]; methods with none are left out),
-/// then a line naming the runs whose re-evaluation is of an earlier policy; nothing where no run
-/// has either. `eval_episodes` is the task's final evaluation, which the main table reports.
+/// below its expert's row where `expert` (as [`reevaluation_in`] found it) is current, then a
+/// line naming what was re-evaluated with an earlier policy; nothing where none has either.
+/// `eval_episodes` is the task's final evaluation, which the main table reports.
 fn reevaluation_table(
     md: &mut String,
     finished: &[(Method, Vec<Finished>)],
+    expert: &(Option<Box<Reevaluation>>, bool),
     s: &Scale,
     eval_episodes: usize,
 ) {
@@ -492,18 +502,35 @@ fn reevaluation_table(
         .map(|(m, runs)| (*m, runs.iter().filter(|r| r.reeval.is_some()).collect()))
         .filter(|(_, runs): &(Method, Vec<&Finished>)| !runs.is_empty())
         .collect();
-    if !rows.is_empty() {
+    let any = !rows.is_empty() || expert.0.is_some();
+    if any {
         let _ = writeln!(
             md,
             "Re-evaluated (`imitate report --offpolicy --reevaluate`): each run's final policy \
              over {} episodes from seed {}, greedy and with sampled actions, alike for every \
              run; the table above is each run's own final evaluation ({eval_episodes} greedy \
-             episodes from seed {}).\n\n\
+             episodes from seed {}).{}\n\n\
              | method | seeds | greedy | 95% CI | per seed | sampled | 95% CI | per seed | \
              greedy return | greedy length |\n|---|---|---|---|---|---|---|---|---|---|",
             reevaluate::EPISODES,
             reevaluate::SEED,
-            crate::pipeline::FINAL_EVAL_SEED
+            crate::pipeline::FINAL_EVAL_SEED,
+            if expert.0.is_some() {
+                " The expert row is the committed expert, whose greedy episodes are the \
+                 demonstrations, on the same episodes."
+            } else {
+                ""
+            }
+        );
+    }
+    if let Some(e) = &expert.0 {
+        let _ = writeln!(
+            md,
+            "| expert | - | {:.3} | - | - | {:.3} | - | - | {:.1} | {:.0} |",
+            s.norm(e.greedy.mean_return),
+            s.norm(e.stochastic.mean_return),
+            e.greedy.mean_return,
+            e.greedy.mean_length
         );
     }
     for (method, runs) in &rows {
@@ -536,17 +563,16 @@ fn reevaluation_table(
             field(|e| e.mean_length)
         );
     }
-    if !rows.is_empty() {
+    if any {
         md.push('\n');
     }
-    let stale: Vec<String> = finished
-        .iter()
-        .flat_map(|(m, runs)| {
-            runs.iter()
-                .filter(|r| r.reeval_stale)
-                .map(move |r| format!("{m} seed {}", r.seed))
-        })
-        .collect();
+    let runs_stale = finished.iter().flat_map(|(m, runs)| {
+        runs.iter()
+            .filter(|r| r.reeval_stale)
+            .map(move |r| format!("{m} seed {}", r.seed))
+    });
+    let expert_stale = expert.1.then(|| reevaluate::EXPERT.to_string());
+    let stale: Vec<String> = expert_stale.into_iter().chain(runs_stale).collect();
     if !stale.is_empty() {
         let _ = writeln!(
             md,
@@ -704,9 +730,10 @@ mod tests {
         }
     }
 
-    /// The re-evaluation table: each method with re-evaluated runs, their greedy and sampled
-    /// scores (normalized against each run's own demonstrations), the greedy return and
-    /// length; runs re-evaluated on an earlier policy are named, not averaged in.
+    /// The re-evaluation table: the expert's row first, then each method with re-evaluated
+    /// runs, their greedy and sampled scores (normalized against each run's own
+    /// demonstrations), the greedy return and length; runs re-evaluated on an earlier policy
+    /// are named, not averaged in, as is an expert's.
     #[test]
     fn the_reevaluation_table_scores_each_runs_current_reevaluation() {
         let s = Scale {
@@ -736,11 +763,23 @@ mod tests {
                 ],
             ),
         ];
+        let expert = Some(Box::new(Reevaluation {
+            policy_sha256: String::new(),
+            greedy: evaluated(105.0, 990.0, true),
+            stochastic: evaluated(100.0, 980.0, false),
+        }));
         let mut md = String::new();
-        reevaluation_table(&mut md, &finished, &s, 10);
+        reevaluation_table(&mut md, &finished, &(expert, false), &s, 10);
         assert!(
             md.starts_with("Re-evaluated (`imitate report --offpolicy --reevaluate`): each run's final policy over 100 episodes from seed 20000")
-                && md.contains("(10 greedy episodes from seed 10000)"),
+                && md.contains("(10 greedy episodes from seed 10000). The expert row is the committed expert"),
+            "{md}"
+        );
+        // The expert on the task's scale: (105 - 10) / 100, (100 - 10) / 100; first.
+        assert!(
+            md.contains(
+                "|---|\n| expert | - | 0.950 | - | - | 0.900 | - | - | 105.0 | 990 |\n| dac |"
+            ),
             "{md}"
         );
         // Seed 1's scale is its own demonstrations': (210 - 10) / 200 = 1, (110 - 10) / 200 = 0.5.
@@ -760,7 +799,14 @@ mod tests {
             "{md}"
         );
         let mut none = String::new();
-        reevaluation_table(&mut none, &finished[..1], &s, 10);
+        reevaluation_table(&mut none, &finished[..1], &(None, false), &s, 10);
         assert_eq!(none, "");
+        let mut stale = String::new();
+        reevaluation_table(&mut stale, &finished[..1], &(None, true), &s, 10);
+        assert_eq!(
+            stale,
+            "Re-evaluation out of date (the policy changed since; not in the table): expert. \
+             `imitate report --offpolicy --reevaluate` makes it again.\n\n"
+        );
     }
 }

@@ -33,9 +33,9 @@ pub struct OffPolicyArgs {
          [default: minus the action dimension; discrete actions: {DISCRETE_TARGET_ENTROPY_SCALE} ln(n)]"))]
     target_entropy: Option<f64>,
     #[arg(long, help = default(
-        "DAC/SQIL: a terminal transition's target also gets the entropy bonus paid at the target \
-         entropy forever after, gamma alpha H / (1 - gamma), so ending an episode neither escapes \
-         a negative bonus nor forfeits a positive one",
+        "DAC/SQIL: each step's entropy bonus is alpha (-log pi - H), H the target entropy, \
+         instead of -alpha log pi (the Lagrangian of SAC's entropy constraint), so ending an \
+         episode neither escapes a negative bonus nor forfeits a positive one",
         SacConfig::default().soft_terminal))]
     soft_terminal: Option<bool>,
     #[arg(long, help = default(

@@ -37,20 +37,19 @@ pub struct SacConfig {
     /// Target entropy; `None` means `-dim(A)` for a box, and
     /// [`DISCRETE_TARGET_ENTROPY_SCALE`]` * ln(n)` for `n` discrete actions.
     pub target_entropy: Option<f64>,
-    /// A terminal transition's target also gets what the state after it would pay forever at
-    /// the target entropy, `gamma alpha H / (1 - gamma)` (`alpha` the current temperature, `H`
-    /// the target entropy), instead of nothing: the soft value of a policy that earns reward 0
-    /// and holds its target entropy, so ending an episode neither escapes a negative entropy
-    /// bonus nor forfeits a positive one. It learns the policy that a per-step bonus
-    /// `alpha (-log pi - H)` with nothing after termination learns (its Q-values are those
-    /// plus `gamma alpha H / (1 - gamma)`): the Lagrangian of SAC's entropy-constrained
-    /// objective, from which the tuned temperature comes (Haarnoja et al. 2018, "Soft
-    /// Actor-Critic Algorithms and Applications", automating entropy adjustment), whose
-    /// constant `-alpha H` per step drops out of the targets only where episodes never end.
-    /// Where the target entropy is negative (a box: `-dim(A)`) and the rewards small (SQIL's
-    /// 0 and 1), that constant is a cost of every step survived, and ending an episode saves
-    /// it. Off (Gymnasium's convention, CleanRL's and SB3's) by default; a configuration
-    /// saved before the field existed reads as off.
+    /// Each step's entropy bonus is `alpha (-log pi - H)` (`alpha` the current temperature,
+    /// `H` the target entropy) instead of `-alpha log pi`: the Lagrangian of SAC's
+    /// entropy-constrained objective, from which the tuned temperature comes (Haarnoja et al.
+    /// 2018, "Soft Actor-Critic Algorithms and Applications", automating entropy adjustment).
+    /// The two differ by a constant `-alpha H` a step, which drops out of the policy only
+    /// where episodes never end: where the target entropy is negative (a box: `-dim(A)`) and
+    /// the rewards small (SQIL's 0 and 1), it is a cost of every step survived, and ending an
+    /// episode saves it; with this, a policy at its target entropy pays nothing and ending
+    /// neither escapes a cost nor forfeits a bonus. The term goes into the next state's soft
+    /// value (a terminal transition's target, which has none, is its reward), so the values
+    /// stay those of the rewards and do not move with `alpha`. Off (Gymnasium's convention,
+    /// CleanRL's and SB3's) by default; a configuration saved before the field existed reads
+    /// as off.
     #[serde(default)]
     pub soft_terminal: bool,
     /// Hidden widths of the policy and of each Q-network.

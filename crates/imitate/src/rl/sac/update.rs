@@ -56,10 +56,11 @@ pub(super) fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) 
     }
 }
 
-/// One TD target: `r + gamma (1 - done) soft` where `soft` is the next state's soft value,
-/// plus `done * terminal` ([`Sac::terminal_value`]; `done` is 1 on a terminal transition).
-pub(super) fn td_target(r: f32, soft: f32, done: f32, gamma: f32, terminal: f32) -> f32 {
-    r + gamma * (1.0 - done) * soft + done * terminal
+/// One TD target: `r + gamma (1 - done) (soft + offset)` where `soft` is the next state's soft
+/// value and `offset` the entropy target's term ([`Sac::entropy_offset`]); `done` is 1 on a
+/// terminal transition, which has no next state and so neither.
+pub(super) fn td_target(r: f32, soft: f32, done: f32, gamma: f32, offset: f32) -> f32 {
+    r + gamma * (1.0 - done) * (soft + offset)
 }
 
 /// Runs `Q1` and `Q2` on the `[s | a]` rows in `x`; their outputs `(batch,)` are then on the
@@ -113,23 +114,23 @@ impl Sac {
         Ok(())
     }
 
-    /// What a terminal transition's target adds: with `soft_terminal`, the value of paying
-    /// the entropy bonus at the target entropy forever after, `gamma alpha H / (1 - gamma)`;
-    /// else 0.
-    pub(super) fn terminal_value(&self) -> f32 {
-        let g = self.config.gamma;
+    /// What the next state's soft value gets besides `-alpha log pi`: with `soft_terminal`,
+    /// `-alpha H`, so that each step's entropy bonus is `alpha (-log pi - H)`, the Lagrangian
+    /// of SAC's entropy constraint, and an episode's end forfeits no cost of the steps it
+    /// would have gone on for; else 0.
+    pub(super) fn entropy_offset(&self) -> f32 {
         match self.config.soft_terminal {
-            true => (g * self.alpha() * self.target_entropy / (1.0 - g)) as f32,
+            true => -(self.alpha() * self.target_entropy) as f32,
             false => 0.0,
         }
     }
 
-    /// `y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s'))` with
-    /// `a' ~ pi(.|s')` ([`td_target`]), into the workspace's `y`.
+    /// `y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s') + offset)` with
+    /// `a' ~ pi(.|s')` ([`td_target`], [`Sac::entropy_offset`]), into the workspace's `y`.
     fn td_targets(&mut self, batch: usize) -> Result<()> {
         let alpha = self.alpha() as f32;
         let gamma = self.config.gamma as f32;
-        let terminal = self.terminal_value();
+        let offset = self.entropy_offset();
         let (od, ad) = (self.obs_dim(), self.act_dim());
         let policy = squashed(&self.policy)?;
         let ws = &mut self.work;
@@ -141,7 +142,7 @@ impl Sac {
         for b in 0..batch {
             let soft = t1[b].min(t2[b]) - ws.next.log_prob[b] * alpha;
             let (r, done) = (ws.batch.rewards[b], ws.batch.dones[b]);
-            ws.y.push(td_target(r, soft, done, gamma, terminal));
+            ws.y.push(td_target(r, soft, done, gamma, offset));
         }
         Ok(())
     }
@@ -348,31 +349,49 @@ mod tests {
     use super::*;
     use crate::rl::SacConfig;
 
-    /// A target by hand: bootstrapped where the episode goes on, the terminal value alone
-    /// where it ended.
+    /// A target by hand: the next state's soft value and the offset bootstrapped where the
+    /// episode goes on, the reward alone where it ended.
     #[test]
     fn td_target_matches_hand_computed_cases() {
-        assert_eq!(td_target(1.0, 10.0, 0.0, 0.5, -7.0), 6.0);
-        assert_eq!(td_target(1.0, 10.0, 1.0, 0.5, -7.0), -6.0);
-        assert_eq!(td_target(1.0, 10.0, 1.0, 0.5, 0.0), 1.0);
+        assert_eq!(td_target(1.0, 10.0, 0.0, 0.5, 4.0), 8.0);
+        assert_eq!(td_target(1.0, 10.0, 0.0, 0.5, 0.0), 6.0);
+        assert_eq!(td_target(1.0, 10.0, 1.0, 0.5, 4.0), 1.0);
     }
 
-    /// `soft_terminal`: `gamma alpha H / (1 - gamma)` on LunarLanderContinuous (`H = -2`,
-    /// `alpha = 0.2` at the start): `0.9 * 0.2 * -2 / 0.1 = -3.6`; nothing without it.
+    /// `soft_terminal`: `-alpha H` on LunarLanderContinuous (`H = -2`, `alpha = 0.2` at the
+    /// start): `0.4`; nothing without it.
     #[test]
-    fn the_terminal_value_is_the_entropy_bonus_paid_forever() {
+    fn the_entropy_offset_is_the_targets_lagrangian_term() {
         let config = SacConfig {
-            gamma: 0.9,
             soft_terminal: true,
             ..SacConfig::default()
         };
         let sac = Sac::new("LunarLanderContinuous-v3", config, 0).expect("sac");
-        assert!(
-            (sac.terminal_value() - -3.6).abs() < 1e-5,
-            "{}",
-            sac.terminal_value()
-        );
+        let offset = sac.entropy_offset();
+        assert!((offset - 0.4).abs() < 1e-6, "{offset}");
         let sac = Sac::new("LunarLanderContinuous-v3", SacConfig::default(), 0).expect("sac");
-        assert_eq!(sac.terminal_value(), 0.0);
+        assert_eq!(sac.entropy_offset(), 0.0);
+    }
+
+    /// With `soft_terminal`, a policy that keeps its entropy at the target earns the same soft
+    /// return whether its episode ends or goes on, so its values do not grow with `alpha`:
+    /// under rewards of 0, the fixed point `V = gamma (V - alpha log pi + offset)` is 0 at
+    /// `-log pi = H`, whatever `alpha`; without it, `gamma alpha H / (1 - gamma)`.
+    #[test]
+    fn at_the_target_entropy_the_fixed_point_does_not_move_with_alpha() {
+        let (gamma, h) = (0.99f32, -17.0f32);
+        for alpha in [0.01f32, 0.5] {
+            let log_pi = -h;
+            let fixed = |offset: f32| {
+                let mut v = 0f32;
+                for _ in 0..5000 {
+                    v = td_target(0.0, v - alpha * log_pi, 0.0, gamma, offset);
+                }
+                v
+            };
+            assert!(fixed(-alpha * h).abs() < 1e-3, "{alpha}");
+            let plain = gamma * alpha * h / (1.0 - gamma);
+            assert!((fixed(0.0) - plain).abs() < 1e-2 * plain.abs(), "{alpha}");
+        }
     }
 }

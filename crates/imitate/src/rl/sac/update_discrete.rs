@@ -43,7 +43,7 @@ impl Sac {
     fn discrete_td_targets(&mut self, batch: usize) -> Result<()> {
         let alpha = self.alpha() as f32;
         let gamma = self.config.gamma as f32;
-        let terminal = self.terminal_value();
+        let offset = self.entropy_offset();
         let policy = categorical(&self.policy)?;
         let n = policy.n();
         let ws = &mut self.work;
@@ -57,7 +57,7 @@ impl Sac {
             let (p, lp) = (&next.probs[r.clone()], &next.log_probs[r.clone()]);
             let soft = soft_value(p, lp, &t1[r.clone()], &t2[r], alpha);
             let (reward, done) = (ws.batch.rewards[b], ws.batch.dones[b]);
-            ws.y.push(td_target(reward, soft, done, gamma, terminal));
+            ws.y.push(td_target(reward, soft, done, gamma, offset));
         }
         Ok(())
     }

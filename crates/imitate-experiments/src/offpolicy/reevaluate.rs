@@ -138,34 +138,43 @@ pub fn reevaluate_all(
     on_run: &mut dyn FnMut(&str, &Outcome),
 ) -> Result<()> {
     for (task, t) in &budgets.tasks {
+        let runs = finished_runs(out, task, budget);
+        if runs.is_empty() {
+            continue;
+        }
         let unavailable = imitate_envs::make(task).err().map(|e| e.to_string());
-        let mut expert_done = false;
-        for method in METHODS {
-            for seed in super::report::seeds_on_disk(out, task, method, budget) {
-                let key = OffPolicyKey {
-                    task: task.clone(),
-                    method,
-                    seed,
-                };
-                let dir = run_dir(out, &key, budget);
-                if !finished_dir(&dir) {
-                    continue;
-                }
-                if !expert_done {
-                    expert_done = true;
-                    let label = format!("{task} {EXPERT}");
-                    let of = || reevaluate_expert(out, task, &t.expert);
-                    on_run(&label, &outcome(&label, &unavailable, of)?);
-                }
-                let label = key.label();
-                on_run(
-                    &label,
-                    &outcome(&label, &unavailable, || reevaluate_run(&dir))?,
-                );
-            }
+        let label = format!("{task} {EXPERT}");
+        let expert = || reevaluate_expert(out, task, &t.expert);
+        on_run(&label, &outcome(&label, &unavailable, expert)?);
+        for (key, dir) in runs {
+            let label = key.label();
+            on_run(
+                &label,
+                &outcome(&label, &unavailable, || reevaluate_run(&dir))?,
+            );
         }
     }
     Ok(())
+}
+
+/// Every finished run of `task` on disk at `budget`, by method (in [`METHODS`]' order) and
+/// seed, with its directory.
+fn finished_runs(out: &Path, task: &str, budget: Budget) -> Vec<(OffPolicyKey, PathBuf)> {
+    let mut runs = Vec::new();
+    for method in METHODS {
+        for seed in super::report::seeds_on_disk(out, task, method, budget) {
+            let key = OffPolicyKey {
+                task: task.to_string(),
+                method,
+                seed,
+            };
+            let dir = run_dir(out, &key, budget);
+            if finished_dir(&dir) {
+                runs.push((key, dir));
+            }
+        }
+    }
+    runs
 }
 
 /// `Unavailable` where the task cannot run here (`why`), else what `reevaluate` did, its error

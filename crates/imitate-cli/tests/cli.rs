@@ -2031,8 +2031,14 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
         "-1.5",
         "--soft-terminal",
         "true",
+        "--value-bounds",
+        "-1,100",
     ]);
     assert_eq!(sqil["sqil"]["expert_fraction"], 0.25);
+    assert_eq!(
+        sqil["sqil"]["sac"]["value_bounds"],
+        serde_json::json!([-1.0, 100.0])
+    );
     assert_eq!(sqil["sqil"]["sac"]["target_entropy"], -1.5);
     assert_eq!(sqil["sqil"]["sac"]["soft_terminal"], true);
     assert_eq!(sqil["sqil"]["sac"]["batch_size"], 64);
@@ -2041,6 +2047,10 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
     assert_eq!(sqil["sqil"]["absorbing"], false, "SQIL's default");
     assert!(sqil["sqil"]["sac"]["target_entropy"].is_null(), "{sqil}");
     assert_eq!(sqil["sqil"]["sac"]["soft_terminal"], false, "SAC's default");
+    assert!(
+        sqil["sqil"]["sac"]["value_bounds"].is_null(),
+        "unbounded by default"
+    );
     let dac = print(&["--algo", "dac", "--target-entropy", "0"]);
     assert_eq!(dac["dac"]["sac"]["target_entropy"], 0.0);
 
@@ -2073,6 +2083,25 @@ fn dac_and_sqil_take_their_flags_and_refuse_others() {
     assert!(err.contains("sqil.expert_fraction"), "{err}");
     let err = refused(&["--algo", "sqil", "--target-entropy", "NaN"]);
     assert!(err.contains("sac.target_entropy"), "{err}");
+    let err = refused(&["--algo", "sqil", "--value-bounds", "100,0"]);
+    assert!(err.contains("sac.value_bounds"), "{err}");
+    let usage = imitate(
+        &[
+            "train",
+            "--algo",
+            "sqil",
+            "--env",
+            "LunarLanderContinuous-v3",
+            "--print-config",
+            "--value-bounds",
+            "0,100,5",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(usage.status.code(), Some(2), "a usage error");
+    assert!(String::from_utf8_lossy(&usage.stderr).contains("LOW,HIGH"));
+    let err = refused(&["--algo", "gail", "--value-bounds", "0,100"]);
+    assert!(err.contains("--value-bounds"), "{err}");
     let err = refused(&["--algo", "bc", "--target-entropy", "-2"]);
     assert!(err.contains("--target-entropy"), "{err}");
 

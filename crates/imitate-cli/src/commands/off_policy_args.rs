@@ -38,6 +38,12 @@ pub struct OffPolicyArgs {
          episode neither escapes a negative bonus nor forfeits a positive one",
         SacConfig::default().soft_terminal))]
     soft_terminal: Option<bool>,
+    #[arg(long, value_parser = parse_bounds, allow_hyphen_values = true,
+        value_name = "LOW,HIGH", help =
+        "DAC/SQIL: clamp the bootstrapped Q-value min Q'(s', a') of every TD target into \
+         [LOW, HIGH], the values rewards in [r_min, r_max] can sum to, [r_min, r_max] / \
+         (1 - gamma) (SQIL at gamma 0.99: 0,100) [default: unbounded]")]
+    value_bounds: Option<[f64; 2]>,
     #[arg(long, help = default(
         "DAC: environment steps between discriminator updates", DacConfig::default().disc_every))]
     disc_every: Option<u64>,
@@ -56,6 +62,7 @@ impl OffPolicyArgs {
             || self.sac_buffer.is_some()
             || self.target_entropy.is_some()
             || self.soft_terminal.is_some()
+            || self.value_bounds.is_some()
     }
 
     /// `sac` with the SAC flags given applied.
@@ -70,6 +77,9 @@ impl OffPolicyArgs {
             sac.target_entropy = Some(t);
         }
         sac.soft_terminal = self.soft_terminal.unwrap_or(sac.soft_terminal);
+        if self.value_bounds.is_some() {
+            sac.value_bounds = self.value_bounds;
+        }
     }
 
     /// Applies the flags to DAC's or SQIL's configuration, whichever is given; a flag of
@@ -94,11 +104,41 @@ impl OffPolicyArgs {
                 if self.any_sac() || self.disc_every.is_some() || self.expert_fraction.is_some() {
                     bail!(
                         "--sac-*, --learning-starts, --target-entropy, --soft-terminal, \
-                         --disc-every and --expert-fraction are for --algo dac and --algo sqil"
+                         --value-bounds, --disc-every and --expert-fraction are for --algo dac \
+                         and --algo sqil"
                     );
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// Parses `LOW,HIGH` into two numbers; their order and finiteness are checked with the rest
+/// of the SAC configuration.
+fn parse_bounds(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let &[low, high] = parts.as_slice() else {
+        return Err(format!("expected LOW,HIGH (two numbers), got {s:?}"));
+    };
+    let number = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|e| format!("{x:?} is not a number: {e}"))
+    };
+    Ok([number(low)?, number(high)?])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_bounds;
+
+    #[test]
+    fn bounds_parse_two_numbers_and_refuse_anything_else() {
+        assert_eq!(parse_bounds("0,100"), Ok([0.0, 100.0]));
+        assert_eq!(parse_bounds("-1.5, 2e2"), Ok([-1.5, 200.0]));
+        for bad in ["5", "0,100,5", "-1,x", "", ","] {
+            assert!(parse_bounds(bad).is_err(), "{bad:?} was accepted");
+        }
     }
 }

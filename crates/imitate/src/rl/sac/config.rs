@@ -52,6 +52,15 @@ pub struct SacConfig {
     /// as off.
     #[serde(default)]
     pub soft_terminal: bool,
+    /// `[low, high]` into which the target networks' estimate `min_k Q'_k(s', a')` is clamped
+    /// before it enters a TD target; `None` (the default, and what a configuration saved
+    /// before the field existed reads as) clamps nothing. A discounted sum of rewards in
+    /// `[r_min, r_max]` lies in `[r_min, r_max] / (1 - gamma)`, so a bound there keeps the
+    /// Q-networks' extrapolation error from compounding through the bootstrap past any value a
+    /// policy can have: SQIL's rewards of 0 and 1 at `gamma` 0.99 give `[0, 100]`, which holds
+    /// the soft values too where `soft_terminal` is on and the policy keeps its target entropy.
+    #[serde(default)]
+    pub value_bounds: Option<[f64; 2]>,
     /// Hidden widths of the policy and of each Q-network.
     pub hidden: Vec<usize>,
     /// Environment steps per iteration (one metrics row each).
@@ -75,6 +84,7 @@ impl Default for SacConfig {
             autotune: true,
             target_entropy: None,
             soft_terminal: false,
+            value_bounds: None,
             hidden: vec![256, 256],
             steps_per_iteration: 1_000,
         }
@@ -163,7 +173,26 @@ impl SacConfig {
                  assumes, and gamma below 1",
             );
         }
+        if let Some([low, high]) = self.value_bounds {
+            limits::finite("sac.value_bounds", low)?;
+            limits::finite("sac.value_bounds", high)?;
+            if low >= high {
+                return bad(
+                    "value_bounds",
+                    &format!("[{low}, {high}]: low must be below high"),
+                );
+            }
+        }
         check_hidden("sac.hidden", &self.hidden)
+    }
+
+    /// [`SacConfig::value_bounds`] as the `f32` pair a TD target clamps into: unbounded when
+    /// unset.
+    pub(super) fn value_clamp(&self) -> (f32, f32) {
+        match self.value_bounds {
+            Some([low, high]) => (low as f32, high as f32),
+            None => (f32::NEG_INFINITY, f32::INFINITY),
+        }
     }
 }
 
@@ -228,5 +257,31 @@ mod tests {
             let err = bad.validate().expect_err("refused");
             assert!(err.to_string().contains("sac.soft_terminal"), "{err}");
         }
+    }
+
+    /// Value bounds must be finite with `low` below `high`; unset, they clamp nothing.
+    #[test]
+    fn value_bounds_must_be_finite_and_ordered() {
+        let c = |b: [f64; 2]| SacConfig {
+            value_bounds: Some(b),
+            ..SacConfig::default()
+        };
+        assert!(c([0.0, 100.0]).validate().is_ok());
+        assert_eq!(c([0.0, 100.0]).value_clamp(), (0.0, 100.0));
+        for bad in [
+            [1.0, 1.0],
+            [100.0, 0.0],
+            [f64::NAN, 1.0],
+            [0.0, f64::INFINITY],
+        ] {
+            let err = c(bad).validate().expect_err("refused");
+            assert!(
+                err.to_string().contains("sac.value_bounds"),
+                "{bad:?}: {err}"
+            );
+        }
+        let (low, high) = SacConfig::default().value_clamp();
+        assert_eq!((low, high), (f32::NEG_INFINITY, f32::INFINITY));
+        assert_eq!(1e30f32.clamp(low, high), 1e30);
     }
 }

@@ -63,6 +63,14 @@ pub(super) fn td_target(r: f32, soft: f32, done: f32, gamma: f32, offset: f32) -
     r + gamma * (1.0 - done) * (soft + offset)
 }
 
+/// The bootstrapped Q-value of a next state-action: the smaller of the twin target networks'
+/// estimates (clipped double Q), clamped into `(low, high)` ([`SacConfig::value_bounds`]).
+///
+/// [`SacConfig::value_bounds`]: crate::rl::SacConfig::value_bounds
+pub(super) fn next_q(q1: f32, q2: f32, (low, high): (f32, f32)) -> f32 {
+    q1.min(q2).clamp(low, high)
+}
+
 /// Runs `Q1` and `Q2` on the `[s | a]` rows in `x`; their outputs `(batch,)` are then on the
 /// tapes.
 pub(super) fn twin_forward(q: &TwinQ, x: &[f32], batch: usize, tapes: &mut [Tape; 2]) {
@@ -126,11 +134,13 @@ impl Sac {
     }
 
     /// `y = r + gamma (1 - done) (min_k Q'_k(s', a') - alpha log pi(a'|s') + offset)` with
-    /// `a' ~ pi(.|s')` ([`td_target`], [`Sac::entropy_offset`]), into the workspace's `y`.
+    /// `a' ~ pi(.|s')` and the minimum clamped into the value bounds ([`td_target`],
+    /// [`next_q`], [`Sac::entropy_offset`]), into the workspace's `y`.
     fn td_targets(&mut self, batch: usize) -> Result<()> {
         let alpha = self.alpha() as f32;
         let gamma = self.config.gamma as f32;
         let offset = self.entropy_offset();
+        let bounds = self.config.value_clamp();
         let (od, ad) = (self.obs_dim(), self.act_dim());
         let policy = squashed(&self.policy)?;
         let ws = &mut self.work;
@@ -140,7 +150,7 @@ impl Sac {
         let (t1, t2) = (ws.tape_q[0].output(), ws.tape_q[1].output());
         ws.y.clear();
         for b in 0..batch {
-            let soft = t1[b].min(t2[b]) - ws.next.log_prob[b] * alpha;
+            let soft = next_q(t1[b], t2[b], bounds) - ws.next.log_prob[b] * alpha;
             let (r, done) = (ws.batch.rewards[b], ws.batch.dones[b]);
             ws.y.push(td_target(r, soft, done, gamma, offset));
         }
@@ -356,6 +366,50 @@ mod tests {
         assert_eq!(td_target(1.0, 10.0, 0.0, 0.5, 4.0), 8.0);
         assert_eq!(td_target(1.0, 10.0, 0.0, 0.5, 0.0), 6.0);
         assert_eq!(td_target(1.0, 10.0, 1.0, 0.5, 4.0), 1.0);
+    }
+
+    /// The bootstrap takes the smaller estimate, then clamps it.
+    #[test]
+    fn next_q_is_the_clamped_minimum() {
+        let open = (f32::NEG_INFINITY, f32::INFINITY);
+        assert_eq!(next_q(3.0, -2.0, open), -2.0);
+        assert_eq!(next_q(300.0, 250.0, (0.0, 100.0)), 100.0);
+        assert_eq!(next_q(-1.0, 5.0, (0.0, 100.0)), 0.0);
+        assert_eq!(next_q(42.0, 50.0, (0.0, 100.0)), 42.0);
+    }
+
+    /// Bounds above everything fresh target networks estimate lift each continuing
+    /// transition's target by exactly `gamma (low - min_k Q'_k)` and leave a terminal one's
+    /// alone: the same learner, seed and minibatch, with and without them.
+    #[test]
+    fn value_bounds_clamp_the_bootstrap_in_td_targets() {
+        let targets = |value_bounds: Option<[f64; 2]>| {
+            let config = SacConfig {
+                value_bounds,
+                ..SacConfig::default()
+            };
+            let mut sac = Sac::new("LunarLanderContinuous-v3", config, 7).expect("sac");
+            let batch = 4;
+            let ws = &mut sac.work;
+            ws.batch.obs = (0..batch * 8).map(|i| (i as f32 * 0.37).sin()).collect();
+            ws.batch.next_obs = (0..batch * 8).map(|i| (i as f32 * 0.53).cos()).collect();
+            ws.batch.actions = vec![0.5; batch * 2];
+            ws.batch.rewards = vec![-1.0, 0.5, 2.0, 0.0];
+            ws.batch.dones = vec![0.0, 0.0, 1.0, 0.0];
+            sac.fill_noise(batch);
+            sac.td_targets(batch).expect("targets");
+            let (t1, t2) = (sac.work.tape_q[0].output(), sac.work.tape_q[1].output());
+            let q: Vec<f32> = (0..batch).map(|b| t1[b].min(t2[b])).collect();
+            (sac.work.y.clone(), q)
+        };
+        let (free, q) = targets(None);
+        let (bounded, _) = targets(Some([1000.0, 2000.0]));
+        assert!(q.iter().all(|&q| q.abs() < 100.0), "{q:?}");
+        for b in 0..4 {
+            let lift = if b == 2 { 0.0 } else { 0.99 * (1000.0 - q[b]) };
+            let got = bounded[b] - free[b];
+            assert!((got - lift).abs() < 1e-3, "row {b}: {got} against {lift}");
+        }
     }
 
     /// `soft_terminal`: `-alpha H` on LunarLanderContinuous (`H = -2`, `alpha = 0.2` at the

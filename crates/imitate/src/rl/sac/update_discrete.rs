@@ -13,7 +13,7 @@
 //! (the expectation of Eq. 12 of the paper), which only rescales the step by `1/n`.
 
 use super::categorical_policy::{ActionProbs, CategoricalPolicy};
-use super::update::{pair, td_target, twin_forward};
+use super::update::{next_q, pair, td_target, twin_forward};
 use super::{Sac, SacPolicy, StepSums};
 use crate::nn::engine::{Grads, Mlp, Tape};
 use crate::{Error, Result};
@@ -44,6 +44,7 @@ impl Sac {
         let alpha = self.alpha() as f32;
         let gamma = self.config.gamma as f32;
         let offset = self.entropy_offset();
+        let bounds = self.config.value_clamp();
         let policy = categorical(&self.policy)?;
         let n = policy.n();
         let ws = &mut self.work;
@@ -55,7 +56,7 @@ impl Sac {
         for b in 0..batch {
             let r = b * n..(b + 1) * n;
             let (p, lp) = (&next.probs[r.clone()], &next.log_probs[r.clone()]);
-            let soft = soft_value(p, lp, &t1[r.clone()], &t2[r], alpha);
+            let soft = soft_value(p, lp, &t1[r.clone()], &t2[r], alpha, bounds);
             let (reward, done) = (ws.batch.rewards[b], ws.batch.dones[b]);
             ws.y.push(td_target(reward, soft, done, gamma, offset));
         }
@@ -119,11 +120,19 @@ impl Sac {
     }
 }
 
-/// `V(s') = sum_a pi(a|s') (min(q1_a, q2_a) - alpha log pi(a|s'))` of one state.
-fn soft_value(p: &[f32], lp: &[f32], q1: &[f32], q2: &[f32], alpha: f32) -> f32 {
+/// `V(s') = sum_a pi(a|s') (min(q1_a, q2_a) - alpha log pi(a|s'))` of one state, each minimum
+/// clamped into `bounds` ([`next_q`]).
+fn soft_value(
+    p: &[f32],
+    lp: &[f32],
+    q1: &[f32],
+    q2: &[f32],
+    alpha: f32,
+    bounds: (f32, f32),
+) -> f32 {
     let mut v = 0f32;
     for a in 0..p.len() {
-        v += p[a] * (q1[a].min(q2[a]) - lp[a] * alpha);
+        v += p[a] * (next_q(q1[a], q2[a], bounds) - lp[a] * alpha);
     }
     v
 }
@@ -216,8 +225,13 @@ mod tests {
     fn soft_value_matches_a_hand_computed_state() {
         let p = [0.25f32, 0.75];
         let lp = [0.25f32.ln(), 0.75f32.ln()];
-        let v = soft_value(&p, &lp, &[1.0, 2.0], &[0.5, 3.0], 0.5);
+        let open = (f32::NEG_INFINITY, f32::INFINITY);
+        let v = soft_value(&p, &lp, &[1.0, 2.0], &[0.5, 3.0], 0.5, open);
         assert!((v - 1.906_168).abs() < 1e-5, "{v}");
+        // Bounded to [0.6, 1.5]: the minima 0.5 and 2 become 0.6 and 1.5, so the value falls
+        // by 0.75 * 0.5 and rises by 0.25 * 0.1.
+        let v = soft_value(&p, &lp, &[1.0, 2.0], &[0.5, 3.0], 0.5, (0.6, 1.5));
+        assert!((v - (1.906_168 - 0.375 + 0.025)).abs() < 1e-5, "{v}");
     }
 
     /// The analytic gradient by the logits against central differences of the loss, at

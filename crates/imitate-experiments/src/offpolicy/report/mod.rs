@@ -8,7 +8,7 @@
 
 mod reevaluation_table;
 
-use super::reevaluate::{self, Reevaluation};
+use super::reevaluate;
 use super::{run_dir, OffPolicyBudgets, OffPolicyKey, OffPolicyTask, METHODS};
 use crate::clocks::{CPU_SECONDS, WALL_SECONDS};
 use crate::layout::Budget;
@@ -19,7 +19,7 @@ use crate::run::{CONFIG, METRICS};
 use crate::{Error, Result};
 use imitate::imitation::Method;
 use imitate::policy::{PolicyMeta, POLICY_META};
-use reevaluation_table::{reevaluation_in, reevaluation_table};
+use reevaluation_table::{reevaluation_in, reevaluation_table, Found};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -47,10 +47,8 @@ struct Finished {
     expert_return: Option<f64>,
     /// `(env_steps, seconds, return)` per metrics row that logged a return.
     curve: Vec<(f64, f64, f64)>,
-    /// Its re-evaluation, where one is on disk for its policy as it is now.
-    reeval: Option<Box<Reevaluation>>,
-    /// Whether it has a re-evaluation of an earlier policy (trained on since).
-    reeval_stale: bool,
+    /// Its re-evaluation on disk: of its policy as it is now, of an earlier one, or none.
+    reeval: Found,
 }
 
 impl Finished {
@@ -193,7 +191,7 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         Some(c) => curve(dir, c)?,
         None => Vec::new(),
     };
-    let (reeval, reeval_stale) = reevaluation_in(dir, dir)?;
+    let reeval = reevaluation_in(dir, dir)?;
     Ok(Some(Finished {
         seed: key.seed,
         eval_return,
@@ -203,7 +201,6 @@ fn finished(dir: &Path, key: &OffPolicyKey) -> Result<Option<Finished>> {
         expert_return: meta.expert_return,
         curve,
         reeval,
-        reeval_stale,
     }))
 }
 
@@ -492,8 +489,7 @@ mod tests {
             wall: false,
             expert_return,
             curve: vec![(1000.0, 10.0, eval_return)],
-            reeval: None,
-            reeval_stale: false,
+            reeval: Found::Missing,
         }
     }
 

@@ -10,16 +10,38 @@ use imitate::imitation::Method;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The re-evaluation in `dir` if it is of the policy now in the directory `policy`, and whether
-/// `dir` has one of an earlier policy instead.
-pub(super) fn reevaluation_in(
-    dir: &Path,
-    policy: &Path,
-) -> Result<(Option<Box<Reevaluation>>, bool)> {
+/// What a directory holds of a policy's re-evaluation.
+#[derive(Debug, Clone)]
+pub(super) enum Found {
+    /// None.
+    Missing,
+    /// One of the policy as it is now.
+    Current(Box<Reevaluation>),
+    /// One of an earlier policy (trained on since): out of date, not reported.
+    Stale,
+}
+
+impl Found {
+    /// The re-evaluation where it is current.
+    pub(super) fn current(&self) -> Option<&Reevaluation> {
+        match self {
+            Found::Current(r) => Some(r),
+            Found::Missing | Found::Stale => None,
+        }
+    }
+
+    /// Whether it is of an earlier policy.
+    pub(super) fn is_stale(&self) -> bool {
+        matches!(self, Found::Stale)
+    }
+}
+
+/// The re-evaluation in `dir`, current if it is of the policy now in the directory `policy`.
+pub(super) fn reevaluation_in(dir: &Path, policy: &Path) -> Result<Found> {
     Ok(match Reevaluation::load(dir)? {
-        Some(r) if r.is_current(policy)? => (Some(Box::new(r)), false),
-        Some(_) => (None, true),
-        None => (None, false),
+        Some(r) if r.is_current(policy)? => Found::Current(Box::new(r)),
+        Some(_) => Found::Stale,
+        None => Found::Missing,
     })
 }
 
@@ -30,16 +52,23 @@ pub(super) fn reevaluation_in(
 pub(super) fn reevaluation_table(
     md: &mut String,
     finished: &[(Method, Vec<Finished>)],
-    expert: &(Option<Box<Reevaluation>>, bool),
+    expert: &Found,
     s: &Scale,
     eval_episodes: usize,
 ) {
     let rows: Vec<(Method, Vec<&Finished>)> = finished
         .iter()
-        .map(|(m, runs)| (*m, runs.iter().filter(|r| r.reeval.is_some()).collect()))
+        .map(|(m, runs)| {
+            (
+                *m,
+                runs.iter()
+                    .filter(|r| r.reeval.current().is_some())
+                    .collect(),
+            )
+        })
         .filter(|(_, runs): &(Method, Vec<&Finished>)| !runs.is_empty())
         .collect();
-    let any = !rows.is_empty() || expert.0.is_some();
+    let any = !rows.is_empty() || expert.current().is_some();
     if any {
         let _ = writeln!(
             md,
@@ -52,7 +81,7 @@ pub(super) fn reevaluation_table(
             reevaluate::EPISODES,
             reevaluate::SEED,
             crate::pipeline::FINAL_EVAL_SEED,
-            if expert.0.is_some() {
+            if expert.current().is_some() {
                 " The expert row is the committed expert, whose greedy episodes are the \
                  demonstrations, on the same episodes."
             } else {
@@ -60,7 +89,7 @@ pub(super) fn reevaluation_table(
             }
         );
     }
-    if let Some(e) = &expert.0 {
+    if let Some(e) = expert.current() {
         let _ = writeln!(
             md,
             "| expert | - | {:.3} | - | - | {:.3} | - | - | {:.1} | {:.0} |",
@@ -75,7 +104,7 @@ pub(super) fn reevaluation_table(
         let of = |pick: fn(&Reevaluation) -> &EvalReport| -> Vec<(f64, &EvalReport)> {
             runs.iter()
                 .filter_map(|r| {
-                    let e = pick(r.reeval.as_ref()?);
+                    let e = pick(r.reeval.current()?);
                     Some((r.scale(s).norm(e.mean_return), e))
                 })
                 .collect()
@@ -105,10 +134,10 @@ pub(super) fn reevaluation_table(
     }
     let runs_stale = finished.iter().flat_map(|(m, runs)| {
         runs.iter()
-            .filter(|r| r.reeval_stale)
+            .filter(|r| r.reeval.is_stale())
             .map(move |r| format!("{m} seed {}", r.seed))
     });
-    let expert_stale = expert.1.then(|| reevaluate::EXPERT.to_string());
+    let expert_stale = expert.is_stale().then(|| reevaluate::EXPERT.to_string());
     let stale: Vec<String> = expert_stale.into_iter().chain(runs_stale).collect();
     if !stale.is_empty() {
         let _ = writeln!(
@@ -158,7 +187,7 @@ mod tests {
             random: 10.0,
         };
         let with = |seed: u64, greedy: f64, sampled: f64, expert: Option<f64>| Finished {
-            reeval: Some(Box::new(Reevaluation {
+            reeval: Found::Current(Box::new(Reevaluation {
                 policy_sha256: String::new(),
                 greedy: evaluated(greedy, 1000.0 - 200.0 * seed as f64, true),
                 stochastic: evaluated(sampled, 10.0, false),
@@ -166,7 +195,7 @@ mod tests {
             ..run(seed, 0.0, expert)
         };
         let stale = Finished {
-            reeval_stale: true,
+            reeval: Found::Stale,
             ..run(2, 0.0, None)
         };
         let finished = vec![
@@ -180,13 +209,13 @@ mod tests {
                 ],
             ),
         ];
-        let expert = Some(Box::new(Reevaluation {
+        let expert = Found::Current(Box::new(Reevaluation {
             policy_sha256: String::new(),
             greedy: evaluated(105.0, 990.0, true),
             stochastic: evaluated(100.0, 980.0, false),
         }));
         let mut md = String::new();
-        reevaluation_table(&mut md, &finished, &(expert, false), &s, 10);
+        reevaluation_table(&mut md, &finished, &expert, &s, 10);
         assert!(
             md.starts_with("Re-evaluated (`imitate report --offpolicy --reevaluate`): each run's final policy over 100 episodes from seed 20000")
                 && md.contains("(10 greedy episodes from seed 10000). The expert row is the committed expert"),
@@ -216,10 +245,10 @@ mod tests {
             "{md}"
         );
         let mut none = String::new();
-        reevaluation_table(&mut none, &finished[..1], &(None, false), &s, 10);
+        reevaluation_table(&mut none, &finished[..1], &Found::Missing, &s, 10);
         assert_eq!(none, "");
         let mut stale = String::new();
-        reevaluation_table(&mut stale, &finished[..1], &(None, true), &s, 10);
+        reevaluation_table(&mut stale, &finished[..1], &Found::Stale, &s, 10);
         assert_eq!(
             stale,
             "Re-evaluation out of date (the policy changed since; not in the table): expert. \

@@ -64,7 +64,7 @@ pub(super) fn td_target(r: f32, soft: f32, done: f32, gamma: f32, offset: f32) -
 }
 
 /// The bootstrapped Q-value of a next state-action: the smaller of the twin target networks'
-/// estimates (clipped double Q), clamped into `(low, high)` ([`SacConfig::value_bounds`]).
+/// estimates (clipped double Q), clamped into `[low, high]` ([`SacConfig::value_bounds`]).
 ///
 /// [`SacConfig::value_bounds`]: crate::rl::SacConfig::value_bounds
 pub(super) fn next_q(q1: f32, q2: f32, (low, high): (f32, f32)) -> f32 {

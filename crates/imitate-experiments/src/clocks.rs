@@ -2,12 +2,15 @@
 //! ([`WALL_SECONDS`]) and the CPU time of the thread that trains it ([`CPU_SECONDS`]).
 //!
 //! Wall time counts whatever else the machine runs; CPU time is the run's own cost, what it
-//! would take on a core of its own. It is the training thread's clock, so work a run hands to
-//! other threads (`--threads 2`'s second Q-network) is not in it, nor a Gymnasium vector
-//! environment's subprocesses. A run begun before CPU time was logged keeps its metrics'
-//! columns: it goes on without one.
+//! would take on a core of its own. It is the training thread's clock plus the CPU time of the
+//! work it hands to the thread pool (`--threads 2`'s twin Q-networks:
+//! [`imitate::nn::engine::handed_off_cpu_seconds`]); not in it are the pool's idle waiting, a
+//! `gemm` product split across threads (only products of 2^26 multiply-adds or more, none of
+//! the project's networks') and a Gymnasium vector environment's subprocesses. A run begun
+//! before CPU time was logged keeps its metrics' columns: it goes on without one.
 
 use cpu_time::ThreadTime;
+use imitate::nn::engine::handed_off_cpu_seconds;
 use serde_json::Value;
 use std::time::Instant;
 
@@ -54,6 +57,8 @@ pub struct Clocks {
     /// The CPU seconds before this invocation and the thread's clock at its start (`None`
     /// where the clock cannot be read), if the run logs CPU time.
     cpu: Option<(f64, Option<ThreadTime>)>,
+    /// The thread's [`handed_off_cpu_seconds`] at the start.
+    handed_off: f64,
 }
 
 impl Clocks {
@@ -70,6 +75,7 @@ impl Clocks {
             wall_before: wall_before.unwrap_or(0.0),
             start: Instant::now(),
             cpu: cpu_before.map(|c| (c, ThreadTime::try_now().ok())),
+            handed_off: handed_off_cpu_seconds(),
         }
     }
 
@@ -86,13 +92,14 @@ impl Clocks {
         }
     }
 
-    /// CPU seconds of the run so far: `None` if it does not log them, NaN if this thread's
-    /// clock cannot be read.
+    /// CPU seconds of the run so far, with the pool's work on its behalf: `None` if it does not
+    /// log them, NaN if this thread's clock (or a pool thread's) cannot be read.
     pub fn cpu(&self) -> Option<f64> {
+        let pool = handed_off_cpu_seconds() - self.handed_off;
         self.cpu.as_ref().map(|(before, start)| match start {
             Some(t) => t
                 .try_elapsed()
-                .map_or(f64::NAN, |d| before + d.as_secs_f64()),
+                .map_or(f64::NAN, |d| before + d.as_secs_f64() + pool),
             None => f64::NAN,
         })
     }
@@ -121,6 +128,22 @@ mod tests {
         let (wall, cpu) = (c.wall(), c.cpu().expect("logged"));
         assert!(wall >= 0.26, "{wall}");
         assert!((0.06..0.2).contains(&cpu), "cpu {cpu}, wall {wall}");
+    }
+
+    /// SAC's twin Q-networks on the pool (`--threads 2`) run on other threads while the
+    /// training thread waits: their CPU time is the run's.
+    #[test]
+    fn work_handed_to_the_pool_is_the_runs() {
+        let (cpu, own) = std::thread::spawn(|| {
+            let c = Clocks::start(None);
+            let own = ThreadTime::now();
+            imitate::nn::engine::join(|| spin(60), || spin(60));
+            (c.cpu().expect("logged"), own.elapsed().as_secs_f64())
+        })
+        .join()
+        .expect("the run's thread");
+        assert!(own < 0.05, "the training thread itself used {own} s");
+        assert!((0.12..0.5).contains(&cpu), "cpu {cpu}");
     }
 
     #[test]

@@ -16,6 +16,7 @@
 mod adam;
 mod grad_penalty;
 mod grads;
+mod join;
 mod mlp;
 mod product;
 mod spectral_norm;
@@ -23,6 +24,7 @@ mod spectral_norm;
 pub use adam::Adam;
 pub use grad_penalty::{GradPenalty, PenaltyValue};
 pub use grads::Grads;
+pub use join::{handed_off_cpu_seconds, join};
 pub use mlp::{Dense, Mlp, Tape};
 pub use spectral_norm::SpectralNorm;
 

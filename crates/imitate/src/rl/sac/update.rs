@@ -46,10 +46,11 @@ fn concat_rows(dst: &mut Vec<f32>, a: &[f32], ad: usize, b: &[f32], bd: usize) {
 
 /// `f(a)` and `f(b)`: side by side on two threads when the engine may use two
 /// ([`engine::threads`]), else one after the other. Each call's arithmetic is the same either
-/// way, so the results are too.
+/// way, so the results are too. The other threads' CPU time is credited to this one
+/// ([`engine::join`]).
 pub(super) fn pair<A: Send, R: Send>([a, b]: [A; 2], f: impl Fn(A) -> R + Sync) -> [R; 2] {
     if engine::threads() > 1 {
-        let (x, y) = rayon::join(|| f(a), || f(b));
+        let (x, y) = engine::join(|| f(a), || f(b));
         [x, y]
     } else {
         [f(a), f(b)]

@@ -193,17 +193,28 @@ def test_ctrl_c_stops_a_run_with_its_checkpoint(cartpole_demos, tmp_path):
     demos = tmp_path / "demos.npz"
     cartpole_demos.save(demos)
     out = tmp_path / "run"
+    # Python installs its Ctrl-C handler only where SIGINT is not ignored at start, and a shell
+    # without job control starts its background jobs (a CI run under `nohup ... &`) ignoring
+    # it: the child sets the handler itself, as an interactive Python has it.
     script = (
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import imitate\n"
         f"imitate.train('gail', 'CartPole-v1', {str(demos)!r}, steps=10_000_000, out={str(out)!r}, progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 60
-    while not (out / "metrics.csv").exists() or len((out / "metrics.csv").read_text().splitlines()) < 3:
-        assert proc.poll() is None and time.time() < deadline, proc.stderr.read() if proc.poll() is not None else "timeout"
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.time() + 60
+        while not (out / "metrics.csv").exists() or len((out / "metrics.csv").read_text().splitlines()) < 3:
+            assert proc.poll() is None and time.time() < deadline, proc.stderr.read() if proc.poll() is not None else "timeout"
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        # A failed wait must not leave a 10M-step run behind.
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode != 0
     assert "KeyboardInterrupt" in err and "interrupted at iteration" in err, err
     rows = (out / "metrics.csv").read_text().splitlines()

@@ -95,7 +95,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "both")]
     baseline: BaselineArg,
     #[arg(long, help = format!(
-        "Runs in parallel, {} to {} (default: the number of cores), each single-threaded",
+        "Runs in parallel, {} to {} (default: the number of cores), each on `--threads` threads (default 1)",
         JOBS.min, JOBS.max))]
     jobs: Option<usize>,
     /// Results directory.

@@ -2,7 +2,7 @@
 //! (mean over seeds, 95% bootstrap interval), raw return, environment steps and hours, and its
 //! training curve against environment steps and against hours on one core, as
 //! `OUT/offpolicy/REPORT.md` and plots beside it. Hours are the run's CPU time
-//! ([`crate::clocks`]; the runs are single-threaded), or its wall time for a run begun before
+//! ([`crate::clocks`]; under `--threads 2`, both threads' work on the run), or its wall time for a run begun before
 //! CPU time was logged, which the table marks. A run trained with other settings than the
 //! reproduction plans ([`super::config`]) is left out of the table and curves, and named.
 
@@ -248,8 +248,8 @@ pub fn report(out: &Path, budgets: &OffPolicyBudgets, budget: Budget) -> Result<
         "# What imitates best per environment step and per hour (not the paper's)\n\n\
          Budget `{}`; 50 demonstrations of each committed expert; normalized so that the \
          demonstrations' return is 1 and a uniform random policy 0; 95% percentile-bootstrap \
-         intervals over seeds. Hours are each run's CPU time, its cost on one core (runs are \
-         single-threaded); a row marked `wall` has runs begun before CPU time was logged, \
+         intervals over seeds. Hours are each run's CPU time, its cost on one core (under `--threads 2`, \
+         both threads' work on the run); a row marked `wall` has runs begun before CPU time was logged, \
          whose hours are wall time, longer than their CPU time by however much they shared \
          the machine's cores with other runs. Curves: DAgger's learner after each round (greedy), the \
          reinforcement learners' recent training episodes; the band spans the seeds.\n",

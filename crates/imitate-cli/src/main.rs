@@ -12,7 +12,7 @@ use commands::{demos, eval, expert, pipeline, report, reproduce, reproduce_run, 
 #[derive(Parser)]
 #[command(
     name = "imitate",
-    version,
+    version = imitate_experiments::layout::VERSION,
     about = "GAIL with residual state normalization, BC and PPO experts, native in Rust"
 )]
 struct Cli {

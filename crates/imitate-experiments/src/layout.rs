@@ -168,16 +168,23 @@ pub fn ensure_demos(out: &Path, task: &str, expert: &Path) -> Result<PathBuf> {
 /// The file in a run's directory that names the commit it was made at.
 pub const RUN_COMMIT: &str = "COMMIT";
 
-/// The repository's commit now (`git rev-parse --short HEAD`), `unknown` outside a repository.
+/// The commit this code was built from (`git rev-parse --short HEAD` at build time, `-dirty`
+/// when its sources differed from it, `unknown` when built outside a repository; `build.rs`):
+/// the code that makes a run, even when the checkout has moved on since the build.
 pub fn commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    BUILD_COMMIT.to_string()
 }
+
+/// [`commit`] as a constant.
+pub const BUILD_COMMIT: &str = env!("IMITATE_BUILD_COMMIT");
+
+/// The version and the commit it was built from, as `imitate --version` prints them.
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("IMITATE_BUILD_COMMIT"),
+    ")"
+);
 
 /// A figure of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -351,4 +358,36 @@ pub fn run_dir(out: &Path, key: &RunKey, budget: Budget) -> PathBuf {
         .join(&key.task)
         .join(key.method.name())
         .join(format!("{prefix}{}-seed{}", budget.name(), key.seed))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn git(args: &[&str]) -> Option<String> {
+        let o = std::process::Command::new("git")
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(args)
+            .output()
+            .ok()?;
+        o.status
+            .success()
+            .then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    }
+
+    /// The built-in commit is the checkout's HEAD (the build reruns when HEAD moves), marked
+    /// dirty only if something tracked differs; outside a repository both are unknown.
+    #[test]
+    fn the_commit_is_the_one_the_code_was_built_from() {
+        let built = commit();
+        let Some(head) = git(&["rev-parse", "--short", "HEAD"]) else {
+            assert_eq!(built, "unknown");
+            return;
+        };
+        assert_eq!(built.trim_end_matches("-dirty"), head);
+        let clean = git(&["status", "--porcelain", "--untracked-files=no"]) == Some(String::new());
+        if clean {
+            assert_eq!(built, head, "a clean checkout is not dirty");
+        }
+    }
 }

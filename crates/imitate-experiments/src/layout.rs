@@ -172,11 +172,8 @@ pub const RUN_COMMIT: &str = "COMMIT";
 /// when its sources differed from it, `unknown` when built outside a repository; `build.rs`):
 /// the code that makes a run, even when the checkout has moved on since the build.
 pub fn commit() -> String {
-    BUILD_COMMIT.to_string()
+    env!("IMITATE_BUILD_COMMIT").to_string()
 }
-
-/// [`commit`] as a constant.
-pub const BUILD_COMMIT: &str = env!("IMITATE_BUILD_COMMIT");
 
 /// The version and the commit it was built from, as `imitate --version` prints them.
 pub const VERSION: &str = concat!(
